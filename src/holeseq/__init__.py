@@ -1,0 +1,41 @@
+"""holeseq: shorter cycle times for 5-axis percussion laser drilling.
+
+Read a planner's NC program, estimate how long every hole-to-hole move really takes on the
+machine, re-order the holes, and write a program that is provably the same job.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from . import nc
+from .errors import (
+    HoleseqError,
+    InputError,
+    MachineFileError,
+    NCError,
+    ReachError,
+    VerificationError,
+)
+from .kinematics import direction_to_angles, tool_direction
+from .machine import Axis, Machine
+
+try:
+    __version__ = version("holeseq")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+__all__ = [
+    "Axis",
+    "HoleseqError",
+    "InputError",
+    "Machine",
+    "MachineFileError",
+    "NCError",
+    "ReachError",
+    "VerificationError",
+    "__version__",
+    "direction_to_angles",
+    "nc",
+    "tool_direction",
+]

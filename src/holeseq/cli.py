@@ -1,0 +1,183 @@
+"""The ``holeseq`` command line."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__, nc
+from .errors import HoleseqError
+from .machine import AXES, Machine
+
+WCS = ("x", "y", "z", "b", "c")
+
+
+def _machine(path: str | None) -> Machine:
+    return Machine.default() if path is None else Machine.from_toml(path)
+
+
+def _echo_json(data: dict) -> None:
+    click.echo(json.dumps(data, indent=2, allow_nan=False))
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", prog_name="holeseq")
+def cli() -> None:
+    """Shorter cycle times for 5-axis percussion laser drilling.
+
+    Reads a planner's NC program (Sinumerik) or CSV hole list and the machine's data (a TOML
+    machine file), and inspects, times and re-orders the holes.
+    """
+
+
+# -- inspect --------------------------------------------------------------------------------
+def inspect_data(job, machine: Machine) -> dict:
+    """What `holeseq inspect` reports, as plain data."""
+    poses = job.poses(machine)
+    axes = job.machine_axes(machine)
+    lines = getattr(job, "lines", None)
+    warnings = list(job.warnings)
+    for i, a, v, side, lim in machine.reach_problems(axes):
+        unit = machine.axes[a].unit
+        where = f"line {lines[i]}" if lines else f"hole {i + 1}"
+        warnings.append(f"{where}: {a} = {v:.6g} {unit} beyond the {side} travel {lim:g} {unit}")
+    return {
+        "program": str(job.path),
+        "dialect": job.dialect,
+        "machine": machine.name,
+        "holes": job.n_holes,
+        "groups": len(job.groups),
+        "group_sizes": [len(g) for g in job.groups],
+        "transformation": job.transformation,
+        "orientation_mode": job.orientation_mode,
+        "firing_time_s": round(job.firing_time_s, 6),
+        "other_dwell_s": round(getattr(job, "other_dwell_s", 0.0), 6),
+        "workpiece_range": {
+            k: [float(poses[:, j].min()), float(poses[:, j].max())] for j, k in enumerate(WCS)
+        },
+        "machine_range": {
+            k: [float(axes[:, j].min()), float(axes[:, j].max())] for j, k in enumerate(AXES)
+        },
+        "warnings": warnings,
+    }
+
+
+@cli.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option("--machine", "-m", "machine_path", type=click.Path(dir_okay=False),
+              help="Machine file (TOML); default: the bundled Table 5.3 machine.")  # fmt: skip
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+def inspect(program: str, machine_path: str | None, as_json: bool) -> None:
+    """Summarise an NC program or CSV hole list: holes, groups, axis ranges in workpiece and
+    machine coordinates, orientation mode, dwell, warnings (duplicates, reach)."""
+    machine = _machine(machine_path)
+    job = nc.read(program)
+    data = inspect_data(job, machine)
+    if as_json:
+        _echo_json(data)
+        return
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    con = Console()
+    con.print(f"[bold]{data['program']}[/bold] ({data['dialect']}), machine {machine.name!r}")
+    con.print(
+        f"{data['holes']} holes in {data['groups']} group(s) {data['group_sizes']}; "
+        f"transformation {data['transformation']}, orientation mode {data['orientation_mode']}"
+    )
+    con.print(
+        f"firing (dwell) {data['firing_time_s']:.3f} s; other dwell {data['other_dwell_s']:.3f} s"
+    )
+    t = Table(title="axis ranges")
+    for col in ("workpiece", "min", "max", "machine", "min ", "max "):
+        t.add_column(col, justify="right")
+    for k, a in zip(WCS, AXES, strict=True):
+        w, q = data["workpiece_range"][k], data["machine_range"][a]
+        unit = machine.axes[a].unit
+        t.add_row(
+            escape(f"{k} [{unit}]"), f"{w[0]:.3f}", f"{w[1]:.3f}", escape(f"{a} [{unit}]"),
+            f"{q[0]:.3f}", f"{q[1]:.3f}",
+        )  # fmt: skip
+    con.print(t)
+    if data["warnings"]:
+        con.print(f"[yellow]{len(data['warnings'])} warning(s):[/yellow]")
+        for w in data["warnings"][:20]:
+            con.print(f"  {w}", markup=False, highlight=False)
+        if len(data["warnings"]) > 20:
+            con.print(f"  ... and {len(data['warnings']) - 20} more (see --json)")
+    else:
+        con.print("no warnings")
+
+
+# -- sample ---------------------------------------------------------------------------------
+@cli.group()
+def sample() -> None:
+    """Write sample parts."""
+
+
+@sample.command("panel")
+@click.option("--holes", "-n", default=1500, show_default=True, type=click.IntRange(2, 200000),
+              help="Number of holes.")  # fmt: skip
+@click.option("--seed", default=0, show_default=True, help="Seed of the position scatter.")
+@click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
+              help="Output file: .mpf (Sinumerik program) or .csv (hole list).")  # fmt: skip
+def sample_panel(holes: int, seed: int, output: str) -> None:
+    """A combustor panel: a curved sheet with rows of film-cooling holes at compound angles
+    (four angle families), in the planner's zig-zag order with firing blocks, split in two
+    groups by a retract over a clamp bar."""
+    from .sample import PanelSpec, panel_holes, panel_program
+
+    spec = PanelSpec(holes=holes, seed=seed)
+    out = Path(output)
+    if out.suffix.lower() == ".csv":
+        poses, _, grp = panel_holes(spec)
+        rows = ["id,x,y,z,b,c,group"]
+        rows += [
+            f"{i + 1},{p[0]:.3f},{p[1]:.3f},{p[2]:.3f},{p[3]:.3f},{p[4]:.3f},{g}"
+            for i, (p, g) in enumerate(zip(poses, grp, strict=True))
+        ]
+        text = "\n".join(rows) + "\n"
+    else:
+        text = panel_program(spec, name=out.stem.upper())
+    nc.atomic_write(out, text)
+    click.echo(f"wrote {out} ({holes} holes)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: user errors print one line and exit 2, internal errors exit 1."""
+    try:
+        cli.main(args=argv, prog_name="holeseq", standalone_mode=False)
+    except HoleseqError as exc:
+        click.echo(f"holeseq: error: {exc}", err=True)
+        return 2
+    except click.exceptions.Abort:
+        click.echo("holeseq: interrupted", err=True)
+        return 130
+    except click.ClickException as exc:
+        exc.show()
+        return 2
+    except KeyboardInterrupt:
+        click.echo("holeseq: interrupted", err=True)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # pragma: no cover - a bug; keep it one line for the planner
+        if "HOLESEQ_DEBUG" in __import__("os").environ:
+            raise
+        click.echo(
+            f"holeseq: internal error: {type(exc).__name__}: {exc} "
+            "(set HOLESEQ_DEBUG=1 for a traceback)",
+            err=True,
+        )
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+
+__all__ = ["cli", "inspect_data", "main"]

@@ -1,0 +1,73 @@
+"""Errors a user can cause, each rendered as one line naming the file, the line or field and
+the value (the CLI prints ``str(err)`` and exits with status 2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = [
+    "HoleseqError",
+    "InputError",
+    "MachineFileError",
+    "NCError",
+    "ReachError",
+    "VerificationError",
+]
+
+
+class HoleseqError(Exception):
+    """Base class of every error holeseq raises on bad input (CLI exit code 2).
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, naming the quantity and its value.
+    path : str or Path, optional
+        The file the problem is in.
+    line : int, optional
+        1-based line number in ``path``.
+    field : str, optional
+        Key path (machine files) or column name (CSV) when there is no line.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str | Path | None = None,
+        line: int | None = None,
+        field: str | None = None,
+    ) -> None:
+        self.message = message
+        self.path = None if path is None else str(path)
+        self.line = line
+        self.field = field
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        where = self.path or ""
+        if self.line is not None:
+            where = f"{where}:{self.line}" if where else f"line {self.line}"
+        if self.field is not None:
+            where = f"{where}: {self.field}" if where else self.field
+        return f"{where}: {self.message}" if where else self.message
+
+
+class InputError(HoleseqError):
+    """Bad argument or file that is neither a machine file nor an NC program."""
+
+
+class MachineFileError(HoleseqError):
+    """A machine file that cannot be read or is not valid."""
+
+
+class NCError(HoleseqError):
+    """An NC program or hole list holeseq refuses to read or write."""
+
+
+class ReachError(HoleseqError):
+    """A hole outside an axis' travel."""
+
+
+class VerificationError(HoleseqError):
+    """A rewritten program that is not provably the same job as the original."""

@@ -1,0 +1,208 @@
+"""Kinematics of the tilting-rotary-table machine of the thesis (chapter 3).
+
+Workpiece coordinates ``[x, y, z, b, c]`` (tool tip [mm] and tool direction angles [deg]) map to
+machine axes ``[X, Y, Z, B, C]`` by eq. (3.8)::
+
+    [X, Y, Z]^T = R(b, c) [x, y, z + dc]^T + [dx, dy, dz - df]^T,   B = b,  C = c
+
+    R = [[ cB cC,  cB sC, -sB],
+         [   -sC,     cC,   0],
+         [ sB cC,  sB sC,  cB]]
+
+and back by eq. (3.7), ``[x, y, z] = R^T ([X, Y, Z] - [dx, dy, dz - df]) - [0, 0, dc]``.
+The tool direction in workpiece coordinates is ``v = (sin b cos c, sin b sin c, cos b)``
+(eq. 4.5). Functions here are scalar numba kernels (used inside the trajectory kernels) with
+vectorised numpy wrappers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "direction_to_angles",
+    "machine_to_workpiece",
+    "tool_direction",
+    "workpiece_to_machine",
+]
+
+DEG = np.pi / 180.0
+
+
+@njit(cache=True)
+def wcs_to_mcs_point(x, y, z, b_deg, c_deg, dx, dy, dz, df, dc):
+    """Eq. (3.8) for one point; returns ``(X, Y, Z)`` [mm]."""
+    b = b_deg * DEG
+    c = c_deg * DEG
+    sb, cb = np.sin(b), np.cos(b)
+    sc, cc = np.sin(c), np.cos(c)
+    zz = z + dc
+    X = cb * cc * x + cb * sc * y - sb * zz + dx
+    Y = -sc * x + cc * y + dy
+    Z = sb * cc * x + sb * sc * y + cb * zz + dz - df
+    return X, Y, Z
+
+
+@njit(cache=True)
+def mcs_to_wcs_point(X, Y, Z, b_deg, c_deg, dx, dy, dz, df, dc):
+    """Eq. (3.7) for one point; returns ``(x, y, z)`` [mm]."""
+    b = b_deg * DEG
+    c = c_deg * DEG
+    sb, cb = np.sin(b), np.cos(b)
+    sc, cc = np.sin(c), np.cos(c)
+    px = X - dx
+    py = Y - dy
+    pz = Z - (dz - df)
+    x = cb * cc * px - sc * py + sb * cc * pz
+    y = cb * sc * px + cc * py + sb * sc * pz
+    z = -sb * px + cb * pz - dc
+    return x, y, z
+
+
+def _offsets(offsets) -> tuple[float, float, float, float, float]:
+    if isinstance(offsets, dict):
+        return tuple(float(offsets[k]) for k in ("dx", "dy", "dz", "df", "dc"))
+    o = tuple(float(v) for v in offsets)
+    if len(o) != 5:
+        raise ValueError(f"offsets must be (dx, dy, dz, df, dc), got {len(o)} values")
+    return o
+
+
+def workpiece_to_machine(poses: np.ndarray, offsets) -> np.ndarray:
+    """Workpiece poses to machine axes, eq. (3.8).
+
+    Parameters
+    ----------
+    poses : array_like, shape (N, 5) or (5,)
+        ``[x, y, z, b, c]`` in [mm] and [deg].
+    offsets : dict or sequence
+        ``dx, dy, dz, df, dc`` [mm].
+
+    Returns
+    -------
+    ndarray, shape like ``poses``
+        ``[X, Y, Z, B, C]`` in [mm] and [deg].
+    """
+    p = np.asarray(poses, dtype=float)
+    dx, dy, dz, df, dc = _offsets(offsets)
+    b = np.radians(p[..., 3])
+    c = np.radians(p[..., 4])
+    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
+    x, y, zz = p[..., 0], p[..., 1], p[..., 2] + dc
+    out = np.empty_like(p)
+    out[..., 0] = cb * cc * x + cb * sc * y - sb * zz + dx
+    out[..., 1] = -sc * x + cc * y + dy
+    out[..., 2] = sb * cc * x + sb * sc * y + cb * zz + dz - df
+    out[..., 3] = p[..., 3]
+    out[..., 4] = p[..., 4]
+    return out
+
+
+def machine_to_workpiece(axes: np.ndarray, offsets) -> np.ndarray:
+    """Machine axes to workpiece poses, eq. (3.7) (the exact inverse of eq. 3.8).
+
+    Parameters
+    ----------
+    axes : array_like, shape (N, 5) or (5,)
+        ``[X, Y, Z, B, C]`` in [mm] and [deg].
+    offsets : dict or sequence
+        ``dx, dy, dz, df, dc`` [mm].
+
+    Returns
+    -------
+    ndarray, shape like ``axes``
+        ``[x, y, z, b, c]`` in [mm] and [deg].
+    """
+    q = np.asarray(axes, dtype=float)
+    dx, dy, dz, df, dc = _offsets(offsets)
+    b = np.radians(q[..., 3])
+    c = np.radians(q[..., 4])
+    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
+    px, py, pz = q[..., 0] - dx, q[..., 1] - dy, q[..., 2] - (dz - df)
+    out = np.empty_like(q)
+    out[..., 0] = cb * cc * px - sc * py + sb * cc * pz
+    out[..., 1] = cb * sc * px + cc * py + sb * sc * pz
+    out[..., 2] = -sb * px + cb * pz - dc
+    out[..., 3] = q[..., 3]
+    out[..., 4] = q[..., 4]
+    return out
+
+
+def tool_direction(b_deg, c_deg) -> np.ndarray:
+    """Unit tool vector ``(sin b cos c, sin b sin c, cos b)`` (eq. 4.5), shape ``(..., 3)``."""
+    b = np.radians(np.asarray(b_deg, dtype=float))
+    c = np.radians(np.asarray(c_deg, dtype=float))
+    return np.stack([np.sin(b) * np.cos(c), np.sin(b) * np.sin(c), np.cos(b)], axis=-1)
+
+
+# |v_xy| below this, the direction is the pole b = 0 and c is undetermined.
+POLE_TOL = 1e-12
+
+
+def direction_to_angles(
+    vector,
+    b_range: tuple[float, float] = (-180.0, 180.0),
+    c_range: tuple[float, float] | None = None,
+    previous_c: float | None = None,
+) -> tuple[float, float]:
+    """Tool direction vector (Sinumerik ``A3= B3= C3=``) to angles ``(b, c)`` [deg].
+
+    A direction has two solutions, ``(b, c)`` and ``(-b, c + 180)``. The one whose ``b`` lies in
+    ``b_range`` is taken; when both do, the one whose ``c`` is nearer ``previous_c`` (else
+    ``b >= 0``). ``c`` is unwrapped by whole turns to lie nearest ``previous_c`` and, for a
+    limited C axis, inside ``c_range``. On the pole (``b = 0``) ``c`` is undetermined and
+    ``previous_c`` (or 0) is kept, so that C does not jump.
+
+    Raises
+    ------
+    ValueError
+        Zero vector, or neither solution inside ``b_range`` / ``c_range`` (the message names
+        the value and the range).
+    """
+    v = np.asarray(vector, dtype=float)
+    n = float(np.linalg.norm(v))
+    if not np.isfinite(n) or n == 0.0:
+        raise ValueError(f"tool direction vector {tuple(v.tolist())} has zero length")
+    v = v / n
+    b0 = float(np.degrees(np.arccos(np.clip(v[2], -1.0, 1.0))))
+    ref_c = 0.0 if previous_c is None else float(previous_c)
+    if np.hypot(v[0], v[1]) <= POLE_TOL * 10 or b0 < 1e-9:
+        candidates = [(b0 if v[2] > 0 else 180.0, ref_c)]
+        if v[2] < 0:
+            candidates.append((-180.0, ref_c))
+    else:
+        c0 = float(np.degrees(np.arctan2(v[1], v[0])))
+        candidates = [(b0, c0), (-b0, c0 + 180.0)]
+    lo, hi = b_range
+    options = []
+    for b, c in candidates:
+        if not (lo - 1e-9 <= b <= hi + 1e-9):
+            continue
+        c = _unwrap_near(c, ref_c, c_range)
+        if c is None:
+            continue
+        options.append((abs(c - ref_c) if previous_c is not None else (b < 0), b, c))
+    if not options:
+        raise ValueError(
+            f"tool direction {tuple(np.round(v, 6).tolist())} needs B = {b0:.6g} or "
+            f"{-b0:.6g} deg, outside the B travel [{lo:g}, {hi:g}] deg"
+            + ("" if c_range is None else f" (or C outside [{c_range[0]:g}, {c_range[1]:g}])")
+        )
+    options.sort(key=lambda o: o[0])
+    _, b, c = options[0]
+    return float(b), float(c)
+
+
+def _unwrap_near(c: float, ref: float, c_range: tuple[float, float] | None) -> float | None:
+    """``c + 360 k`` nearest ``ref`` that lies in ``c_range`` (None if no such k)."""
+    k = np.round((ref - c) / 360.0)
+    best = c + 360.0 * k
+    if c_range is None:
+        return float(best)
+    lo, hi = c_range
+    cands = [best + 360.0 * d for d in (-2, -1, 0, 1, 2)]
+    inside = [x for x in cands if lo - 1e-9 <= x <= hi + 1e-9]
+    if not inside:
+        return None
+    return float(min(inside, key=lambda x: abs(x - ref)))

@@ -1,0 +1,284 @@
+"""The machine model: kinematics kind, offsets and per-axis travel and limits (TOML files)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import MachineFileError, ReachError
+from .kinematics import machine_to_workpiece, workpiece_to_machine
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["AXES", "KINEMATICS", "Axis", "Machine"]
+
+AXES = ("X", "Y", "Z", "B", "C")
+OFFSETS = ("dx", "dy", "dz", "df", "dc")
+KINEMATICS = ("table-tilting-rotary",)
+_UNITS = {"X": "mm", "Y": "mm", "Z": "mm", "B": "deg", "C": "deg"}
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One machine axis: travel [mm or deg] and kinematic limits (symmetric, ±)."""
+
+    name: str
+    min: float
+    max: float
+    max_velocity: float  # [mm/s] or [deg/s]
+    max_acceleration: float  # [mm/s^2] or [deg/s^2]
+    max_jerk: float  # [mm/s^3] or [deg/s^3]
+    modulo: bool = False  # rotary axis that may go the shortest way round
+
+    @property
+    def unit(self) -> str:
+        return _UNITS[self.name]
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A 5-axis laser drilling machine.
+
+    Attributes
+    ----------
+    name : str
+    kinematics : str
+        ``"table-tilting-rotary"``: B tilts the table about y, C turns it about its normal
+        (the thesis' machine, eq. 3.8).
+    offsets : dict
+        ``dx, dy, dz, df, dc`` [mm], the constants of eq. (3.8).
+    axes : dict of Axis
+        Keyed ``"X" "Y" "Z" "B" "C"``.
+    """
+
+    name: str
+    kinematics: str
+    offsets: dict[str, float]
+    axes: dict[str, Axis]
+    source: str | None = field(default=None, compare=False)
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Machine:
+        """Read a machine file; every problem is a `MachineFileError` naming file and field."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise MachineFileError("machine file not found", path=path) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise MachineFileError(f"cannot read machine file ({exc})", path=path) from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            msg = str(exc)
+            line = None
+            if "(at line " in msg:
+                try:
+                    line = int(msg.split("(at line ")[1].split(",")[0])
+                except ValueError:
+                    line = None
+            raise MachineFileError(f"not valid TOML: {msg}", path=path, line=line) from None
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Machine:
+        """Build from the parsed TOML structure (see `from_toml` for the schema)."""
+
+        def err(fieldname: str, message: str) -> MachineFileError:
+            return MachineFileError(message, path=source, field=fieldname)
+
+        def number(table: dict, key: str, prefix: str, default: float | None = None) -> float:
+            if key not in table:
+                if default is not None:
+                    return default
+                raise err(f"{prefix}{key}", "missing field")
+            v = table[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise err(f"{prefix}{key}", f"must be a number, got {v!r}")
+            v = float(v)
+            if not math.isfinite(v):
+                raise err(f"{prefix}{key}", f"must be finite, got {v!r}")
+            return v
+
+        if not isinstance(data, dict):
+            raise err("(top level)", "must be a table")
+        name = data.get("name", "unnamed")
+        if not isinstance(name, str):
+            raise err("name", f"must be a string, got {name!r}")
+        if "kinematics" not in data:
+            raise err("kinematics", "missing field")
+        kin = data["kinematics"]
+        if kin not in KINEMATICS:
+            raise err("kinematics", f"unknown kinematics {kin!r} (known: {', '.join(KINEMATICS)})")
+        off_t = data.get("offsets")
+        if off_t is None:
+            raise err("offsets", "missing table [offsets]")
+        if not isinstance(off_t, dict):
+            raise err("offsets", "must be a table")
+        offsets = {k: number(off_t, k, "offsets.") for k in OFFSETS}
+        axes_t = data.get("axes")
+        if not isinstance(axes_t, dict):
+            raise err("axes", "missing table [axes.X] ... [axes.C]")
+        unknown = sorted(set(axes_t) - set(AXES))
+        if unknown:
+            raise err(f"axes.{unknown[0]}", f"unknown axis {unknown[0]!r} (axes are X Y Z B C)")
+        axes = {}
+        for a in AXES:
+            t = axes_t.get(a)
+            if t is None:
+                raise err(f"axes.{a}", "missing table")
+            if not isinstance(t, dict):
+                raise err(f"axes.{a}", "must be a table")
+            pre = f"axes.{a}."
+            modulo = t.get("modulo", False)
+            if not isinstance(modulo, bool):
+                raise err(pre + "modulo", f"must be true or false, got {modulo!r}")
+            if modulo and a != "C":
+                raise err(pre + "modulo", "only the C axis may be modulo")
+            lo = number(t, "min", pre, -math.inf if modulo else None)
+            hi = number(t, "max", pre, math.inf if modulo else None)
+            if lo >= hi:
+                raise err(pre + "min", f"min {lo:g} must be below max {hi:g}")
+            lims = {}
+            for k in ("max_velocity", "max_acceleration", "max_jerk"):
+                v = number(t, k, pre)
+                if v <= 0:
+                    raise err(pre + k, f"must be > 0, got {v:g}")
+                lims[k] = v
+            axes[a] = Axis(a, lo, hi, modulo=modulo, **lims)
+        return cls(name=name, kinematics=kin, offsets=offsets, axes=axes, source=source)
+
+    @classmethod
+    def default(cls) -> Machine:
+        """The bundled machine with the thesis' Table 5.3 limits."""
+        text = resources.files("holeseq").joinpath("data/default.toml").read_text("utf-8")
+        return cls.from_dict(tomllib.loads(text), source="<default machine>")
+
+    def with_limits(self, **changes: dict[str, float]) -> Machine:
+        """A copy with some axis fields replaced, e.g. ``with_limits(X={"max_jerk": 1e4})``."""
+        axes = dict(self.axes)
+        for a, fields in changes.items():
+            axes[a] = replace(axes[a], **fields)
+        return replace(self, axes=axes)
+
+    def to_toml(self) -> str:
+        """The machine as a TOML text that `from_toml` reads back."""
+        lines = [f"name = {_toml_str(self.name)}", f'kinematics = "{self.kinematics}"', ""]
+        lines.append("[offsets]")
+        lines += [f"{k} = {self.offsets[k]!r}" for k in OFFSETS]
+        for a in AXES:
+            ax = self.axes[a]
+            lines += ["", f"[axes.{a}]"]
+            if math.isfinite(ax.min):
+                lines.append(f"min = {ax.min!r}")
+            if math.isfinite(ax.max):
+                lines.append(f"max = {ax.max!r}")
+            if ax.modulo:
+                lines.append("modulo = true")
+            lines += [
+                f"max_velocity = {ax.max_velocity!r}",
+                f"max_acceleration = {ax.max_acceleration!r}",
+                f"max_jerk = {ax.max_jerk!r}",
+            ]
+        return "\n".join(lines) + "\n"
+
+    # -- arrays -------------------------------------------------------------------------
+    @property
+    def offset_array(self) -> np.ndarray:
+        """``[dx, dy, dz, df, dc]`` [mm], shape (5,)."""
+        return np.array([self.offsets[k] for k in OFFSETS])
+
+    @property
+    def max_velocity(self) -> np.ndarray:
+        """Per-axis velocity limits [mm/s, deg/s], shape (5,), order X Y Z B C."""
+        return np.array([self.axes[a].max_velocity for a in AXES])
+
+    @property
+    def max_acceleration(self) -> np.ndarray:
+        """Per-axis acceleration limits [mm/s^2, deg/s^2], shape (5,)."""
+        return np.array([self.axes[a].max_acceleration for a in AXES])
+
+    @property
+    def max_jerk(self) -> np.ndarray:
+        """Per-axis jerk limits [mm/s^3, deg/s^3], shape (5,)."""
+        return np.array([self.axes[a].max_jerk for a in AXES])
+
+    @property
+    def limits(self) -> np.ndarray:
+        """Rows velocity, acceleration, jerk; columns X Y Z B C; shape (3, 5)."""
+        return np.vstack([self.max_velocity, self.max_acceleration, self.max_jerk])
+
+    @property
+    def c_modulo(self) -> bool:
+        return self.axes["C"].modulo
+
+    # -- kinematics ---------------------------------------------------------------------
+    def to_machine(self, poses: np.ndarray) -> np.ndarray:
+        """Workpiece ``[x, y, z, b, c]`` → machine ``[X, Y, Z, B, C]`` (eq. 3.8).
+
+        Parameters
+        ----------
+        poses : array_like, shape (N, 5) or (5,)
+            [mm] and [deg].
+        """
+        return workpiece_to_machine(poses, self.offsets)
+
+    def to_workpiece(self, axes: np.ndarray) -> np.ndarray:
+        """Machine ``[X, Y, Z, B, C]`` → workpiece ``[x, y, z, b, c]`` (inverse of eq. 3.8)."""
+        return machine_to_workpiece(axes, self.offsets)
+
+    def reach_problems(self, axes: np.ndarray) -> list[tuple[int, str, float, str, float]]:
+        """Every (hole index, axis, value, 'min'/'max', limit) outside the travel.
+
+        ``axes`` are machine positions, shape (N, 5). A modulo axis has no travel limit.
+        """
+        q = np.atleast_2d(np.asarray(axes, dtype=float))
+        out = []
+        for j, a in enumerate(AXES):
+            ax = self.axes[a]
+            if ax.modulo:
+                continue
+            tol = 1e-9 * max(1.0, abs(ax.min), abs(ax.max))
+            for i in np.flatnonzero(q[:, j] < ax.min - tol):
+                out.append((int(i), a, float(q[i, j]), "min", ax.min))
+            for i in np.flatnonzero(q[:, j] > ax.max + tol):
+                out.append((int(i), a, float(q[i, j]), "max", ax.max))
+        out.sort()
+        return out
+
+    def check_reach(
+        self, poses: np.ndarray, lines: list[int] | None = None, path: str | None = None
+    ) -> np.ndarray:
+        """Machine positions of ``poses`` (N, 5); `ReachError` for the first hole out of travel.
+
+        The error names the hole (its line in ``path`` when ``lines`` is given), the axis, the
+        value and the limit.
+        """
+        q = self.to_machine(np.atleast_2d(poses))
+        problems = self.reach_problems(q)
+        if problems:
+            i, a, v, side, lim = problems[0]
+            unit = self.axes[a].unit
+            more = f" ({len(problems) - 1} more)" if len(problems) > 1 else ""
+            hole = f"hole {i + 1}" if lines is None else "hole"
+            raise ReachError(
+                f"{hole} needs {a} = {v:.6g} {unit}, beyond the {side} travel "
+                f"{lim:g} {unit} of machine {self.name!r}{more}",
+                path=path,
+                line=None if lines is None else lines[i],
+            )
+        return q
+
+
+def _toml_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'

@@ -1,0 +1,185 @@
+"""CSV hole lists: ``id,x,y,z,b,c[,group]`` with a header row, [mm] and [deg], workpiece
+coordinates. Groups (integers) keep their order; holes are re-ordered only within a group."""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import NCError
+from ..machine import Machine
+
+__all__ = ["HoleList", "format_csv", "parse_csv", "read_csv"]
+
+COLUMNS = ("id", "x", "y", "z", "b", "c")
+
+
+@dataclass
+class HoleList:
+    """Holes read from a CSV file.
+
+    Attributes
+    ----------
+    ids : list of str
+    coords : ndarray, shape (N, 5)
+        ``[x, y, z, b, c]`` workpiece coordinates [mm, deg].
+    group_of : ndarray, shape (N,)
+        Group number of each hole (0 when the file has no ``group`` column).
+    texts : list of list of str
+        Each hole's fields as written, so that a rewrite loses no digit.
+    """
+
+    path: str
+    ids: list[str]
+    coords: np.ndarray
+    group_of: np.ndarray
+    texts: list[list[str]]
+    header: list[str]
+    lines: list[int]
+    has_group: bool
+    warnings: list[str] = field(default_factory=list)
+    dialect: str = "csv"
+    transformation: str = "TRAORI"
+    orientation_mode: str = "ORIWKS"
+
+    @property
+    def n_holes(self) -> int:
+        return len(self.ids)
+
+    @property
+    def groups(self) -> list[np.ndarray]:
+        return [np.flatnonzero(self.group_of == g) for g in _ordered_unique(self.group_of)]
+
+    @property
+    def firing_time_s(self) -> float:
+        return 0.0
+
+    def poses(self, machine: Machine | None = None) -> np.ndarray:
+        return self.coords.copy()
+
+    def machine_axes(self, machine: Machine | None = None) -> np.ndarray:
+        return (machine or Machine.default()).to_machine(self.coords)
+
+    def key(self, i: int) -> tuple:
+        return (self.ids[i], *self.coords[i].tolist(), int(self.group_of[i]))
+
+
+def _ordered_unique(a: np.ndarray) -> list[int]:
+    seen: list[int] = []
+    for g in a.tolist():
+        if g not in seen:
+            seen.append(g)
+    return seen
+
+
+def parse_csv(text: str, path: str | Path = "<string>") -> HoleList:
+    """Parse a CSV hole list; `NCError` with file, line and column for bad values."""
+    path = str(path)
+    rows = list(csv.reader(io.StringIO(text)))
+    # Skip blank lines but keep line numbers.
+    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    if not numbered:
+        raise NCError("empty hole list (no header row)", path=path)
+    hline, header = numbered[0]
+    names = [h.strip().lower() for h in header]
+    missing = [c for c in COLUMNS if c not in names]
+    if missing:
+        raise NCError(
+            f"header must name the columns id,x,y,z,b,c[,group]; missing {', '.join(missing)}",
+            path=path,
+            line=hline,
+        )
+    col = {c: names.index(c) for c in COLUMNS}
+    has_group = "group" in names
+    if has_group:
+        col["group"] = names.index("group")
+    ids, coords, groups, texts, lines = [], [], [], [], []
+    seen: dict[str, int] = {}
+    for lineno, r in numbered[1:]:
+        if len(r) != len(names):
+            raise NCError(f"{len(r)} fields, the header has {len(names)}", path=path, line=lineno)
+        hid = r[col["id"]].strip()
+        if not hid:
+            raise NCError("empty id", path=path, line=lineno, field="id")
+        if hid in seen:
+            raise NCError(
+                f"id {hid!r} repeats line {seen[hid]}", path=path, line=lineno, field="id"
+            )
+        seen[hid] = lineno
+        vals = []
+        for c in COLUMNS[1:]:
+            s = r[col[c]].strip()
+            try:
+                v = float(s)
+            except ValueError:
+                raise NCError(
+                    f"{c} = {s!r} is not a number", path=path, line=lineno, field=c
+                ) from None
+            if not math.isfinite(v):
+                raise NCError(f"{c} = {s!r} is not finite", path=path, line=lineno, field=c)
+            vals.append(v)
+        g = 0
+        if has_group:
+            s = r[col["group"]].strip()
+            try:
+                g = int(s)
+            except ValueError:
+                raise NCError(
+                    f"group = {s!r} is not an integer", path=path, line=lineno, field="group"
+                ) from None
+        ids.append(hid)
+        coords.append(vals)
+        groups.append(g)
+        texts.append(r)
+        lines.append(lineno)
+    if not ids:
+        raise NCError("no holes (only a header row)", path=path)
+    group_of = np.array(groups, dtype=np.int64)
+    # A group must be one contiguous run: it is re-ordered as a block.
+    order = _ordered_unique(group_of)
+    runs = [group_of[0]] + [b for a, b in itertools.pairwise(group_of) if a != b]
+    if len(runs) != len(order):
+        g = next(x for x in order if runs.count(x) > 1)
+        line = lines[int(np.flatnonzero(group_of == g)[-1])]
+        raise NCError(f"group {g} is not contiguous", path=path, line=line, field="group")
+    return HoleList(
+        path=path,
+        ids=ids,
+        coords=np.array(coords, dtype=float),
+        group_of=group_of,
+        texts=texts,
+        header=header,
+        lines=lines,
+        has_group=has_group,
+    )
+
+
+def read_csv(path: str | Path) -> HoleList:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise NCError("file not found", path=p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise NCError(f"cannot read ({exc})", path=p) from None
+    return parse_csv(text, p)
+
+
+def format_csv(holes: HoleList, order) -> str:
+    """The hole list in ``order``, every field as it was written."""
+    from .sinumerik import check_order
+
+    order = [int(i) for i in order]
+    check_order(holes, order)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(holes.header)
+    for i in order:
+        w.writerow(holes.texts[i])
+    return buf.getvalue()

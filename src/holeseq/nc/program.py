@@ -1,0 +1,221 @@
+"""The data model of a drilling job read from an NC program: blocks, holes, groups."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..kinematics import direction_to_angles
+from ..machine import Machine
+
+__all__ = ["Block", "Hole", "Program", "Separator", "Token"]
+
+LINEAR_AXES = ("X", "Y", "Z")
+ANGLE_AXES = ("B", "C")
+VECTOR_AXES = ("A3", "B3", "C3")
+
+
+@dataclass(frozen=True)
+class Token:
+    """One word of a block: ``kind`` is address / assign / ident / string; ``name`` is the
+    address letter, the assigned name or the identifier (upper case); ``value`` the number
+    where there is one; ``text`` the word as written."""
+
+    kind: str
+    name: str
+    text: str
+    value: float | None = None
+    arg: str | None = None  # the raw value text of an assignment, or a call's "(...)"
+    mode: str | None = None  # DC / AC / ACP / ACN for X=DC(..) and friends
+
+
+@dataclass
+class Block:
+    """One line of the program, kept verbatim.
+
+    ``kind`` is ``"motion"`` (axis words), ``"action"`` (dwell, M/H function, subprogram
+    call: what a firing is made of), ``"setting"`` (anything else with words) or ``"empty"``
+    (blank or comment only).
+    """
+
+    line: int
+    text: str
+    kind: str
+    tokens: list[Token] = field(default_factory=list)
+    number: int | None = None
+    number_span: tuple[int, int] | None = None
+    comment: str = ""  # the comment with the whitespace before it, e.g. "  ; hole 3"
+    prefix: str = ""  # leading whitespace and block-skip slash
+    dwell_s: float = 0.0
+    rapid: bool = False  # motion block under G0
+
+    @property
+    def body(self) -> str:
+        """The text without its N number: what must survive a rewrite unchanged."""
+        if self.number_span is None:
+            return self.text.strip()
+        a, b = self.number_span
+        return (self.text[:a] + self.text[b:]).strip()
+
+
+@dataclass
+class Hole:
+    """A rapid positioning block and the blocks that follow it up to the next motion.
+
+    ``words`` maps every axis (X Y Z and B C, or A3 B3 C3) to the word text that sets it,
+    resolved through modal state; ``values`` holds the same as numbers.
+    """
+
+    index: int
+    group: int
+    motion: int  # index into Program.blocks
+    body: list[int]  # indices of the following blocks (the firing), in order
+    words: dict[str, str]
+    values: dict[str, float]
+    orientation: str  # "angles" or "vector"
+
+    def key(self) -> tuple:
+        """What identifies the hole's pose, independent of its text."""
+        return tuple((k, self.values[k]) for k in sorted(self.values))
+
+
+@dataclass
+class Separator:
+    """A motion block between holes that is not a hole (retract, detour), with the
+    non-firing blocks after it; it stays in place and splits the holes into groups."""
+
+    blocks: list[int]
+
+
+@dataclass
+class Program:
+    """A parsed NC program.
+
+    Attributes
+    ----------
+    path : str
+    blocks : list of Block
+        Every line of the file.
+    holes : list of Hole
+        In program order.
+    layout : list
+        The hole region in order: ``("group", g)`` and ``("separator", Separator)`` items.
+    header_end : int
+        Blocks ``[0, header_end)`` are the header.
+    footer_start : int
+        Blocks ``[footer_start, len(blocks))`` are the footer.
+    transformation : str
+        ``"TRAORI"`` (coordinates are workpiece coordinates) or ``"none"`` (machine axes).
+    orientation_mode : str
+        ``ORIWKS`` / ``ORIMKS`` / ``ORIAXES`` / ``ORIVECT`` (``ORIWKS`` when not written,
+        Sinumerik's usual default).
+    orientation_mode_written : bool
+    numbered : bool
+        Whether blocks carry N numbers (the writer renumbers them).
+    warnings : list of str
+    """
+
+    path: str
+    blocks: list[Block]
+    holes: list[Hole]
+    layout: list
+    header_end: int
+    footer_start: int
+    transformation: str
+    orientation_mode: str
+    orientation_mode_written: bool
+    numbered: bool
+    number_start: int = 10
+    number_step: int = 10
+    newline: str = "\n"
+    trailing_newline: bool = True
+    encoding: str = "utf-8"
+    warnings: list[str] = field(default_factory=list)
+    dialect: str = "sinumerik"
+
+    # -- structure ----------------------------------------------------------------------
+    @property
+    def n_holes(self) -> int:
+        return len(self.holes)
+
+    @property
+    def groups(self) -> list[np.ndarray]:
+        """Hole indices of each group, in program order."""
+        out: dict[int, list[int]] = {}
+        for h in self.holes:
+            out.setdefault(h.group, []).append(h.index)
+        return [np.array(out[g], dtype=np.int64) for g in sorted(out)]
+
+    @property
+    def lines(self) -> list[int]:
+        """1-based line of each hole's positioning block."""
+        return [self.blocks[h.motion].line for h in self.holes]
+
+    @property
+    def firing_time_s(self) -> float:
+        """Sum of the dwell times (``G4 F..``) in the holes' firing blocks [s]."""
+        return float(sum(self.blocks[i].dwell_s for h in self.holes for i in h.body))
+
+    @property
+    def other_dwell_s(self) -> float:
+        """Dwell outside the holes (header, separators, footer) [s]."""
+        return float(sum(b.dwell_s for b in self.blocks)) - self.firing_time_s
+
+    @property
+    def header(self) -> list[Block]:
+        return self.blocks[: self.header_end]
+
+    @property
+    def footer(self) -> list[Block]:
+        return self.blocks[self.footer_start :]
+
+    # -- coordinates --------------------------------------------------------------------
+    def programmed(self, machine: Machine | None = None) -> np.ndarray:
+        """The coordinates as programmed ``[X, Y, Z, B, C]`` per hole, shape (N, 5).
+
+        Under TRAORI these are workpiece coordinates; without a transformation, machine
+        axes. Tool vectors (``A3 B3 C3``) become angles inside the machine's B travel, with C
+        kept continuous (and unchanged on the pole b = 0).
+        """
+        machine = machine or Machine.default()
+        bax, cax = machine.axes["B"], machine.axes["C"]
+        c_range = None if cax.modulo else (cax.min, cax.max)
+        out = np.empty((len(self.holes), 5))
+        prev_c: float | None = None
+        for i, h in enumerate(self.holes):
+            v = h.values
+            out[i, :3] = (v["X"], v["Y"], v["Z"])
+            if h.orientation == "vector":
+                try:
+                    b, c = direction_to_angles(
+                        (v["A3"], v["B3"], v["C3"]), (bax.min, bax.max), c_range, prev_c
+                    )
+                except ValueError as exc:
+                    from ..errors import ReachError
+
+                    raise ReachError(
+                        str(exc), path=self.path, line=self.blocks[h.motion].line
+                    ) from None
+            else:
+                b, c = v["B"], v["C"]
+            out[i, 3:] = (b, c)
+            prev_c = c
+        return out
+
+    def poses(self, machine: Machine | None = None) -> np.ndarray:
+        """Workpiece poses ``[x, y, z, b, c]`` [mm, deg] of the holes, shape (N, 5)."""
+        machine = machine or Machine.default()
+        p = self.programmed(machine)
+        return p if self.transformation == "TRAORI" else machine.to_workpiece(p)
+
+    def machine_axes(self, machine: Machine | None = None) -> np.ndarray:
+        """Machine axis positions ``[X, Y, Z, B, C]`` of the holes, shape (N, 5)."""
+        machine = machine or Machine.default()
+        p = self.programmed(machine)
+        return machine.to_machine(p) if self.transformation == "TRAORI" else p
+
+    @property
+    def name(self) -> str:
+        return Path(self.path).name

@@ -1,0 +1,109 @@
+"""Proof that a re-ordered program is the same job as the original."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+from ..errors import VerificationError
+from .holelist import HoleList
+from .program import Program
+
+__all__ = ["VerifyReport", "verify"]
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """What `verify` checked: ``holes`` and ``groups`` compared, ``ok`` is always True
+    (a failed check raises `VerificationError`)."""
+
+    holes: int
+    groups: int
+    blocks: int
+    ok: bool = True
+
+
+def _motion_words(prog: Program, h) -> tuple:
+    axis = {"X", "Y", "Z", "B", "C", "A3", "B3", "C3"}
+    toks = prog.blocks[h.motion].tokens
+    return tuple(
+        t.text.upper()
+        for t in toks
+        if not (t.kind in ("address", "assign") and t.name in axis)
+        and not (t.kind == "address" and t.name in ("N", "G") and (t.name == "N" or t.value == 0))
+    )
+
+
+def _signature(prog: Program, h) -> tuple:
+    body = tuple(prog.blocks[j].body for j in h.body)
+    return (h.orientation, h.key(), _motion_words(prog, h), body)
+
+
+def verify(original, reordered) -> VerifyReport:
+    """Check that ``reordered`` is ``original`` with holes re-ordered within their groups.
+
+    Parameters
+    ----------
+    original, reordered : Program or HoleList (or paths to read)
+
+    Checks: the same header, separators and footer (block for block, N numbers aside); the
+    same groups in the same order; in every group the same multiset of holes, a hole being its
+    resolved pose (every axis, modal values included), its positioning block's other words
+    and its firing blocks verbatim; the same transformation and orientation mode.
+
+    Raises
+    ------
+    VerificationError
+        Naming the first difference found.
+    """
+    from . import read
+
+    a = read(original) if not isinstance(original, (Program, HoleList)) else original
+    b = read(reordered) if not isinstance(reordered, (Program, HoleList)) else reordered
+    where = getattr(b, "path", None)
+
+    def fail(msg: str) -> VerificationError:
+        return VerificationError(f"not the same job: {msg}", path=where)
+
+    if type(a) is not type(b):
+        raise fail("different file kinds")
+    if a.n_holes != b.n_holes:
+        raise fail(f"{b.n_holes} holes, the original has {a.n_holes}")
+    if len(a.groups) != len(b.groups):
+        raise fail(f"{len(b.groups)} groups, the original has {len(a.groups)}")
+    if isinstance(a, HoleList):
+        for g, (ga, gb) in enumerate(zip(a.groups, b.groups, strict=False)):
+            ka = Counter(a.key(i) for i in ga)
+            kb = Counter(b.key(i) for i in gb)
+            if ka != kb:
+                raise fail(f"group {g + 1} holds other holes")
+        return VerifyReport(a.n_holes, len(a.groups), a.n_holes)
+
+    if (a.transformation, a.orientation_mode) != (b.transformation, b.orientation_mode):
+        raise fail("transformation or orientation mode differs")
+
+    def texts(prog, blocks):
+        return [x.body for x in blocks]
+
+    if texts(a, a.header) != texts(b, b.header):
+        raise fail("header differs")
+    if texts(a, a.footer) != texts(b, b.footer):
+        raise fail("footer differs")
+    if [k for k, _ in a.layout] != [k for k, _ in b.layout]:
+        raise fail("groups and separators are not in the same places")
+    for (ka, ia), (_, ib) in zip(a.layout, b.layout, strict=False):
+        if ka == "separator":
+            if [a.blocks[j].body for j in ia.blocks] != [b.blocks[j].body for j in ib.blocks]:
+                raise fail(f"separator at line {b.blocks[ib.blocks[0]].line} differs")
+    for g, (ga, gb) in enumerate(zip(a.groups, b.groups, strict=False)):
+        sa = Counter(_signature(a, a.holes[i]) for i in ga)
+        sb = Counter(_signature(b, b.holes[i]) for i in gb)
+        if sa != sb:
+            extra = sb - sa
+            if extra:
+                sig = next(iter(extra))
+                i = next(i for i in gb if _signature(b, b.holes[i]) == sig)
+                line = b.blocks[b.holes[i].motion].line
+                raise fail(f"group {g + 1}: the hole at line {line} is not in the original")
+            raise fail(f"group {g + 1} holds other holes")
+    return VerifyReport(a.n_holes, len(a.groups), len(b.blocks))
