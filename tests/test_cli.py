@@ -1,0 +1,70 @@
+import json
+
+import pytest
+
+from holeseq import __version__
+from holeseq.cli import main
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_version(capsys):
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and __version__ in out
+
+
+@pytest.mark.parametrize("cmd", [[], ["inspect"], ["sample"], ["sample", "panel"]])
+def test_help_everywhere(capsys, cmd):
+    code, out, _ = run(capsys, *cmd, "--help")
+    assert code == 0 and "Usage:" in out
+
+
+def test_inspect_json(capsys, data_dir):
+    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"), "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["holes"] == 5 and d["groups"] == 2 and d["group_sizes"] == [3, 2]
+    assert d["orientation_mode"] == "ORIWKS" and d["transformation"] == "TRAORI"
+    assert d["firing_time_s"] == pytest.approx(1.0)
+    assert d["workpiece_range"]["b"] == [-20.0, 45.0]
+    assert set(d["machine_range"]) == {"X", "Y", "Z", "B", "C"}
+
+
+def test_inspect_reports_reach_problems(capsys, tmp_path):
+    f = tmp_path / "far.mpf"
+    f.write_text("TRAORI\nG0 X0 Y0 Z0 B0 C0\nM64\nG0 X900 Y0 Z0 B0 C0\nM64\nM30\n")
+    code, out, _ = run(capsys, "inspect", str(f), "--json")
+    assert code == 0
+    w = json.loads(out)["warnings"]
+    assert w == ["line 4: X = 900 mm beyond the max travel 500 mm"]
+
+
+def test_inspect_table(capsys, data_dir):
+    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"))
+    assert code == 0 and "5 holes in 2 group(s)" in out and "x [mm]" in out
+
+
+def test_bad_program_is_one_line_exit_2(capsys, tmp_path):
+    f = tmp_path / "bad.mpf"
+    f.write_text("TRAORI\nG0 X1..2 Y0 Z0 B0 C0\nM64\n")
+    code, out, err = run(capsys, "inspect", str(f))
+    assert code == 2 and out == ""
+    assert err.strip() == f"holeseq: error: {f}:2: malformed number '1..2' for address X"
+
+
+def test_sample_panel_writes_mpf_and_csv(capsys, tmp_path):
+    mpf, csv = tmp_path / "p.mpf", tmp_path / "p.csv"
+    assert run(capsys, "sample", "panel", "--holes", "40", "-o", str(mpf))[0] == 0
+    assert run(capsys, "sample", "panel", "--holes", "40", "-o", str(csv))[0] == 0
+    for f in (csv, mpf):
+        code, out, _ = run(capsys, "inspect", str(f), "--json")
+        assert code == 0 and json.loads(out)["holes"] == 40
+
+
+def test_usage_error_exit_2(capsys):
+    code, _, err = run(capsys, "inspect", "--bogus")
+    assert code == 2 and "No such option" in err
