@@ -68,3 +68,46 @@ def test_sample_panel_writes_mpf_and_csv(capsys, tmp_path):
 def test_usage_error_exit_2(capsys):
     code, _, err = run(capsys, "inspect", "--bogus")
     assert code == 2 and "No such option" in err
+
+
+def test_move_json(capsys, tmp_path):
+    trace, plot = tmp_path / "t.csv", tmp_path / "m.png"
+    args = ["move", "--from", "0,0,0,10,0", "--to", "20,10,-3,40,60", "--json"]
+    code, out, _ = run(capsys, *args, "--trace", str(trace), "--plot", str(plot))
+    assert code == 0
+    d = json.loads(out)
+    assert set(d) >= {"duration_s", "strategy", "path", "limiting_axis", "ratios"}
+    assert d["strategy"] == "s3" and d["path"] == "tcp-great-circle"
+    assert set(d["ratios"]) == {"X", "Y", "Z", "B", "C"}
+    peak = max(max(r.values()) for r in d["ratios"].values())
+    assert 0.98 <= peak <= 1.001
+    assert max(d["ratios"][d["limiting_axis"]].values()) == peak
+    header = trace.read_text().splitlines()[0]
+    assert header.startswith("t_s,X,Y,Z,B,C,vX")
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_move_strategies_order(capsys):
+    times = {}
+    for s in ("s1", "s2", "s3"):
+        code, out, _ = run(capsys, "move", "--from", "0,0,0,10,0", "--to", "20,10,-3,40,60",
+                           "-s", s, "--json")  # fmt: skip
+        assert code == 0
+        times[s] = json.loads(out)["duration_s"]
+    assert times["s1"] <= times["s3"]
+    code, out, _ = run(capsys, "move", "--from", "0,0,0,10,0", "--to", "20,10,-3,40,60", "-s", "s2")
+    assert "> limit" in out  # s2 breaks a limit on this move, and says so
+
+
+@pytest.mark.parametrize(
+    ("arg", "match"),
+    [
+        ("1,2,3", "--from '1,2,3': give five numbers"),
+        ("1,2,x,4,5", "--from '1,2,x,4,5': z = 'x' is not a number"),
+        ("1,2,nan,4,5", "--from '1,2,nan,4,5': z = 'nan' is not finite"),
+        ("0,0,0,150,0", "hole 1 needs B = 150 deg, beyond the max travel 120 deg"),
+    ],
+)
+def test_move_bad_input(capsys, arg, match):
+    code, _, err = run(capsys, "move", "--from", arg, "--to", "0,0,0,0,0")
+    assert code == 2 and match in err and err.count("\n") == 1

@@ -19,6 +19,10 @@ from .errors import (
 )
 from .kinematics import direction_to_angles, tool_direction
 from .machine import Axis, Machine
+from .paths import PATH_KINDS, Path, make_path
+from .scurve import SCurve, scurve_duration
+from .timing import STRATEGIES
+from .trajectory import Trajectory, trajectory, travel_time
 
 try:
     __version__ = version("holeseq")
@@ -26,16 +30,25 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
 __all__ = [
+    "PATH_KINDS",
+    "STRATEGIES",
     "Axis",
     "HoleseqError",
     "InputError",
     "Machine",
     "MachineFileError",
     "NCError",
+    "Path",
     "ReachError",
+    "SCurve",
+    "Trajectory",
     "VerificationError",
     "__version__",
     "direction_to_angles",
+    "make_path",
     "nc",
+    "scurve_duration",
     "tool_direction",
+    "trajectory",
+    "travel_time",
 ]

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from . import __version__, nc
-from .errors import HoleseqError
+from .errors import HoleseqError, InputError
 from .machine import AXES, Machine
 
 WCS = ("x", "y", "z", "b", "c")
@@ -111,6 +111,126 @@ def inspect(program: str, machine_path: str | None, as_json: bool) -> None:
             con.print(f"  ... and {len(data['warnings']) - 20} more (see --json)")
     else:
         con.print("no warnings")
+
+
+# -- move -----------------------------------------------------------------------------------
+def _pose(text: str, option: str) -> list[float]:
+    import math
+
+    parts = text.replace(" ", "").split(",")
+    if len(parts) != 5:
+        raise InputError(f"{option} {text!r}: give five numbers x,y,z,b,c [mm, deg]")
+    out = []
+    for name, p in zip(WCS, parts, strict=True):
+        try:
+            v = float(p)
+        except ValueError:
+            raise InputError(f"{option} {text!r}: {name} = {p!r} is not a number") from None
+        if not math.isfinite(v):
+            raise InputError(f"{option} {text!r}: {name} = {p!r} is not finite")
+        out.append(v)
+    return out
+
+
+def move_data(traj) -> dict:
+    """What `holeseq move --json` prints."""
+    return {
+        "duration_s": traj.duration,
+        "strategy": traj.strategy,
+        "path": traj.path,
+        "limiting_axis": traj.limiting_axis,
+        "fallback": traj.fallback,
+        "ratios": traj.peak_ratios(),
+        "from": traj.workpiece[0].tolist(),
+        "to": traj.workpiece[-1].tolist(),
+        "machine_from": traj.axes[0].tolist(),
+        "machine_to": traj.axes[-1].tolist(),
+    }
+
+
+@cli.command()
+@click.option(
+    "--machine",
+    "-m",
+    "machine_path",
+    type=click.Path(dir_okay=False),
+    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
+)
+@click.option(
+    "--from",
+    "p_from",
+    required=True,
+    metavar="x,y,z,b,c",
+    help="Start hole in workpiece coordinates [mm, deg].",
+)
+@click.option(
+    "--to",
+    "p_to",
+    required=True,
+    metavar="x,y,z,b,c",
+    help="End hole in workpiece coordinates [mm, deg].",
+)
+@click.option(
+    "--strategy",
+    "-s",
+    default="s3",
+    show_default=True,
+    type=click.Choice(["s1", "s2", "s3"]),
+    help="Timing law.",
+)
+@click.option(
+    "--path",
+    "-p",
+    "path_kind",
+    default="tcp-great-circle",
+    show_default=True,
+    type=click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"]),
+    help="Path geometry (s1 plans in joint space and ignores it).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+@click.option(
+    "--trace", type=click.Path(dir_okay=False), help="Write the sampled trajectory as CSV."
+)
+@click.option(
+    "--dt",
+    default=0.002,
+    show_default=True,
+    type=click.FloatRange(min=1e-6),
+    help="Sampling period of --trace and --plot [s].",
+)
+@click.option("--plot", type=click.Path(dir_okay=False),
+              help="Write a figure of the move (PNG).")  # fmt: skip
+def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, plot) -> None:
+    """Time one hole-to-hole move: duration, limiting axis and peak/limit ratios per axis."""
+    from .trajectory import trajectory
+
+    machine = _machine(machine_path)
+    p0, p1 = _pose(p_from, "--from"), _pose(p_to, "--to")
+    machine.check_reach([p0, p1])
+    traj = trajectory(machine, p0, p1, strategy, path_kind, dt=min(dt, 0.0005))
+    data = move_data(traj)
+    if trace or plot:
+        coarse = trajectory(machine, p0, p1, strategy, path_kind, dt=dt)
+        if trace:
+            coarse.to_csv(trace)
+        if plot:
+            from .plot import plot_move
+
+            plot_move(coarse, plot)
+    if as_json:
+        _echo_json(data)
+        return
+    click.echo(
+        f"{strategy} on {data['path']}: {data['duration_s'] * 1000:.3f} ms, "
+        f"limiting axis {data['limiting_axis']}"
+        + (f" (axis interpolation: {data['fallback']})" if data["fallback"] else "")
+    )
+    click.echo("axis  velocity  acceleration  jerk   (peak / limit)")
+    for a, r in data["ratios"].items():
+        flag = "  > limit" if max(r.values()) > 1.001 else ""
+        click.echo(
+            f"{a:>4}  {r['velocity']:8.4f}  {r['acceleration']:12.4f}  {r['jerk']:6.4f}{flag}"
+        )
 
 
 # -- sample ---------------------------------------------------------------------------------

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -193,30 +194,30 @@ class Machine:
         return "\n".join(lines) + "\n"
 
     # -- arrays -------------------------------------------------------------------------
-    @property
+    @cached_property
     def offset_array(self) -> np.ndarray:
         """``[dx, dy, dz, df, dc]`` [mm], shape (5,)."""
-        return np.array([self.offsets[k] for k in OFFSETS])
+        return _frozen([self.offsets[k] for k in OFFSETS])
 
-    @property
+    @cached_property
     def max_velocity(self) -> np.ndarray:
         """Per-axis velocity limits [mm/s, deg/s], shape (5,), order X Y Z B C."""
-        return np.array([self.axes[a].max_velocity for a in AXES])
+        return _frozen([self.axes[a].max_velocity for a in AXES])
 
-    @property
+    @cached_property
     def max_acceleration(self) -> np.ndarray:
         """Per-axis acceleration limits [mm/s^2, deg/s^2], shape (5,)."""
-        return np.array([self.axes[a].max_acceleration for a in AXES])
+        return _frozen([self.axes[a].max_acceleration for a in AXES])
 
-    @property
+    @cached_property
     def max_jerk(self) -> np.ndarray:
         """Per-axis jerk limits [mm/s^3, deg/s^3], shape (5,)."""
-        return np.array([self.axes[a].max_jerk for a in AXES])
+        return _frozen([self.axes[a].max_jerk for a in AXES])
 
-    @property
+    @cached_property
     def limits(self) -> np.ndarray:
         """Rows velocity, acceleration, jerk; columns X Y Z B C; shape (3, 5)."""
-        return np.vstack([self.max_velocity, self.max_acceleration, self.max_jerk])
+        return _frozen([self.max_velocity, self.max_acceleration, self.max_jerk])
 
     @property
     def c_modulo(self) -> bool:
@@ -278,6 +279,13 @@ class Machine:
                 line=None if lines is None else lines[i],
             )
         return q
+
+
+def _frozen(values) -> np.ndarray:
+    """A read-only float array: cached machine data must not be changed by a caller."""
+    a = np.array(values, dtype=np.float64)
+    a.flags.writeable = False
+    return a
 
 
 def _toml_str(s: str) -> str:

@@ -1,0 +1,170 @@
+"""Timing laws ("strategies") that put a time on a path: a string-keyed registry of
+interchangeable planners with one signature, ``plan(machine, path, **options) -> Plan``.
+
+See `holeseq.timing.kernels` for the methods.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..machine import Machine
+from ..paths import Path, make_path
+from ..scurve import SCurve, reduced_velocity
+from . import kernels
+
+__all__ = ["STRATEGIES", "Plan", "plan"]
+
+# Accuracy knobs of s2/s3 (documented in kernels): grid points in u (odd, so that u = 1/2,
+# the peak of a profile without cruise, is on it); s3 search: fixed-point iterations, first
+# and last pattern-search step [decades of g], smallest g; exact-check instants.
+GRID_POINTS = 33
+FP_ITERS = 6
+STEP0 = 0.5
+SHAPE_TOL = 4e-3
+G_MIN = 1e-3
+VERIFY_SAMPLES = 128
+
+
+@dataclass
+class Plan:
+    """A timed move: ``duration`` [s] and how to sample it.
+
+    ``info`` holds what the strategy found: the u-limits (s2), the shape (s3), the per-axis
+    synchronised velocity limits (s1).
+    """
+
+    strategy: str
+    path: Path
+    duration: float
+    sampler: Callable = field(repr=False)
+    info: dict = field(default_factory=dict)
+
+    def sample(self, t) -> tuple[np.ndarray, ...]:
+        """``u (N,)``, machine ``q, q_dot, q_ddot, q_dddot`` (each (N, 5)) at times ``t`` [s]."""
+        return self.sampler(np.clip(np.asarray(t, dtype=float), 0.0, self.duration))
+
+
+@njit(cache=True)
+def _profile_many(f, g, lam, t):
+    out = np.empty((4, t.shape[0]))
+    for k in range(t.shape[0]):
+        out[0, k], out[1, k], out[2, k], out[3, k] = kernels.profile_u(f, g, lam, t[k])
+    return out
+
+
+def _chain(path: Path, u, ud, udd, uddd):
+    """Eq. (4.13): machine derivatives in time from path derivatives in u."""
+    q, d1, d2, d3 = path.evaluate(u)
+    ud, udd, uddd = ud[:, None], udd[:, None], uddd[:, None]
+    return (
+        u,
+        q,
+        d1 * ud,
+        d1 * udd + d2 * ud**2,
+        d1 * uddd + 3 * d2 * ud * udd + d3 * ud**3,
+    )
+
+
+def plan_s1(machine: Machine, path: Path, **_) -> Plan:
+    """Joint space, every axis its own s-curve, synchronised to the slowest (section 4.3).
+
+    The path only supplies the end points (a modulo C axis goes the shortest way)."""
+    joint = make_path(machine, path.p0, path.p1, "joint")
+    q0 = joint.params[1:6].copy()
+    dq = joint.params[6:11].copy()
+    lim = machine.limits
+    T = float(kernels.s1_time(dq, lim))
+    curves: list = []
+
+    def sampler(t):
+        if not curves:  # built on first use: timing a move needs only T
+            for i in range(5):
+                v = reduced_velocity(abs(dq[i]), T, lim[0, i], lim[1, i], lim[2, i])
+                curves.append(SCurve(dq[i], v, lim[1, i], lim[2, i]) if dq[i] != 0 else None)
+        slow = int(np.argmax([c.duration if c else 0.0 for c in curves]))
+        n = t.shape[0]
+        out = [np.zeros((n, 5)) for _ in range(4)]
+        for i, c in enumerate(curves):
+            out[0][:, i] = q0[i]
+            if c is not None:
+                p, v, a, j = c.evaluate(t)
+                out[0][:, i] += p
+                out[1][:, i], out[2][:, i], out[3][:, i] = v, a, j
+        u = out[0][:, slow] - q0[slow]
+        u = u / dq[slow] if dq[slow] != 0 else np.where(t >= T, 1.0, 0.0)
+        return (u, *out)
+
+    return Plan("s1", joint, T, sampler, {})
+
+
+def plan_s2(machine: Machine, path: Path, *, grid_points: int = GRID_POINTS, **_) -> Plan:
+    """One s-curve on u with the limits of eq. (4.16) and (4.19) (approximate)."""
+    vu, au, ju, T = kernels.s2_plan(path.params, machine.limits, grid_points)
+    curve = SCurve(1.0, vu, au, ju) if T > 0 else None
+
+    def sampler(t):
+        if curve is None:
+            z = np.zeros_like(t)
+            return _chain(path, np.where(t > 0, 1.0, 0.0), z, z, z)
+        return _chain(path, *curve.evaluate(t))
+
+    info = {"u_dot_max": vu, "u_ddot_max": au, "u_dddot_max": ju}
+    return Plan("s2", path, float(T), sampler, info)
+
+
+def plan_s3(
+    machine: Machine,
+    path: Path,
+    *,
+    grid_points: int = GRID_POINTS,
+    shape_tol: float = SHAPE_TOL,
+    verify_samples: int = VERIFY_SAMPLES,
+    **_,
+) -> Plan:
+    """The fastest s-curve on u within every axis' limits (section 4.4.1.2; searched exactly
+    in time scale and by pattern search in shape, see `holeseq.timing.kernels`)."""
+    f, g, lam = kernels.s3_plan(
+        path.params,
+        machine.limits,
+        grid_points,
+        FP_ITERS,
+        STEP0,
+        shape_tol,
+        G_MIN,
+        verify_samples,
+    )
+
+    def sampler(t):
+        if lam == 0.0:
+            z = np.zeros_like(t)
+            return _chain(path, np.where(t > 0, 1.0, 0.0), z, z, z)
+        pr = _profile_many(f, g, lam, t)
+        return _chain(path, pr[0], pr[1], pr[2], pr[3])
+
+    return Plan("s3", path, float(lam), sampler, {"shape_f": f, "shape_g": g})
+
+
+STRATEGIES: dict[str, Callable[..., Plan]] = {"s1": plan_s1, "s2": plan_s2, "s3": plan_s3}
+
+
+def default_options() -> np.ndarray:
+    """The s2/s3 knobs as the kernels take them (`kernels.move_time`)."""
+    return np.array(
+        [GRID_POINTS, FP_ITERS, STEP0, SHAPE_TOL, G_MIN, VERIFY_SAMPLES], dtype=np.float64
+    )
+
+
+def plan(machine: Machine, path: Path, strategy: str = "s3", **options) -> Plan:
+    """Time ``path`` with the named strategy."""
+    try:
+        fn = STRATEGIES[strategy]
+    except KeyError:
+        raise ValueError(
+            f"unknown strategy {strategy!r} (known: {', '.join(STRATEGIES)})"
+        ) from None
+    return fn(machine, path, **options)

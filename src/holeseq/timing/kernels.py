@@ -1,0 +1,434 @@
+"""Numba kernels of the timing laws; shared by `travel_time` and the time-matrix loops.
+
+Strategies
+----------
+s1
+    Joint space: every axis its own time-optimal s-curve, synchronised to the slowest
+    (thesis section 4.3). The move time is the slowest axis' minimum time.
+s2
+    One s-curve on the path parameter u with limits from eq. (4.16) and (4.19): each axis'
+    limit divided by ``max_u |q_i'(u)|``. Approximate: the neglected terms of eq. (4.13) may
+    push an axis beyond its limit.
+s3
+    The fastest s-curve on u whose whole move keeps every axis' velocity, acceleration and
+    jerk (eq. 4.13, all terms) within its limit. The thesis bisects ``u_dot_max`` and
+    ``u_ddot_max``; here the search is exact in the time scale and 2-D in the shape:
+
+    * a rest-to-rest s-curve over L = 1 is fixed by its duration T and two shape numbers,
+      ``f = (4 tj + 2 ta) / T`` (the share of T spent accelerating and braking) and
+      ``g = 4 tj / (4 tj + 2 ta)`` (the share of that spent in jerk phases);
+    * stretching time by ``lam`` divides axis velocities by ``lam``, accelerations by
+      ``lam^2`` and jerks by ``lam^3`` (eq. 4.13 is homogeneous), so for a shape the shortest
+      feasible duration is ``lam = max(r_v, r_a^(1/2), r_j^(1/3))``, where ``r_*`` are the
+      peak/limit ratios of the T = 1 profile;
+    * ``lam(f, g)`` is minimised (`s3_shape`) over candidates — the thesis' iteration done
+      multiplicatively (push each u-limit until its own family of axis limits is met; the
+      first iterate is the s2 shape) and a coarse grid — then by a pattern search in
+      ``(f, log10 g)``; the ratios are evaluated on a grid in u (path derivatives computed
+      once per move) plus the profile's segment boundaries, where the jerk jumps, from both
+      sides;
+    * the result is checked against the exact path at ``K`` instants of the final
+      trajectory and, if a limit is exceeded there, stretched by the exact ratio.
+
+    Measured on the sample panel's moves (``bench/move.py``): within 1e-4 (mean) and 0.8 %
+    (worst) of a dense search's optimum; neighbouring holes' moves within 2e-5.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..paths import NPARAM, build_path, path_eval
+from ..scurve import scurve_segments, scurve_time
+
+EPS_SHAPE = 1e-6
+
+
+@njit(cache=True)
+def s1_time(dq, lim):
+    """Slowest axis' minimum rest-to-rest time for travels ``dq`` (5,), limits ``lim`` (3, 5)."""
+    t = 0.0
+    for i in range(5):
+        ti = scurve_time(abs(dq[i]), lim[0, i], lim[1, i], lim[2, i])
+        if ti > t:
+            t = ti
+    return t
+
+
+@njit(cache=True)
+def path_grid(P, M, D):
+    """q', q'', q''' on the uniform grid of M points in u: ``D`` (3, M, 5)."""
+    tmp = np.empty((4, 5))
+    for m in range(M):
+        path_eval(P, m / (M - 1.0), tmp)
+        for k in range(3):
+            for i in range(5):
+                D[k, m, i] = tmp[k + 1, i]
+
+
+@njit(cache=True)
+def s2_limits(D, lim):
+    """Eq. (4.16), (4.19): u-limits ``(V_u, A_u, J_u)`` from max |q_i'| on the grid."""
+    vu, au, ju = np.inf, np.inf, np.inf
+    M = D.shape[1]
+    for i in range(5):
+        g = 0.0
+        for m in range(M):
+            a = abs(D[0, m, i])
+            if a > g:
+                g = a
+        if g > 0.0:
+            vu = min(vu, lim[0, i] / g)
+            au = min(au, lim[1, i] / g)
+            ju = min(ju, lim[2, i] / g)
+    return vu, au, ju
+
+
+@njit(cache=True)
+def _shape(f, g):
+    """Segment durations and jerk of the T = 1, L = 1 profile of shape (f, g)."""
+    tj = f * g / 4.0
+    ta = f * (1.0 - g) / 2.0
+    tv = 1.0 - f
+    J = 1.0 / (tj * (tj + ta) * (2.0 * tj + ta + tv))
+    return tj, ta, tv, J
+
+
+@njit(cache=True)
+def _state_at(u, tj, ta, J):
+    """(u_dot, u_ddot, u_dddot) of the T = 1 profile where it passes ``u`` (0 <= u <= 1)."""
+    mirror = u > 0.5
+    if mirror:
+        u = 1.0 - u
+    A = J * tj
+    u1 = J * tj**3 / 6.0
+    v1 = J * tj * tj / 2.0
+    u2 = u1 + v1 * ta + A * ta * ta / 2.0
+    v2 = v1 + A * ta
+    u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
+    if u <= u1:
+        tau = (6.0 * u / J) ** (1.0 / 3.0)
+        ud, udd, uddd = J * tau * tau / 2.0, J * tau, J
+    elif u <= u2:
+        du = u - u1
+        tau = 2.0 * du / (v1 + math.sqrt(v1 * v1 + 2.0 * A * du))
+        ud, udd, uddd = v1 + A * tau, A, 0.0
+    elif u <= u3:
+        du = u - u2
+        tau = min(du / v2, tj)
+        for _ in range(30):
+            fval = v2 * tau + A * tau * tau / 2.0 - J * tau**3 / 6.0 - du
+            fp = v2 + A * tau - J * tau * tau / 2.0
+            step = fval / fp
+            tau -= step
+            if abs(step) <= 1e-15 * (1.0 + tau):
+                break
+        tau = min(max(tau, 0.0), tj)
+        ud, udd, uddd = v2 + A * tau - J * tau * tau / 2.0, A - J * tau, -J
+    else:
+        ud, udd, uddd = v2 + A * tj - J * tj * tj / 2.0, 0.0, 0.0
+    if mirror:
+        udd = -udd
+    return ud, udd, uddd
+
+
+@njit(cache=True)
+def _ratio_point(d1, d2, d3, ilim, ud, udd, uddd, r):
+    for i in range(5):
+        v = abs(d1[i] * ud) * ilim[0, i]
+        a = abs(d1[i] * udd + d2[i] * ud * ud) * ilim[1, i]
+        j = abs(d1[i] * uddd + 3.0 * d2[i] * ud * udd + d3[i] * ud * ud * ud) * ilim[2, i]
+        if v > r[0]:
+            r[0] = v
+        if a > r[1]:
+            r[1] = a
+        if j > r[2]:
+            r[2] = j
+
+
+@njit(cache=True)
+def _hermite(D, u, k, out):
+    """Path derivative row ``k`` (0: q', 1: q'') at ``u`` by cubic Hermite interpolation on
+    the grid using row ``k + 1`` as slope; row 2 (q''') linearly."""
+    M = D.shape[1]
+    x = u * (M - 1.0)
+    m = min(int(x), M - 2)
+    s = x - m
+    h = 1.0 / (M - 1.0)
+    for i in range(5):
+        if k == 2:
+            out[i] = D[2, m, i] * (1.0 - s) + D[2, m + 1, i] * s
+        else:
+            y0, y1 = D[k, m, i], D[k, m + 1, i]
+            m0, m1 = D[k + 1, m, i] * h, D[k + 1, m + 1, i] * h
+            s2, s3 = s * s, s * s * s
+            out[i] = (
+                (2 * s3 - 3 * s2 + 1) * y0
+                + (s3 - 2 * s2 + s) * m0
+                + (-2 * s3 + 3 * s2) * y1
+                + (s3 - s2) * m1
+            )
+
+
+@njit(cache=True)
+def shape_ratios(D, ilim, f, g, r):
+    """Peak/limit ratios ``r`` (v, a, j) of the T = 1 profile of shape (f, g) on the path
+    whose derivatives are ``D``; ``ilim`` holds the inverse limits (3, 5)."""
+    tj, ta, _, J = _shape(f, g)
+    r[0] = 0.0
+    r[1] = 0.0
+    r[2] = 0.0
+    M = D.shape[1]
+    for m in range(M):
+        u = m / (M - 1.0)
+        ud, udd, uddd = _state_at(u, tj, ta, J)
+        _ratio_point(D[0, m], D[1, m], D[2, m], ilim, ud, udd, uddd, r)
+    # the segment boundaries, where the jerk jumps: both one-sided jerks
+    A = J * tj
+    u1 = J * tj**3 / 6.0
+    v1 = J * tj * tj / 2.0
+    u2 = u1 + v1 * ta + A * ta * ta / 2.0
+    v2 = v1 + A * ta
+    u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
+    vp = v2 + A * tj - J * tj * tj / 2.0
+    d1 = np.empty(5)
+    d2 = np.empty(5)
+    d3 = np.empty(5)
+    bu = (u1, u2, u3, 1.0 - u3, 1.0 - u2, 1.0 - u1)
+    bv = (v1, v2, vp, vp, v2, v1)
+    ba = (A, A, 0.0, 0.0, -A, -A)
+    bj0 = (J, 0.0, -J, 0.0, -J, 0.0)
+    bj1 = (0.0, -J, 0.0, -J, 0.0, J)
+    for k in range(6):
+        u = bu[k]
+        _hermite(D, u, 0, d1)
+        _hermite(D, u, 1, d2)
+        _hermite(D, u, 2, d3)
+        _ratio_point(d1, d2, d3, ilim, bv[k], ba[k], bj0[k], r)
+        _ratio_point(d1, d2, d3, ilim, bv[k], ba[k], bj1[k], r)
+
+
+@njit(cache=True)
+def _lam(D, ilim, f, g, r):
+    shape_ratios(D, ilim, f, g, r)
+    return max(r[0], math.sqrt(r[1]), r[2] ** (1.0 / 3.0))
+
+
+@njit(cache=True)
+def _clip_shape(x):
+    return min(max(x, EPS_SHAPE), 1.0)
+
+
+@njit(cache=True)
+def s3_shape(D, lim, fp_iters, step0, tol, gmin):
+    """Best shape ``(f, g)`` and its time scale ``lam`` [s].
+
+    Candidates: the fixed-point iterates that push each u-limit until its own family of axis
+    limits is met (the first is the s2 shape; the thesis does this by bisection), and a 4 x 4
+    grid; then a pattern search in 8 directions from the best, in ``(f, log10 g)`` (optima
+    often sit in a narrow valley at small g, where velocity and jerk limits meet), halving
+    the step from ``step0`` to ``tol`` [decades of g; a quarter of that in f]. ``g >= gmin``.
+    """
+    ilim = 1.0 / lim
+    r = np.empty(3)
+    vu, au, ju = s2_limits(D, lim)
+    if not np.isfinite(vu):
+        return 1.0, 0.5, 0.0
+    best, bf, bg = np.inf, 1.0, 0.5
+    for _ in range(fp_iters):
+        tj, ta, tv = scurve_segments(1.0, vu, au, ju)
+        T = 4.0 * tj + 2.0 * ta + tv
+        f = _clip_shape((4.0 * tj + 2.0 * ta) / T)
+        g = max(_clip_shape(4.0 * tj / (4.0 * tj + 2.0 * ta)), gmin)
+        shape_ratios(D, ilim, f, g, r)
+        rv, ra, rj = r[0] / T, r[1] / (T * T), r[2] / (T * T * T)
+        lam = T * max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+        if lam < best:
+            best, bf, bg = lam, f, g
+        vu = min(vu / rv, 1e12)
+        au = min(au / ra, 1e12)
+        ju = min(ju / rj, 1e12)
+    lgmin = math.log10(gmin)
+    for fi in (0.25, 0.5, 0.75, 1.0):
+        for li in (lgmin * 0.75, lgmin * 0.5, lgmin * 0.25, 0.0):
+            gi = 10.0**li
+            lam = _lam(D, ilim, fi, gi, r)
+            if lam < best:
+                best, bf, bg = lam, fi, gi
+    bl = math.log10(bg)
+    step = step0
+    dirs = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0),
+            (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))  # fmt: skip
+    while step > tol:
+        moved = False
+        for k in range(8):
+            f = _clip_shape(bf + 0.25 * step * dirs[k][0])
+            lg = min(max(bl + step * dirs[k][1], lgmin), 0.0)
+            if f == bf and lg == bl:
+                continue
+            lam = _lam(D, ilim, f, 10.0**lg, r)
+            if lam < best:
+                best, bf, bl = lam, f, lg
+                moved = True
+                break
+        if not moved:
+            step *= 0.5
+    return bf, 10.0**bl, best
+
+
+@njit(cache=True)
+def profile_u(f, g, lam, t):
+    """u, u_dot, u_ddot, u_dddot at time ``t`` of the shape-(f, g) profile stretched to ``lam``."""
+    tj, ta, _, J = _shape(f, g)
+    s = min(max(t / lam, 0.0), 1.0)
+    mirror = s > 0.5
+    if mirror:
+        s = 1.0 - s
+    A = J * tj
+    u1 = J * tj**3 / 6.0
+    v1 = J * tj * tj / 2.0
+    u2 = u1 + v1 * ta + A * ta * ta / 2.0
+    v2 = v1 + A * ta
+    u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
+    vp = v2 + A * tj - J * tj * tj / 2.0
+    if s <= tj:
+        tau = s
+        u, ud, udd, uddd = J * tau**3 / 6.0, J * tau * tau / 2.0, J * tau, J
+    elif s <= tj + ta:
+        tau = s - tj
+        u, ud, udd, uddd = u1 + v1 * tau + A * tau * tau / 2.0, v1 + A * tau, A, 0.0
+    elif s <= 2.0 * tj + ta:
+        tau = s - tj - ta
+        u = u2 + v2 * tau + A * tau * tau / 2.0 - J * tau**3 / 6.0
+        ud, udd, uddd = v2 + A * tau - J * tau * tau / 2.0, A - J * tau, -J
+    else:
+        tau = s - 2.0 * tj - ta
+        u, ud, udd, uddd = u3 + vp * tau, vp, 0.0, 0.0
+    if mirror:
+        u = 1.0 - u
+        udd = -udd
+    return u, ud / lam, udd / lam**2, uddd / lam**3
+
+
+@njit(cache=True)
+def _stretch_at(P, ilim, f, g, lam, t, side, q, r):
+    """Time stretch needed at instant ``t`` (exact path); ``side`` picks a one-sided jerk."""
+    u, ud, udd, uddd = profile_u(f, g, lam, t)
+    if side != 0.0:
+        uddd = profile_u(f, g, lam, t + side * 1e-12 * lam)[3]
+    path_eval(P, u, q)
+    r[0] = 0.0
+    r[1] = 0.0
+    r[2] = 0.0
+    _ratio_point(q[1], q[2], q[3], ilim, ud, udd, uddd, r)
+    return max(r[0], math.sqrt(r[1]), r[2] ** (1.0 / 3.0))
+
+
+@njit(cache=True)
+def exact_ratio(P, lim, f, g, lam, K):
+    """Largest time stretch the exact path needs (> 1: the grid model let a limit slip):
+    at K instants, the segment boundaries (one-sided jerks), and refined by golden-section
+    search around the worst instant."""
+    ilim = 1.0 / lim
+    r = np.zeros(3)
+    q = np.empty((4, 5))
+    tj, ta, _, _ = _shape(f, g)
+    bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
+    worst, kw = 0.0, 0
+    h = lam / K
+    for k in range(K):
+        s = _stretch_at(P, ilim, f, g, lam, (k + 0.5) * h, 0.0, q, r)
+        if s > worst:
+            worst, kw = s, k
+    for kk in range(8):
+        for side in (-1.0, 1.0):
+            if (kk == 0 and side < 0) or (kk == 7 and side > 0):
+                continue
+            worst = max(worst, _stretch_at(P, ilim, f, g, lam, lam * bnds[kk], side, q, r))
+    # golden-section search for the peak between the neighbours of the worst instant
+    lo = max(0.0, (kw - 0.5) * h)
+    hi = min(lam, (kw + 1.5) * h)
+    gr = 0.6180339887498949
+    x1 = hi - gr * (hi - lo)
+    x2 = lo + gr * (hi - lo)
+    f1 = _stretch_at(P, ilim, f, g, lam, x1, 0.0, q, r)
+    f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
+    for _ in range(20):
+        if f1 > f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - gr * (hi - lo)
+            f1 = _stretch_at(P, ilim, f, g, lam, x1, 0.0, q, r)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + gr * (hi - lo)
+            f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
+    return max(worst, f1, f2)
+
+
+@njit(cache=True)
+def s3_dense(D, lim, n):
+    """Reference search (tests, benchmarks): an n x (n + 1) grid of shapes with the small-g
+    edge, then the default search polished to 1e-6 from the best of both."""
+    ilim = 1.0 / lim
+    r = np.empty(3)
+    best, bf, bg = np.inf, 1.0, 1.0
+    for a in range(n):
+        f = (a + 1.0) / n
+        for b in range(n + 1):
+            g = 10.0 ** (-4.0 * (1.0 - b / n))
+            lam = _lam(D, ilim, f, g, r)
+            if lam < best:
+                best, bf, bg = lam, f, g
+    f2, g2, lam2 = s3_shape(D, lim, 8, 0.5, 1e-6, 1e-4)
+    return (f2, g2, lam2) if lam2 < best else (bf, bg, best)
+
+
+@njit(cache=True)
+def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
+    """Shape (f, g) and duration [s] of the s3 move along path ``P``: the search on the grid
+    model, then the exact check at K instants (stretching the move if a limit is exceeded)."""
+    D = np.empty((3, M, 5))
+    path_grid(P, M, D)
+    f, g, lam = s3_shape(D, lim, fp_iters, step0, tol, gmin)
+    if lam == 0.0:
+        return f, g, 0.0
+    if K > 0:
+        rho = exact_ratio(P, lim, f, g, lam, K)
+        if rho > 1.0:
+            lam *= rho
+    return f, g, lam
+
+
+@njit(cache=True)
+def s2_plan(P, lim, M):
+    """u-limits and duration [s] of the s2 move along path ``P``."""
+    D = np.empty((3, M, 5))
+    path_grid(P, M, D)
+    vu, au, ju = s2_limits(D, lim)
+    if not np.isfinite(vu):
+        return 1.0, 1.0, 1.0, 0.0
+    return vu, au, ju, scurve_time(1.0, vu, au, ju)
+
+
+STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3}
+
+
+@njit(cache=True)
+def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
+    """Travel time [s] of one move: the kernel behind `travel_time` and the matrix loops.
+
+    ``strategy`` is a `STRATEGY_CODES` value, ``kind`` a path-kind index, ``opts`` the s2/s3
+    knobs ``[grid_points, fp_iters, step0, tol, gmin, verify_samples]``.
+    """
+    P = np.empty(NPARAM)
+    if strategy == 1:
+        build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)
+        return s1_time(P[6:11], lim)
+    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    M = int(opts[0])
+    if strategy == 2:
+        return s2_plan(P, lim, M)[3]
+    return s3_plan(P, lim, M, int(opts[1]), opts[2], opts[3], opts[4], int(opts[5]))[2]
