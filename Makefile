@@ -5,7 +5,14 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint format bench clean
+.PHONY: demo test lint format bench clean numba-cache
+
+# numba's on-disk cache is keyed on each file's own source, not on the kernels it calls from
+# other files: drop it whenever any source changed since it was last checked.
+NUMBA_STAMP := .venv/.numba-stamp
+numba-cache:
+	@if [ -n "$$(find src -name '*.py' -newer $(NUMBA_STAMP) 2>/dev/null | head -n 1)" ] || [ ! -f $(NUMBA_STAMP) ]; then \
+		find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; touch $(NUMBA_STAMP); fi
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -13,22 +20,23 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP) numba-cache
 	$(BIN)/holeseq inspect examples/panel.mpf --machine examples/machine.toml
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: lint
+test: lint numba-cache
 	$(BIN)/python -m pytest
 
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
 
-bench: $(STAMP)
+bench: $(STAMP) numba-cache
 	$(BIN)/python bench/move.py
+	$(BIN)/python bench/matrix.py --sizes 500 1500 --candidates 20000
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache

@@ -19,6 +19,7 @@ from .errors import (
 )
 from .kinematics import direction_to_angles, tool_direction
 from .machine import Axis, Machine
+from .matrix import CandidateTimes, candidate_times, time_matrix
 from .paths import PATH_KINDS, Path, make_path
 from .scurve import SCurve, scurve_duration
 from .timing import STRATEGIES
@@ -33,6 +34,7 @@ __all__ = [
     "PATH_KINDS",
     "STRATEGIES",
     "Axis",
+    "CandidateTimes",
     "HoleseqError",
     "InputError",
     "Machine",
@@ -44,10 +46,12 @@ __all__ = [
     "Trajectory",
     "VerificationError",
     "__version__",
+    "candidate_times",
     "direction_to_angles",
     "make_path",
     "nc",
     "scurve_duration",
+    "time_matrix",
     "tool_direction",
     "trajectory",
     "travel_time",

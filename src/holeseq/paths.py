@@ -110,9 +110,9 @@ def build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P):
         cz = v0x * v1y - v0y * v1x
         theta = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
         if theta < 1e-12:
-            same_b = abs(b1 - b0) < 1e-9
-            same_c = abs(dcw) < 1e-9 or (abs(b0) < 1e-12 and abs(b1) < 1e-12 and abs(dcw) < 1e-9)
-            if same_b and same_c:
+            # the same vector: constant orientation only if the axes do not move at all
+            # (any motion of B or C, however small, costs time and is interpolated)
+            if b1 == b0 and dcw == 0.0:
                 P[0] = KIND_GREAT
                 P[12], P[13], P[14] = v0x, v0y, v0z
                 P[18] = 0.0

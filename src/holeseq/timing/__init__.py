@@ -22,12 +22,12 @@ __all__ = ["STRATEGIES", "Plan", "plan"]
 # Accuracy knobs of s2/s3 (documented in kernels): grid points in u (odd, so that u = 1/2,
 # the peak of a profile without cruise, is on it); s3 search: fixed-point iterations, first
 # and last pattern-search step [decades of g], smallest g; exact-check instants.
-GRID_POINTS = 33
-FP_ITERS = 6
+GRID_POINTS = 17
+FP_ITERS = 4
 STEP0 = 0.5
-SHAPE_TOL = 4e-3
+SHAPE_TOL = 2e-2
 G_MIN = 1e-3
-VERIFY_SAMPLES = 128
+VERIFY_SAMPLES = 64
 
 
 @dataclass
@@ -78,7 +78,7 @@ def plan_s1(machine: Machine, path: Path, **_) -> Plan:
     q0 = joint.params[1:6].copy()
     dq = joint.params[6:11].copy()
     lim = machine.limits
-    T = float(kernels.s1_time(dq, lim))
+    T = float(kernels.s1_time(_canonical(machine, joint).params[6:11], lim))
     curves: list = []
 
     def sampler(t):
@@ -102,9 +102,17 @@ def plan_s1(machine: Machine, path: Path, **_) -> Plan:
     return Plan("s1", joint, T, sampler, {})
 
 
+def _canonical(machine: Machine, path: Path) -> Path:
+    """The path the time is computed on: the move in its canonical direction (the profile
+    found there, being symmetric in time, is the reverse path's too)."""
+    if kernels.reversed_is_canonical(path.p0, path.p1):
+        return make_path(machine, path.p1, path.p0, path.kind)
+    return path
+
+
 def plan_s2(machine: Machine, path: Path, *, grid_points: int = GRID_POINTS, **_) -> Plan:
     """One s-curve on u with the limits of eq. (4.16) and (4.19) (approximate)."""
-    vu, au, ju, T = kernels.s2_plan(path.params, machine.limits, grid_points)
+    vu, au, ju, T = kernels.s2_plan(_canonical(machine, path).params, machine.limits, grid_points)
     curve = SCurve(1.0, vu, au, ju) if T > 0 else None
 
     def sampler(t):
@@ -129,7 +137,7 @@ def plan_s3(
     """The fastest s-curve on u within every axis' limits (section 4.4.1.2; searched exactly
     in time scale and by pattern search in shape, see `holeseq.timing.kernels`)."""
     f, g, lam = kernels.s3_plan(
-        path.params,
+        _canonical(machine, path).params,
         machine.limits,
         grid_points,
         FP_ITERS,

@@ -328,35 +328,14 @@ def _stretch_at(P, ilim, f, g, lam, t, side, q, r):
 
 
 @njit(cache=True)
-def exact_ratio(P, lim, f, g, lam, K):
-    """Largest time stretch the exact path needs (> 1: the grid model let a limit slip):
-    at K instants, the segment boundaries (one-sided jerks), and refined by golden-section
-    search around the worst instant."""
-    ilim = 1.0 / lim
-    r = np.zeros(3)
-    q = np.empty((4, 5))
-    tj, ta, _, _ = _shape(f, g)
-    bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
-    worst, kw = 0.0, 0
-    h = lam / K
-    for k in range(K):
-        s = _stretch_at(P, ilim, f, g, lam, (k + 0.5) * h, 0.0, q, r)
-        if s > worst:
-            worst, kw = s, k
-    for kk in range(8):
-        for side in (-1.0, 1.0):
-            if (kk == 0 and side < 0) or (kk == 7 and side > 0):
-                continue
-            worst = max(worst, _stretch_at(P, ilim, f, g, lam, lam * bnds[kk], side, q, r))
-    # golden-section search for the peak between the neighbours of the worst instant
-    lo = max(0.0, (kw - 0.5) * h)
-    hi = min(lam, (kw + 1.5) * h)
+def _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, iters):
+    """Largest stretch in [lo, hi] by golden-section search (one peak assumed)."""
     gr = 0.6180339887498949
     x1 = hi - gr * (hi - lo)
     x2 = lo + gr * (hi - lo)
     f1 = _stretch_at(P, ilim, f, g, lam, x1, 0.0, q, r)
     f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
-    for _ in range(20):
+    for _ in range(iters):
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - gr * (hi - lo)
@@ -365,7 +344,54 @@ def exact_ratio(P, lim, f, g, lam, K):
             lo, x1, f1 = x1, x2, f2
             x2 = lo + gr * (hi - lo)
             f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
-    return max(worst, f1, f2)
+    return max(f1, f2)
+
+
+@njit(cache=True)
+def exact_ratio(P, lim, f, g, lam, K):
+    """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
+
+    Evaluated at K instants and at the segment boundaries (one-sided jerks); each of the
+    four highest local maxima of those is then refined by golden-section search between its
+    neighbours (narrow peaks: the end of an acceleration phase, the pass by the pole)."""
+    ilim = 1.0 / lim
+    r = np.zeros(3)
+    q = np.empty((4, 5))
+    tj, ta, _, _ = _shape(f, g)
+    bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
+    # instants in time order: uniform samples merged with the boundaries
+    n = K + 8
+    ts = np.empty(n)
+    for k in range(K):
+        ts[k] = lam * (k + 0.5) / K
+    for k in range(8):
+        ts[K + k] = lam * bnds[k]
+    ts.sort()
+    vals = np.empty(n)
+    worst = 0.0
+    for k in range(n):
+        vals[k] = _stretch_at(P, ilim, f, g, lam, ts[k], 0.0, q, r)
+        worst = max(worst, vals[k])
+    for k in range(8):  # the jerk jumps at the boundaries: both one-sided values
+        for side in (-1.0, 1.0):
+            t = lam * bnds[k]
+            if 0.0 <= t + side * 1e-12 * lam <= lam:
+                worst = max(worst, _stretch_at(P, ilim, f, g, lam, t, side, q, r))
+    for _ in range(4):
+        kb = -1
+        vb = -1.0
+        for k in range(n):
+            left = vals[k - 1] if k > 0 else -1.0
+            right = vals[k + 1] if k + 1 < n else -1.0
+            if vals[k] >= left and vals[k] >= right and vals[k] > vb:
+                kb, vb = k, vals[k]
+        if kb < 0:
+            break
+        lo = ts[kb - 1] if kb > 0 else 0.0
+        hi = ts[kb + 1] if kb + 1 < n else lam
+        worst = max(worst, _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, 14))
+        vals[kb] = -2.0  # done; the next highest local maximum next
+    return worst
 
 
 @njit(cache=True)
@@ -417,12 +443,28 @@ STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3}
 
 
 @njit(cache=True)
+def reversed_is_canonical(p0, p1):
+    """A move and its reverse take the same time (the limits are symmetric and the profiles
+    rest-to-rest); timing the lexicographically smaller direction makes T(a, b) == T(b, a)
+    to the last bit."""
+    for k in range(5):
+        if p1[k] < p0[k]:
+            return True
+        if p1[k] > p0[k]:
+            return False
+    return False
+
+
+@njit(cache=True)
 def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
-    """Travel time [s] of one move: the kernel behind `travel_time` and the matrix loops.
+    """Travel time [s] of one move: the kernel behind `travel_time` and the matrix loops,
+    timed in the canonical direction (`reversed_is_canonical`).
 
     ``strategy`` is a `STRATEGY_CODES` value, ``kind`` a path-kind index, ``opts`` the s2/s3
     knobs ``[grid_points, fp_iters, step0, tol, gmin, verify_samples]``.
     """
+    if reversed_is_canonical(p0, p1):
+        p0, p1 = p1, p0
     P = np.empty(NPARAM)
     if strategy == 1:
         build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)

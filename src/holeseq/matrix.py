@@ -1,0 +1,444 @@
+"""Travel times between holes at scale: the full matrix, and k-nearest candidates for parts too
+large for one.
+
+Every entry is `travel_time` of that pair, computed by the same kernel (`timing.kernels.
+move_time`) in compiled, parallel loops over the pairs (numba ``prange``), the symmetric half
+only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from .machine import Machine
+from .paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
+from .timing import STRATEGIES, default_options, kernels
+
+__all__ = [
+    "FULL_MATRIX_LIMIT",
+    "CandidateTimes",
+    "candidate_times",
+    "pair_times",
+    "time_matrix",
+]
+
+FULL_MATRIX_LIMIT = 6000  # holes; above it, `candidate_times` (n x n would not fit or finish)
+_CHUNK = 1 << 15  # pairs per parallel call: progress granularity
+
+
+@njit(parallel=True, cache=True)
+def _pairs_kernel(poses, ii, jj, strategy, kind, offsets, c_mod, pole, lim, opts, out):
+    for k in prange(ii.shape[0]):
+        out[k] = kernels.move_time(
+            strategy, kind, poses[ii[k]], poses[jj[k]], offsets, c_mod, pole, lim, opts
+        )
+
+
+@njit(cache=True)
+def _upper_pairs(n, start, count, ii, jj):
+    """Pairs number ``start .. start + count`` of the upper triangle in row order."""
+    # row i holds n - 1 - i pairs; find the row of `start`
+    i = 0
+    first = 0
+    while first + (n - 1 - i) <= start:
+        first += n - 1 - i
+        i += 1
+    j = i + 1 + (start - first)
+    for k in range(count):
+        ii[k] = i
+        jj[k] = j
+        j += 1
+        if j == n:
+            i += 1
+            j = i + 1
+
+
+def _check(strategy: str, path: str) -> None:
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown strategy {strategy!r} (known: {', '.join(STRATEGIES)})")
+    if path not in PATH_KINDS:
+        raise ValueError(f"unknown path {path!r} (known: {', '.join(PATH_KINDS)})")
+
+
+def _poses(poses) -> np.ndarray:
+    p = np.ascontiguousarray(np.asarray(poses, dtype=np.float64))
+    if p.ndim != 2 or p.shape[1] != 5:
+        raise ValueError(f"poses must have shape (n, 5), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("poses must be finite")
+    return p
+
+
+def _kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
+    return (
+        kernels.STRATEGY_CODES[strategy],
+        PATH_KINDS.index(path),
+        machine.offset_array,
+        machine.c_modulo,
+        DEFAULT_POLE_LIMIT_DEG * D2R,
+        machine.limits,
+        default_options(),
+    )
+
+
+def pair_times(
+    machine: Machine,
+    poses,
+    i,
+    j,
+    strategy: str = "s3",
+    path: str = "tcp-great-circle",
+) -> np.ndarray:
+    """Travel times [s] of the pairs ``(i[k], j[k])``, in parallel. Shape of ``i``."""
+    _check(strategy, path)
+    p = _poses(poses)
+    ii = np.ascontiguousarray(np.asarray(i, dtype=np.int64).ravel())
+    jj = np.ascontiguousarray(np.asarray(j, dtype=np.int64).ravel())
+    out = np.empty(ii.shape[0])
+    if ii.size:
+        _pairs_kernel(p, ii, jj, *_kernel_args(machine, strategy, path), out)
+    return out.reshape(np.shape(i))
+
+
+class _Progress:
+    """A rich progress bar for work that runs longer than ~2 s, on a terminal only."""
+
+    def __init__(self, total: int, label: str, quiet: bool) -> None:
+        self.total, self.label = total, label
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.bar = None
+        self.done = 0
+
+    def advance(self, n: int) -> None:
+        self.done += n
+        if not self.enabled:
+            return
+        if self.bar is None and time.perf_counter() - self.t0 > 2.0:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress(
+                "[progress.description]{task.description}",
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeRemainingColumn(),
+                transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=self.total)
+        if self.bar is not None:
+            self.bar.update(self.task, completed=self.done)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def cache_key(machine: Machine, poses: np.ndarray, strategy: str, path: str) -> str:
+    """Hash of everything a matrix depends on (machine data, poses, method, knobs, version)."""
+    from . import __version__
+
+    h = hashlib.sha256()
+    h.update(machine.to_toml().encode())
+    h.update(np.ascontiguousarray(poses, dtype=np.float64).tobytes())
+    h.update(f"{strategy}|{path}|{__version__}|{DEFAULT_POLE_LIMIT_DEG}".encode())
+    h.update(default_options().tobytes())
+    return h.hexdigest()[:32]
+
+
+def default_cache_dir() -> FsPath:
+    env = os.environ.get("HOLESEQ_CACHE_DIR")
+    if env:
+        return FsPath(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return FsPath(base) / "holeseq"
+
+
+def time_matrix(
+    machine: Machine,
+    poses,
+    strategy: str = "s3",
+    path: str = "tcp-great-circle",
+    *,
+    quiet: bool = False,
+    cache: bool | str | FsPath = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> np.ndarray:
+    """Hole-to-hole travel times [s], shape (n, n): symmetric, zero diagonal, every entry
+    `travel_time` of its pair.
+
+    Parameters
+    ----------
+    machine : Machine
+    poses : array_like, shape (n, 5)
+        Workpiece poses ``[x, y, z, b, c]`` [mm, deg].
+    strategy, path : str
+        As for `travel_time`.
+    quiet : bool
+        No progress bar (one is shown on a terminal for work over ~2 s).
+    cache : bool or path
+        Keep the matrix on disk keyed by (machine, poses, strategy, path): True for
+        `default_cache_dir` (``$HOLESEQ_CACHE_DIR`` or ``~/.cache/holeseq``), or a folder.
+    progress : callable, optional
+        Called as ``progress(done_pairs, total_pairs)``.
+    """
+    _check(strategy, path)
+    p = _poses(poses)
+    n = p.shape[0]
+    if n > FULL_MATRIX_LIMIT:
+        raise ValueError(
+            f"{n} holes: a full {n} x {n} matrix is not built above {FULL_MATRIX_LIMIT} holes; "
+            "use candidate_times"
+        )
+    cache_file = None
+    if cache:
+        folder = default_cache_dir() if cache is True else FsPath(cache)
+        cache_file = folder / f"matrix-{cache_key(machine, p, strategy, path)}.npy"
+        if cache_file.exists():
+            try:
+                T = np.load(cache_file)
+                if T.shape == (n, n):
+                    return T
+            except (OSError, ValueError):
+                pass  # a damaged cache file is recomputed
+    total = n * (n - 1) // 2
+    T = np.zeros((n, n))
+    args = _kernel_args(machine, strategy, path)
+    bar = _Progress(total, f"{strategy} time matrix", quiet)
+    ii = np.empty(min(_CHUNK, max(total, 1)), dtype=np.int64)
+    jj = np.empty_like(ii)
+    out = np.empty(ii.shape[0])
+    try:
+        for start in range(0, total, _CHUNK):
+            cnt = min(_CHUNK, total - start)
+            _upper_pairs(n, start, cnt, ii, jj)
+            _pairs_kernel(p, ii[:cnt], jj[:cnt], *args, out[:cnt])
+            T[ii[:cnt], jj[:cnt]] = out[:cnt]
+            bar.advance(cnt)
+            if progress:
+                progress(start + cnt, total)
+    finally:
+        bar.close()
+    T += T.T
+    if cache_file is not None:
+        _save_npy(cache_file, T)
+    return T
+
+
+def _save_npy(path: FsPath, a: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            np.save(f, a)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+# --------------------------------------------------------------------------------------
+# Large parts: k best neighbours without an n x n matrix
+# --------------------------------------------------------------------------------------
+@njit(cache=True)
+def _axis_reach(T, V, A, J):
+    """The longest distance one axis can travel rest-to-rest in time T (inverse of the
+    s-curve time, by bisection; the time is increasing in the distance)."""
+    if T <= 0.0:
+        return 0.0
+    lo, hi = 0.0, max(V * T, 1e-12)
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if kernels.scurve_time(mid, V, A, J) <= T:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@dataclass
+class CandidateTimes:
+    """For every hole its ``k`` best neighbours by exact travel time.
+
+    Attributes
+    ----------
+    neighbors : ndarray, shape (n, k), int
+        Neighbour indices, nearest first.
+    times : ndarray, shape (n, k)
+        Their travel times [s] (``strategy`` on ``path``); no hole outside a row's list is
+        nearer than its last entry.
+    evaluated : int
+        Exact travel times computed to find them.
+    """
+
+    machine: Machine
+    poses: np.ndarray
+    strategy: str
+    path: str
+    neighbors: np.ndarray
+    times: np.ndarray
+    evaluated: int = 0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n(self) -> int:
+        return self.poses.shape[0]
+
+    @property
+    def k(self) -> int:
+        return self.neighbors.shape[1]
+
+    def time(self, i: int, j: int) -> float:
+        """Travel time of any pair [s] (cached)."""
+        if i == j:
+            return 0.0
+        key = (i, j) if i < j else (j, i)
+        t = self._cache.get(key)
+        if t is None:
+            t = float(
+                pair_times(self.machine, self.poses, [key[0]], [key[1]], self.strategy, self.path)[
+                    0
+                ]
+            )
+            self._cache[key] = t
+        return t
+
+    def times_of(self, i, j) -> np.ndarray:
+        """Travel times of many pairs at once [s] (parallel, cached)."""
+        i = np.asarray(i, dtype=np.int64).ravel()
+        j = np.asarray(j, dtype=np.int64).ravel()
+        lo, hi = np.minimum(i, j), np.maximum(i, j)
+        out = np.empty(i.size)
+        todo = []
+        for k, key in enumerate(zip(lo.tolist(), hi.tolist(), strict=True)):
+            t = 0.0 if key[0] == key[1] else self._cache.get(key)
+            if t is None:
+                todo.append(k)
+            else:
+                out[k] = t
+        if todo:
+            t = pair_times(self.machine, self.poses, lo[todo], hi[todo], self.strategy, self.path)
+            out[todo] = t
+            for k, v in zip(todo, t.tolist(), strict=True):
+                self._cache[(int(lo[k]), int(hi[k]))] = v
+        return out
+
+
+def candidate_times(
+    machine: Machine,
+    poses,
+    k: int = 10,
+    strategy: str = "s3",
+    path: str = "tcp-great-circle",
+    *,
+    quiet: bool = False,
+) -> CandidateTimes:
+    """The ``k`` best neighbours of every hole by exact travel time, in O(n k) memory.
+
+    Pruning: the joint-space time s1 bounds every strategy from below (a move cannot be faster
+    than its slowest axis alone), and s1 <= t needs every axis' travel within what that axis
+    covers in t. So a hole's k nearest holes by a weighted machine distance give a first
+    bound t_k (their k-th best exact time); every hole whose axis travels fit in t_k is a box
+    query in a k-d tree of machine positions (C periodic on a modulo axis); those whose s1
+    is below t_k are timed exactly. Exact: no hole left out could have been in the top k.
+    """
+    from scipy.spatial import cKDTree
+
+    _check(strategy, path)
+    p = _poses(poses)
+    n = p.shape[0]
+    if n < 2:
+        raise ValueError("candidate_times needs at least 2 holes")
+    k = int(min(k, n - 1))
+    q = machine.to_machine(p)
+    lim = machine.limits
+    # scale each axis by the distance it covers in a typical short move, so that a box query
+    # "every axis within reach(t)" is a Chebyshev ball of radius max_a reach_a(t) / scale_a
+    t_ref = 0.2
+    scale = np.array([_axis_reach(t_ref, *lim[:, a]) for a in range(5)])
+    pts = q / scale
+    boxsize = None
+    if machine.c_modulo:
+        lo = pts.min(axis=0)
+        pts = pts - lo
+        span = pts.max(axis=0)
+        boxsize = np.maximum(2.0 * span + 1.0, 1.0)
+        boxsize[4] = 360.0 / scale[4]
+        pts[:, 4] = np.mod(q[:, 4], 360.0) / scale[4]
+    tree = cKDTree(pts, boxsize=boxsize)
+    nb = np.empty((n, k), dtype=np.int64)
+    tm = np.empty((n, k))
+    evaluated = 0
+    bar = _Progress(n, f"{strategy} candidates", quiet)
+    batch = 256
+    m0 = min(n - 1, max(2 * k, k + 8))
+    try:
+        for s in range(0, n, batch):
+            rows = np.arange(s, min(n, s + batch))
+            _, first = tree.query(pts[rows], k=m0 + 1, p=np.inf)
+            first = np.atleast_2d(first)
+            cand_i = np.repeat(rows, m0 + 1)
+            cand_j = first.ravel()
+            keep = cand_j != cand_i
+            t_first = pair_times(machine, p, cand_i[keep], cand_j[keep], strategy, path)
+            evaluated += int(keep.sum())
+            pos = 0
+            per_row = {}
+            for r_i, i in enumerate(rows):
+                js = cand_j[r_i * (m0 + 1) : (r_i + 1) * (m0 + 1)]
+                js = js[js != i][:m0]
+                ts = t_first[pos : pos + len(js)]
+                pos += len(js)
+                per_row[int(i)] = (js, ts)
+            # second pass: every hole that an axis-reach box around t_k contains
+            more_i, more_j = [], []
+            for i, (js, ts) in per_row.items():
+                tk = np.sort(ts)[k - 1]
+                reach = np.array([_axis_reach(tk, *lim[:, a]) for a in range(5)])
+                radius = float(np.max(reach / scale)) * (1 + 1e-9)
+                box = np.array(tree.query_ball_point(pts[i], radius, p=np.inf), dtype=np.int64)
+                box = box[(box != i) & ~np.isin(box, js)]
+                if box.size:
+                    d = np.abs(q[box] - q[i])
+                    if machine.c_modulo:
+                        d[:, 4] = np.abs((d[:, 4] + 180.0) % 360.0 - 180.0)
+                    inside = np.all(d <= reach * (1 + 1e-9), axis=1)
+                    box = box[inside]
+                if box.size:
+                    lb = pair_times(machine, p, np.full(box.size, i), box, "s1", "joint")
+                    box = box[lb <= tk * (1 + 1e-12)]
+                more_i.append(np.full(box.size, i))
+                more_j.append(box)
+            mi = np.concatenate(more_i) if more_i else np.empty(0, np.int64)
+            mj = np.concatenate(more_j) if more_j else np.empty(0, np.int64)
+            t_more = pair_times(machine, p, mi, mj, strategy, path) if mi.size else np.empty(0)
+            evaluated += int(mi.size)
+            for i, (js, ts) in per_row.items():
+                sel = mi == i
+                all_j = np.concatenate([js, mj[sel]])
+                all_t = np.concatenate([ts, t_more[sel]])
+                o = np.lexsort((all_j, all_t))[:k]
+                nb[i], tm[i] = all_j[o], all_t[o]
+            bar.advance(len(rows))
+    finally:
+        bar.close()
+    return CandidateTimes(machine, p, strategy, path, nb, tm, evaluated)
+
+
+def threads() -> int:
+    """Worker threads the parallel loops use."""
+    return int(numba.get_num_threads())
