@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import nc
+from . import nc, sequencing
 from .errors import (
     HoleseqError,
     InputError,
@@ -22,6 +22,7 @@ from .machine import Axis, Machine
 from .matrix import CandidateTimes, candidate_times, time_matrix
 from .paths import PATH_KINDS, Path, make_path
 from .scurve import SCurve, scurve_duration
+from .sequencing import SequenceResult, Status, solve
 from .timing import STRATEGIES
 from .trajectory import Trajectory, trajectory, travel_time
 
@@ -43,6 +44,8 @@ __all__ = [
     "Path",
     "ReachError",
     "SCurve",
+    "SequenceResult",
+    "Status",
     "Trajectory",
     "VerificationError",
     "__version__",
@@ -51,6 +54,8 @@ __all__ = [
     "make_path",
     "nc",
     "scurve_duration",
+    "sequencing",
+    "solve",
     "time_matrix",
     "tool_direction",
     "trajectory",

@@ -1,0 +1,241 @@
+"""Hole sequencing: an open-path travelling-salesman problem on the time matrix.
+
+Every method has one signature and is found by name in `METHODS`:
+``method(problem, time_limit, seed, incumbent, **options) -> status``; `solve` wraps them with
+validation, a Held–Karp lower bound, the cost recomputed in float, and Ctrl-C handling.
+
+========================  ==============================================================
+``zigzag``                the planners' rows (section 5.2.1), from hole coordinates
+``nn-distance``           the industry's nearest neighbour on eq. (5.2), from poses
+``nn``                    nearest neighbour on the time matrix
+``two-opt``               nearest neighbour + 2-opt to a local optimum
+``chained-2opt``          the thesis' Table 5.2 (double-bridge kicks, until the time limit)
+``best``                  fast-tsp (Lin–Kernighan, both cores) + 2-opt/Or-opt on float costs
+``exact``                 dynamic programming (<= 15 holes) or HiGHS MILP with subtour cuts
+========================  ==============================================================
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bound import held_karp_bound
+from .core import Problem
+from .exact import exact
+from .heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
+from .industry import nn_distance, weighted_distance_matrix, zigzag, zigzag_order
+
+__all__ = [
+    "METHODS",
+    "Problem",
+    "SequenceResult",
+    "Status",
+    "held_karp_bound",
+    "solve",
+    "weighted_distance_matrix",
+    "zigzag_order",
+]
+
+
+class Status(str, enum.Enum):
+    """How a search ended."""
+
+    OPTIMAL = "optimal"  # proven: the cost meets the lower bound, or an exact method
+    TIME_LIMIT = "time-limit"  # stopped by the time limit or Ctrl-C: the best order so far
+    CONVERGED = "converged"  # the method finished on its own (construction, local optimum)
+    INFEASIBLE = "infeasible"  # no order found that keeps the fixed ends and forbidden pairs
+
+
+METHODS: dict[str, Callable[..., str]] = {
+    "zigzag": zigzag,
+    "nn-distance": nn_distance,
+    "nn": nn,
+    "two-opt": two_opt,
+    "chained-2opt": chained_two_opt,
+    "best": best,
+    "exact": exact,
+}
+
+
+@dataclass
+class SequenceResult:
+    """The outcome of `solve`.
+
+    Attributes
+    ----------
+    order : ndarray of int, shape (n,)
+        A permutation of the holes (for ``closed``, the tour from hole ``start`` or 0).
+    cost : float
+        Recomputed in float from the cost matrix (the closing edge included for a tour).
+    lower_bound : float
+        No order is cheaper (Held–Karp 1-tree bound, or the cost itself when proven optimal).
+    gap : float
+        ``(cost - lower_bound) / lower_bound``: the order is at most this far from optimal.
+    status : Status
+    method : str
+    elapsed_s : float
+    interrupted : bool
+        Ctrl-C ended the search.
+    problems : list of str
+        What an infeasible order breaks.
+    """
+
+    order: np.ndarray
+    cost: float
+    lower_bound: float
+    gap: float
+    status: Status
+    method: str
+    elapsed_s: float
+    interrupted: bool = False
+    problems: list[str] = field(default_factory=list)
+
+
+def _forbidden(forbidden, n: int) -> np.ndarray | None:
+    if forbidden is None:
+        return None
+    F = np.zeros((n, n), dtype=bool)
+    arr = np.asarray(forbidden)
+    if arr.dtype == bool and arr.shape == (n, n):
+        F = arr | arr.T
+    else:
+        pairs = np.asarray(list(forbidden), dtype=np.int64).reshape(-1, 2)
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= n):
+            raise ValueError(f"forbidden pairs must name holes 0..{n - 1}")
+        F[pairs[:, 0], pairs[:, 1]] = True
+        F[pairs[:, 1], pairs[:, 0]] = True
+    np.fill_diagonal(F, False)
+    return F if F.any() else None
+
+
+def _check_index(name: str, v, n: int) -> int | None:
+    if v is None:
+        return None
+    if not (isinstance(v, (int, np.integer)) and 0 <= int(v) < n):
+        raise ValueError(f"{name} must be a hole index 0..{n - 1}, got {v!r}")
+    return int(v)
+
+
+def solve(
+    cost,
+    method: str = "best",
+    *,
+    time_limit: float = 10.0,
+    seed: int = 0,
+    start: int | None = None,
+    end: int | None = None,
+    closed: bool = False,
+    forbidden=None,
+    poses=None,
+    machine=None,
+    bound: bool = True,
+    **options,
+) -> SequenceResult:
+    """Order the holes to minimise the total travel time.
+
+    Parameters
+    ----------
+    cost : array_like, shape (n, n)
+        Symmetric travel times [s] (`holeseq.time_matrix`), zero diagonal.
+    method : str
+        A key of `METHODS`.
+    time_limit : float
+        [s], for the whole call (search and bound); honoured within 5 % + 0.2 s.
+    seed : int
+        Seed of the randomised methods (``chained-2opt``); those of holeseq's own are
+        deterministic for a seed when they end by convergence or ``max_kicks``. ``best``'s
+        fast-tsp search has no seed: its orders are equally good run to run, not identical.
+    start, end : int, optional
+        Fixed first / last hole of the open path.
+    closed : bool
+        A closed tour (TSPLIB benchmarking) instead of an open path.
+    forbidden : iterable of (i, j) pairs or bool array (n, n), optional
+        Pairs of holes that must never follow each other (collisions with fixtures).
+    poses, machine :
+        Hole poses (n, 5) and the machine, for ``zigzag`` and ``nn-distance``.
+    bound : bool
+        Compute the Held–Karp lower bound (a share of the time limit).
+    **options :
+        Passed to the method (``max_kicks`` for ``chained-2opt``; ``tolerance`` for
+        ``zigzag``; ``alpha``, ``beta`` for ``nn-distance``).
+    """
+    t0 = time.perf_counter()
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    C = np.asarray(cost, dtype=np.float64)
+    if C.ndim != 2 or C.shape[0] != C.shape[1]:
+        raise ValueError(f"cost must be a square matrix, got shape {C.shape}")
+    n = C.shape[0]
+    if n == 0:
+        raise ValueError("cost has no holes")
+    if not np.all(np.isfinite(C)):
+        raise ValueError("cost must be finite")
+    if not time_limit > 0:
+        raise ValueError(f"time_limit must be > 0, got {time_limit}")
+    start = _check_index("start", start, n)
+    end = _check_index("end", end, n)
+    if closed and end is not None:
+        raise ValueError("a closed tour has no end")
+    if start is not None and start == end and n > 1:
+        raise ValueError("start and end must differ")
+    problem = Problem(
+        C=np.ascontiguousarray(np.maximum(C, C.T) if not np.allclose(C, C.T) else C),
+        closed=closed,
+        start=start,
+        end=end,
+        forbidden=_forbidden(forbidden, n),
+        poses=None if poses is None else np.asarray(poses, dtype=float),
+        machine=machine,
+    )
+    inc = Incumbent()
+    if n == 1:
+        order = np.zeros(1, dtype=np.int64)
+        return SequenceResult(order, 0.0, 0.0, 0.0, Status.OPTIMAL, method, 0.0)
+    interrupted = False
+    status = Status.CONVERGED
+    lb = -np.inf
+    try:
+        if bound:
+            # a quick feasible order gives the bound's step size something to aim at
+            quick = Incumbent()
+            nn(problem, time_limit, seed, quick)
+            share = 0.25 if method in ("best", "chained-2opt", "exact") else 0.5
+            lb = held_karp_bound(problem, quick.cost, time_limit=share * time_limit)
+        remaining = max(0.0, time_limit - (time.perf_counter() - t0))
+        status = Status(METHODS[method](problem, remaining, seed, inc, **options))
+    except KeyboardInterrupt:
+        interrupted = True
+        status = Status.TIME_LIMIT
+        if inc.order is None:
+            raise
+    order = inc.order
+    if problem.violations(order):
+        # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised
+        # costs takes it out where any order can
+        order = polish(problem, order)
+    c = problem.order_cost(order)
+    problems = problem.violations(order)
+    if problems:
+        status = Status.INFEASIBLE
+    if status == Status.OPTIMAL:
+        lb = max(lb, c)
+    elif lb > -np.inf and c <= lb * (1 + 1e-9) and not problems:
+        status = Status.OPTIMAL
+    lb = float(min(lb, c)) if lb > -np.inf else float("nan")
+    gap = (c - lb) / lb if lb and lb > 0 else (0.0 if c == lb else float("nan"))
+    return SequenceResult(
+        order=order,
+        cost=c,
+        lower_bound=lb,
+        gap=float(gap),
+        status=status,
+        method=method,
+        elapsed_s=time.perf_counter() - t0,
+        interrupted=interrupted,
+        problems=problems,
+    )

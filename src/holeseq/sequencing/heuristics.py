@@ -1,0 +1,220 @@
+"""Sequencers on the time matrix: nearest neighbour, 2-opt, the thesis' chained 2-opt, and
+``best`` (fast-tsp's Lin–Kernighan search, then 2-opt/Or-opt on the exact float costs)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from .core import (
+    Problem,
+    double_bridge,
+    local_search,
+    neighbour_lists,
+    rng_state,
+    tour_cost,
+    two_opt_full,
+)
+
+EPS = 1e-12
+
+
+@njit(cache=True)
+def nn_order(C, F, has_f, big, first, last):
+    """Nearest neighbour from ``first``; ``last`` (>= 0) is kept for the end."""
+    n = C.shape[0]
+    order = np.empty(n, dtype=np.int64)
+    used = np.zeros(n, dtype=np.bool_)
+    cur = first
+    order[0] = cur
+    used[cur] = True
+    for k in range(1, n):
+        best = np.inf
+        bj = -1
+        for j in range(n):
+            if used[j] or (j == last and k < n - 1):
+                continue
+            c = C[cur, j]
+            if has_f and F[cur, j]:
+                c += big
+            if bj < 0 or c < best:
+                best, bj = c, j
+        order[k] = bj
+        used[bj] = True
+        cur = bj
+    return order
+
+
+class Incumbent:
+    """The best order so far, kept where an interrupt can find it."""
+
+    def __init__(self) -> None:
+        self.order: np.ndarray | None = None
+        self.cost = np.inf
+
+    def offer(self, problem: Problem, order: np.ndarray) -> None:
+        order = np.asarray(order, dtype=np.int64)
+        c = _aug_cost(problem, order)
+        if self.order is None or c < self.cost - EPS * abs(self.cost):
+            self.order, self.cost = order.copy(), c
+
+
+def _aug_cost(problem: Problem, order) -> float:
+    """Cost including penalties (forbidden pairs, broken fixed ends): what the search minimises."""
+    C, dcost, F, has_f, big = problem.arrays()
+    return float(tour_cost(C, problem.n, dcost, F, has_f, big, problem.order_to_tour(order)))
+
+
+def _first(problem: Problem) -> tuple[int, int]:
+    first = problem.start if problem.start is not None else 0
+    last = problem.end if (problem.end is not None and not problem.closed) else -1
+    if problem.start is None and problem.end is not None and not problem.closed:
+        # only the end is fixed: build backwards from it
+        return int(problem.end), -2
+    return int(first), int(last)
+
+
+def nn(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
+    """Nearest neighbour on the time matrix (from the fixed start, else the first hole)."""
+    C, _, F, has_f, big = problem.arrays()
+    first, last = _first(problem)
+    order = nn_order(C, F, has_f, big, first, max(last, -1))
+    if last == -2:
+        order = order[::-1]
+    inc.offer(problem, order)
+    return "converged"
+
+
+def two_opt(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
+    """Nearest neighbour, then 2-opt over all pairs of edges to a local optimum."""
+    nn(problem, time_limit, seed, inc)
+    C, dcost, F, has_f, big = problem.arrays()
+    tour = problem.order_to_tour(inc.order)
+    two_opt_full(C, problem.n, dcost, F, has_f, big, tour, EPS)
+    inc.offer(problem, problem.tour_to_order(tour))
+    return "converged"
+
+
+def chained_two_opt(
+    problem: Problem,
+    time_limit: float,
+    seed: int,
+    inc: Incumbent,
+    *,
+    max_kicks: int | None = None,
+    **_,
+) -> str:
+    """The thesis' Table 5.2: nearest-neighbour start; repeat until the time limit: random
+    double bridge on the current tour, 2-opt to a local optimum, keep the best. (The current
+    tour walks on from each local optimum; it is not reset to the best.)"""
+    t0 = time.perf_counter()
+    nn(problem, time_limit, seed, inc)
+    C, dcost, F, has_f, big = problem.arrays()
+    n = problem.n
+    cur = problem.order_to_tour(inc.order)
+    two_opt_full(C, n, dcost, F, has_f, big, cur, EPS)
+    best = tour_cost(C, n, dcost, F, has_f, big, cur)
+    inc.offer(problem, problem.tour_to_order(cur))
+    rng = rng_state(seed)
+    kicks = 0
+    while time.perf_counter() - t0 < time_limit:
+        if max_kicks is not None and kicks >= max_kicks:
+            return "converged"
+        if cur.shape[0] < 4:
+            return "converged"
+        cur = double_bridge(cur, rng)
+        two_opt_full(C, n, dcost, F, has_f, big, cur, EPS)
+        kicks += 1
+        c = tour_cost(C, n, dcost, F, has_f, big, cur)
+        if c < best - EPS * abs(best):
+            best = c
+            inc.offer(problem, problem.tour_to_order(cur))
+    return "time-limit"
+
+
+def _uint16_matrix(problem: Problem) -> np.ndarray:
+    """The closed-tour form as fast-tsp's integers (< 65 536).
+
+    Costs are scaled so that the typical short edge keeps ~4 significant digits; long edges,
+    which a good order never uses, are capped. Dummy edges to a fixed end cost 0 and to any
+    other node the cap, so that a tour dropping them pays the cap. The exact float costs are
+    used again in the polish afterwards.
+    """
+    C, _, F, has_f, _ = problem.arrays()
+    n = problem.n
+    N = problem.N
+    off = C[~np.eye(n, dtype=bool)]
+    k = min(8, n - 1)
+    near = np.sort(C + np.diag(np.full(n, np.inf)), axis=1)[:, k - 1] if n > 1 else np.ones(1)
+    ref = float(np.percentile(near, 90)) if near.size else 1.0
+    if not ref > 0:
+        ref = float(off.max()) if off.size and off.max() > 0 else 1.0
+    cap = 20000
+    scale = 4000.0 / ref
+    M = np.empty((N, N), dtype=np.int64)
+    M[:n, :n] = np.minimum(np.rint(C * scale), cap)
+    if has_f:
+        M[:n, :n][F.astype(bool)] = 65535
+    if not problem.closed:
+        fixed = [x for x in (problem.start, problem.end) if x is not None]
+        dummy = np.zeros(n, dtype=np.int64) if not fixed else np.full(n, 3 * cap + 1)
+        for x in fixed:
+            dummy[x] = 0
+        M[n, :n] = dummy
+        M[:n, n] = dummy
+        M[n, n] = 0
+    np.fill_diagonal(M, 0)
+    M = np.maximum(M, M.T)  # symmetric to the last unit
+    return np.clip(M, 0, 65535).astype(np.int64)
+
+
+def _repair(problem: Problem, tour: np.ndarray) -> np.ndarray:
+    """A closed tour over N nodes -> a valid order (fixed ends honoured)."""
+    order = problem.tour_to_order(tour)
+    if problem.closed:
+        return order
+    o = list(order)
+    for x, at_end in ((problem.start, False), (problem.end, True)):
+        if x is None:
+            continue
+        if (o[-1] if at_end else o[0]) != x:
+            o.remove(x)
+            if at_end:
+                o.append(x)
+            else:
+                o.insert(0, x)
+    return np.array(o, dtype=np.int64)
+
+
+def polish(problem: Problem, order: np.ndarray, neighbours: int = 12) -> np.ndarray:
+    """2-opt + Or-opt over neighbour lists on the exact float costs."""
+    C, dcost, F, has_f, big = problem.arrays()
+    tour = problem.order_to_tour(order)
+    nb = neighbour_lists(C, problem.n, dcost, F, has_f, big, tour.shape[0], neighbours)
+    local_search(C, problem.n, dcost, F, has_f, big, tour, nb, EPS, 50 * tour.shape[0])
+    return problem.tour_to_order(tour)
+
+
+def best(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
+    """fast-tsp (MIT; Lin–Kernighan steps on alpha-nearness candidates, both cores) on the
+    scaled integer form, then 2-opt + Or-opt on the exact float costs."""
+    t0 = time.perf_counter()
+    n = problem.n
+    # a quick incumbent first: what Ctrl-C returns if it comes early
+    nn(problem, time_limit, seed, inc)
+    inc.offer(problem, polish(problem, inc.order))
+    if n <= 3:
+        return "converged"
+    import fast_tsp
+
+    M = _uint16_matrix(problem)
+    remaining = time_limit - (time.perf_counter() - t0)
+    # keep time for the polish (about 1 ms per 100 holes) and the result's bookkeeping
+    budget = max(0.05, remaining - min(0.5, 0.1 * time_limit) - 1e-5 * n)
+    tour = np.asarray(fast_tsp.find_tour(M, budget, max_threads=2), dtype=np.int64)
+    order = _repair(problem, tour)
+    inc.offer(problem, order)
+    inc.offer(problem, polish(problem, order))
+    return "time-limit"

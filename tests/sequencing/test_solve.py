@@ -1,0 +1,206 @@
+import csv
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from holeseq.sequencing import METHODS, Status, solve, zigzag_order
+from holeseq.tsplib import euc2d_matrix, read_tsplib
+
+TSPLIB = Path(__file__).parents[3] / "shared" / "data" / "tsplib"
+OPTIMA = {r["name"]: int(r["optimal_length"]) for r in csv.DictReader(open(TSPLIB / "optimal.csv"))}
+HEURISTICS = ["nn", "two-opt", "chained-2opt", "best", "exact"]
+
+
+def random_costs(n, seed, dims=3):
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(0, 100, (n, dims))
+    return np.sqrt(((p[:, None] - p[None]) ** 2).sum(-1)), p
+
+
+def brute(C, start=None, end=None, closed=False, forbidden=()):
+    n = len(C)
+    bad = {(a, b) for a, b in forbidden} | {(b, a) for a, b in forbidden}
+    best, best_o = np.inf, None
+    for perm in itertools.permutations(range(n)):
+        if closed and perm[0] != 0:
+            continue
+        if start is not None and perm[0] != start:
+            continue
+        if end is not None and perm[-1] != end:
+            continue
+        edges = list(itertools.pairwise(perm)) + ([(perm[-1], perm[0])] if closed else [])
+        if any(e in bad for e in edges):
+            continue
+        c = sum(C[a, b] for a, b in edges)
+        if c < best:
+            best, best_o = c, perm
+    return best, best_o
+
+
+@pytest.mark.parametrize("method", HEURISTICS)
+@pytest.mark.parametrize(
+    "kw",
+    [{}, {"start": 2}, {"end": 4}, {"start": 1, "end": 6}, {"closed": True},
+     {"forbidden": [(0, 1), (2, 3), (1, 5)]}],
+)  # fmt: skip
+def test_tiny_instances_against_brute_force(method, kw):
+    for seed in range(3):
+        C, _ = random_costs(7, seed)
+        ref, _ = brute(C, **kw)
+        extra = {"max_kicks": 300} if method == "chained-2opt" else {}
+        r = solve(C, method, time_limit=1.0, seed=seed, **kw, **extra)
+        assert sorted(r.order.tolist()) == list(range(7))
+        assert r.cost == pytest.approx(_cost(C, r.order, kw.get("closed", False)), rel=1e-12)
+        assert r.lower_bound <= ref * (1 + 1e-9)
+        assert not r.problems
+        if "start" in kw:
+            assert r.order[0] == kw["start"]
+        if "end" in kw:
+            assert r.order[-1] == kw["end"]
+        for a, b in kw.get("forbidden", []):
+            pairs = set(itertools.pairwise(r.order.tolist()))
+            assert (a, b) not in pairs and (b, a) not in pairs
+        if method in ("best", "exact", "chained-2opt"):
+            assert r.cost == pytest.approx(ref, rel=1e-9)
+        if method == "exact":
+            assert r.status == Status.OPTIMAL
+        assert r.cost >= ref * (1 - 1e-12)
+
+
+def _cost(C, order, closed):
+    o = np.asarray(order)
+    c = C[o[:-1], o[1:]].sum()
+    return c + (C[o[-1], o[0]] if closed else 0.0)
+
+
+def test_exact_dp_agrees_with_milp():
+    C, _ = random_costs(14, 7)
+    dp = solve(C, "exact", time_limit=5)
+    from holeseq.sequencing.core import Problem
+    from holeseq.sequencing.exact import _milp
+    from holeseq.sequencing.heuristics import Incumbent
+
+    inc = Incumbent()
+    assert _milp(Problem(C=C), 30.0, inc)
+    assert dp.status == Status.OPTIMAL
+    assert dp.cost == pytest.approx(Problem(C=C).order_cost(inc.order), rel=1e-9)
+
+
+def test_exact_milp_beyond_dp():
+    C, _ = random_costs(22, 3, dims=2)
+    r = solve(C, "exact", time_limit=20)
+    assert r.status == Status.OPTIMAL
+    assert r.lower_bound == r.cost and r.gap == 0
+    heur = solve(C, "two-opt", time_limit=1)
+    assert r.cost <= heur.cost * (1 + 1e-12)
+
+
+def test_infeasible_is_reported():
+    C, _ = random_costs(5, 1)
+    # hole 0 may follow nobody: no open path exists through 5 holes
+    forbidden = [(0, j) for j in range(1, 5)]
+    r = solve(C, "best", time_limit=0.5, forbidden=forbidden)
+    assert r.status == Status.INFEASIBLE and r.problems
+
+
+def test_same_seed_same_order():
+    C, _ = random_costs(120, 5)
+    for method in ("nn", "two-opt", "exact"):
+        if method == "exact":
+            continue
+        a = solve(C, method, time_limit=2, seed=3)
+        b = solve(C, method, time_limit=2, seed=3)
+        assert np.array_equal(a.order, b.order)
+    a = solve(C, "chained-2opt", time_limit=30, seed=3, max_kicks=25)
+    b = solve(C, "chained-2opt", time_limit=30, seed=3, max_kicks=25)
+    c = solve(C, "chained-2opt", time_limit=30, seed=4, max_kicks=25)
+    assert np.array_equal(a.order, b.order) and a.status == Status.CONVERGED
+    assert c.cost != a.cost or not np.array_equal(a.order, c.order)
+
+
+@pytest.mark.parametrize("method", ["chained-2opt", "best"])
+def test_time_limit_honoured(method):
+    C, _ = random_costs(400, 2)
+    solve(C, method, time_limit=0.3)  # compile
+    for limit in (0.5, 2.0):
+        r = solve(C, method, time_limit=limit)
+        assert r.elapsed_s <= limit * 1.05 + 0.2
+        assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL)
+
+
+def test_result_fields():
+    C, _ = random_costs(30, 0)
+    r = solve(C, "best", time_limit=1)
+    assert set(vars(r)) >= {"order", "cost", "lower_bound", "gap", "status", "method", "elapsed_s"}
+    assert r.method == "best" and 0 <= r.gap < 0.05
+    assert r.gap == pytest.approx((r.cost - r.lower_bound) / r.lower_bound)
+
+
+def test_registry_and_errors():
+    assert set(METHODS) == {
+        "zigzag",
+        "nn-distance",
+        "nn",
+        "two-opt",
+        "chained-2opt",
+        "best",
+        "exact",
+    }
+    C, _ = random_costs(5, 0)
+    with pytest.raises(ValueError, match="unknown method 'lkh'"):
+        solve(C, "lkh")
+    with pytest.raises(ValueError, match=r"cost must be a square matrix, got shape \(5, 4\)"):
+        solve(C[:, :4])
+    with pytest.raises(ValueError, match=r"start must be a hole index 0\.\.4, got 9"):
+        solve(C, start=9)
+    with pytest.raises(ValueError, match="needs the holes' poses"):
+        solve(C, "zigzag")
+    with pytest.raises(ValueError, match="a closed tour has no end"):
+        solve(C, closed=True, end=2)
+
+
+def test_zigzag_rows():
+    # a 4 x 5 grid, rows along x: the planner's order runs row by row, alternating
+    xs, ys = np.meshgrid(np.arange(5) * 10.0, np.arange(4) * 3.0)
+    poses = np.zeros((20, 5))
+    poses[:, 0], poses[:, 1] = xs.ravel(), ys.ravel()
+    order = zigzag_order(poses)
+    rows = poses[order, 1].reshape(4, 5)
+    assert np.all(rows == rows[:, :1])
+    xs_in_order = poses[order, 0].reshape(4, 5)
+    assert np.all(np.diff(xs_in_order[0]) > 0) and np.all(np.diff(xs_in_order[1]) < 0)
+    C = np.sqrt(((poses[:, None, :3] - poses[None, :, :3]) ** 2).sum(-1))
+    r = solve(C, "zigzag", poses=poses, time_limit=1)
+    assert np.array_equal(r.order, order) or np.array_equal(r.order, order[::-1])
+
+
+def test_nn_distance_uses_eq_5_2():
+    from holeseq import Machine
+
+    m = Machine.default()
+    rng = np.random.default_rng(0)
+    poses = np.c_[rng.uniform(-50, 50, (40, 3)), rng.uniform(0, 60, 40), rng.uniform(-180, 180, 40)]
+    C = np.ones((40, 40)) - np.eye(40)  # times carry no information: the order comes from poses
+    a = solve(C, "nn-distance", poses=poses, machine=m, time_limit=1, beta=0.0)
+    q = m.to_machine(poses)
+    # with beta = 0, each step goes to the nearest unvisited hole in machine X Y Z
+    cur = a.order[0]
+    left = set(range(40)) - {cur}
+    for nxt in a.order[1:]:
+        d = {j: np.linalg.norm(q[j, :3] - q[cur, :3]) for j in left}
+        assert d[nxt] == min(d.values())
+        left.remove(nxt)
+        cur = nxt
+
+
+@pytest.mark.parametrize("name", ["pr76", "kroA100", "ch150", "a280", "pcb442"])
+def test_tsplib_bound_below_optimum_and_best_close(name):
+    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
+    D = euc2d_matrix(xy)
+    r = solve(D, "best", time_limit=2.0, closed=True)
+    assert r.lower_bound <= OPTIMA[name]
+    assert r.lower_bound >= 0.96 * OPTIMA[name]
+    assert r.cost >= OPTIMA[name]
+    assert r.cost <= 1.01 * OPTIMA[name]
