@@ -21,7 +21,11 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP) numba-cache
+	@mkdir -p out
 	$(BIN)/holeseq inspect examples/panel.mpf --machine examples/machine.toml
+	$(BIN)/holeseq optimize examples/panel.mpf --machine examples/machine.toml \
+		-o out/panel.opt.mpf --report out/report.html --json out/summary.json
+	@echo "report: out/report.html"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

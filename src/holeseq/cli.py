@@ -233,6 +233,177 @@ def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, pl
         )
 
 
+# -- optimize / estimate ------------------------------------------------------------------
+_STRATEGY = click.Choice(["s1", "s2", "s3"])
+_PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
+
+
+@cli.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option(
+    "--machine",
+    "-m",
+    "machine_path",
+    type=click.Path(dir_okay=False),
+    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
+)
+@click.option(
+    "--output",
+    "-o",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="The re-ordered program (written only once verified).",
+)
+@click.option(
+    "--strategy",
+    type=_STRATEGY,
+    default=None,
+    help="Timing law; default: from the program (TRAORI -> s3, none -> s1).",
+)
+@click.option(
+    "--path",
+    "path_kind",
+    type=_PATH,
+    default=None,
+    help="Path; default: from the orientation mode (ORIWKS -> great circle).",
+)
+@click.option(
+    "--method",
+    default="best",
+    show_default=True,
+    type=click.Choice(["zigzag", "nn-distance", "nn", "two-opt", "chained-2opt", "best", "exact"]),
+    help="Sequencer.",
+)
+@click.option(
+    "--time-limit",
+    default=30.0,
+    show_default=True,
+    type=click.FloatRange(min=0.1),
+    help="Search time [s], shared by the groups.",
+)
+@click.option(
+    "--start",
+    default="program",
+    show_default=True,
+    help="program (the approach move counts), free, or hole:N.",
+)
+@click.option("--end", default="free", show_default=True, help="free or hole:N.")
+@click.option("--report", type=click.Path(dir_okay=False), help="Write an HTML report.")
+@click.option(
+    "--json", "json_path", type=click.Path(dir_okay=False), help="Write the summary as JSON."
+)
+@click.option("--seed", default=0, show_default=True, help="Seed of the randomised searches.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
+@click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
+def optimize(
+    program,
+    machine_path,
+    output,
+    strategy,
+    path_kind,
+    method,
+    time_limit,
+    start,
+    end,
+    report,
+    json_path,
+    seed,
+    quiet,
+    overwrite_input,
+) -> None:
+    """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
+    write the verified program to OUTPUT, and report before / after / bound."""
+    from .optimize import optimize as run
+
+    machine = _machine(machine_path)
+    job = nc.read(program)
+    out = Path(output)
+    if not overwrite_input and out.exists() and out.resolve() == Path(program).resolve():
+        raise InputError(f"refusing to overwrite the input program {program!r}", path=out)
+    try:
+        res = run(
+            job,
+            machine,
+            strategy=strategy,
+            path=path_kind,
+            method=method,
+            time_limit=time_limit,
+            start=start,
+            end=end,
+            seed=seed,
+            quiet=quiet,
+            compare=report is not None,
+        )
+    except KeyboardInterrupt:
+        click.echo("holeseq: interrupted before any order was found; nothing written", err=True)
+        raise SystemExit(130) from None
+    rep = nc.write(job, res.order, out, overwrite_input=overwrite_input)
+    s = res.summary
+    s["verified"] = bool(rep.ok)
+    s["output"] = str(out)
+    note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"
+    if json_path:
+        nc.atomic_write(json_path, json.dumps(s, indent=2, allow_nan=False) + "\n")
+    if report:
+        from .report import write_report
+
+        write_report(report, res, job, note)
+    if res.interrupted:
+        click.echo("holeseq: interrupted: wrote the best verified order found so far", err=True)
+    if not quiet:
+        _print_summary(s)
+
+
+def _print_summary(s: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"holeseq optimize ({s['strategy']} on {s['path']}, {s['method']})")
+    t.add_column("")
+    t.add_column("planner's order", justify="right")
+    t.add_column("optimized", justify="right")
+    t.add_row("travel \\[s]", f"{s['original_travel_s']:.2f}", f"{s['optimized_travel_s']:.2f}")
+    t.add_row("cycle \\[s]", f"{s['original_cycle_s']:.2f}", f"{s['optimized_cycle_s']:.2f}")
+    con = Console()
+    con.print(t)
+    con.print(
+        f"{s['holes']} holes, {s['groups']} group(s): travel {s['reduction_pct']:.1f} % shorter; "
+        f"lower bound {s['lower_bound_s']:.2f} s (at most {s['gap_pct']:.2f} % from optimal); "
+        f"firing {s['firing_time_s']:.2f} s",
+        highlight=False,
+    )
+    con.print(f"wrote {s['output']} (verified)", highlight=False)
+
+
+@cli.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option(
+    "--machine",
+    "-m",
+    "machine_path",
+    type=click.Path(dir_okay=False),
+    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
+)
+@click.option("--strategy", type=_STRATEGY, default=None, help="Timing law (default: auto).")
+@click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+def estimate(program, machine_path, strategy, path_kind, as_json) -> None:
+    """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
+    from .optimize import estimate as run
+
+    machine = _machine(machine_path)
+    job = nc.read(program)
+    d = run(job, machine, strategy=strategy, path=path_kind)
+    if as_json:
+        _echo_json(d)
+        return
+    click.echo(
+        f"{d['holes']} holes: travel {d['travel_s']:.2f} s + firing {d['firing_time_s']:.2f} s "
+        f"= cycle {d['cycle_s']:.2f} s ({d['strategy']} on {d['path']}: {d['timing_reason']}); "
+        f"mean move {d['mean_move_s'] * 1000:.1f} ms, slowest {d['slowest_move_s'] * 1000:.1f} ms"
+    )  # fmt: skip
+
+
 # -- sample ---------------------------------------------------------------------------------
 @cli.group()
 def sample() -> None:

@@ -27,6 +27,7 @@ from .timing import STRATEGIES, default_options, kernels
 __all__ = [
     "FULL_MATRIX_LIMIT",
     "CandidateTimes",
+    "bound_matrix",
     "candidate_times",
     "pair_times",
     "time_matrix",
@@ -42,6 +43,27 @@ def _pairs_kernel(poses, ii, jj, strategy, kind, offsets, c_mod, pole, lim, opts
         out[k] = kernels.move_time(
             strategy, kind, poses[ii[k]], poses[jj[k]], offsets, c_mod, pole, lim, opts
         )
+
+
+@njit(parallel=True, cache=True)
+def _bounds_kernel(poses, ii, jj, kind, offsets, c_mod, pole, lim, out):
+    for k in prange(ii.shape[0]):
+        out[k] = kernels.path_time_bound(
+            kind, poses[ii[k]], poses[jj[k]], offsets, c_mod, pole, lim
+        )
+
+
+def pair_bounds(machine: Machine, poses, i, j, path: str = "tcp-great-circle") -> np.ndarray:
+    """Lower bounds [s] of the pairs' travel times on ``path`` (any strategy but s2's limit
+    breaking, which keeps velocity): `kernels.path_time_bound`."""
+    p = _poses(poses)
+    ii = np.ascontiguousarray(np.asarray(i, dtype=np.int64).ravel())
+    jj = np.ascontiguousarray(np.asarray(j, dtype=np.int64).ravel())
+    out = np.empty(ii.shape[0])
+    if ii.size:
+        _bounds_kernel(p, ii, jj, PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
+                       DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits, out)  # fmt: skip
+    return out.reshape(np.shape(i))
 
 
 @njit(cache=True)
@@ -240,6 +262,34 @@ def time_matrix(
     return T
 
 
+def bound_matrix(
+    machine: Machine, poses, path: str = "tcp-great-circle", *, quiet: bool = False
+) -> np.ndarray:
+    """Lower bounds [s] of every pair's travel time on ``path``, shape (n, n): the larger of
+    the joint-space time and the velocity-limited time along the path
+    (`kernels.path_time_bound`); a few microseconds a pair."""
+    p = _poses(poses)
+    n = p.shape[0]
+    total = n * (n - 1) // 2
+    B = np.zeros((n, n))
+    ii = np.empty(min(_CHUNK, max(total, 1)), dtype=np.int64)
+    jj = np.empty_like(ii)
+    out = np.empty(ii.shape[0])
+    args = (PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
+            DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits)  # fmt: skip
+    bar = _Progress(total, "time bounds", quiet)
+    try:
+        for start in range(0, total, _CHUNK):
+            cnt = min(_CHUNK, total - start)
+            _upper_pairs(n, start, cnt, ii, jj)
+            _bounds_kernel(p, ii[:cnt], jj[:cnt], *args, out[:cnt])
+            B[ii[:cnt], jj[:cnt]] = out[:cnt]
+            bar.advance(cnt)
+    finally:
+        bar.close()
+    return B + B.T
+
+
 def _save_npy(path: FsPath, a: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -351,10 +401,13 @@ def candidate_times(
 
     Pruning: the joint-space time s1 bounds every strategy from below (a move cannot be faster
     than its slowest axis alone), and s1 <= t needs every axis' travel within what that axis
-    covers in t. So a hole's k nearest holes by a weighted machine distance give a first
-    bound t_k (their k-th best exact time); every hole whose axis travels fit in t_k is a box
-    query in a k-d tree of machine positions (C periodic on a modulo axis); those whose s1
-    is below t_k are timed exactly. Exact: no hole left out could have been in the top k.
+    covers in t. A second, tighter bound follows the path: no move along it beats every axis'
+    velocity limit everywhere (`kernels.path_time_bound`). So among a hole's nearest holes in
+    a k-d tree of scaled machine positions, the most promising by that bound are timed
+    exactly; their k-th time t_k bounds the rest: every hole whose axis travels fit in t_k is
+    a box query in the tree (C periodic on a modulo axis), and those whose bounds are below t_k
+    are timed exactly. No hole left out could have been in the top k (up to the bound's 5 %
+    quadrature margin).
     """
     from scipy.spatial import cKDTree
 
@@ -385,25 +438,37 @@ def candidate_times(
     evaluated = 0
     bar = _Progress(n, f"{strategy} candidates", quiet)
     batch = 256
-    m0 = min(n - 1, max(2 * k, k + 8))
+    m0 = min(n - 1, k + max(4, k // 2))
+    m1 = min(n - 1, 4 * k)
     try:
         for s in range(0, n, batch):
             rows = np.arange(s, min(n, s + batch))
-            _, first = tree.query(pts[rows], k=m0 + 1, p=np.inf)
+            # first pass: of the holes nearest in the scaled machine space, the most
+            # promising by the path bound are timed exactly; their k-th time bounds the rest
+            _, first = tree.query(pts[rows], k=m1 + 1, p=np.inf)
             first = np.atleast_2d(first)
-            cand_i = np.repeat(rows, m0 + 1)
+            cand_i = np.repeat(rows, m1 + 1)
             cand_j = first.ravel()
-            keep = cand_j != cand_i
-            t_first = pair_times(machine, p, cand_i[keep], cand_j[keep], strategy, path)
-            evaluated += int(keep.sum())
-            pos = 0
-            per_row = {}
+            bpath = "joint" if strategy == "s1" else path
+            lb_first = pair_bounds(machine, p, cand_i, cand_j, bpath).reshape(-1, m1 + 1)
+            sel_i, sel_j = [], []
             for r_i, i in enumerate(rows):
-                js = cand_j[r_i * (m0 + 1) : (r_i + 1) * (m0 + 1)]
-                js = js[js != i][:m0]
-                ts = t_first[pos : pos + len(js)]
-                pos += len(js)
-                per_row[int(i)] = (js, ts)
+                js = first[r_i]
+                lbs = lb_first[r_i]
+                ok = js != i
+                js, lbs = js[ok], lbs[ok]
+                js = js[np.argsort(lbs, kind="stable")[:m0]]
+                sel_i.append(np.full(js.size, i))
+                sel_j.append(js)
+            si, sj = np.concatenate(sel_i), np.concatenate(sel_j)
+            t_first = pair_times(machine, p, si, sj, strategy, path)
+            evaluated += int(si.size)
+            per_row = {}
+            pos = 0
+            for r_i, i in enumerate(rows):
+                cnt = sel_j[r_i].size
+                per_row[int(i)] = (sj[pos : pos + cnt], t_first[pos : pos + cnt])
+                pos += cnt
             # second pass: every hole that an axis-reach box around t_k contains
             more_i, more_j = [], []
             for i, (js, ts) in per_row.items():
@@ -419,7 +484,8 @@ def candidate_times(
                     inside = np.all(d <= reach * (1 + 1e-9), axis=1)
                     box = box[inside]
                 if box.size:
-                    lb = pair_times(machine, p, np.full(box.size, i), box, "s1", "joint")
+                    bpath = "joint" if strategy == "s1" else path
+                    lb = pair_bounds(machine, p, np.full(box.size, i), box, bpath)
                     box = box[lb <= tk * (1 + 1e-12)]
                 more_i.append(np.full(box.size, i))
                 more_j.append(box)

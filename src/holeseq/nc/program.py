@@ -134,6 +134,7 @@ class Program:
     encoding: str = "utf-8"
     warnings: list[str] = field(default_factory=list)
     dialect: str = "sinumerik"
+    approach_state: tuple | None = None  # (orientation kind, axis values, line)
 
     # -- structure ----------------------------------------------------------------------
     @property
@@ -215,6 +216,31 @@ class Program:
         machine = machine or Machine.default()
         p = self.programmed(machine)
         return machine.to_machine(p) if self.transformation == "TRAORI" else p
+
+    def approach(self, machine: Machine | None = None) -> tuple[np.ndarray, int] | None:
+        """Workpiece pose [mm, deg] where the machine stands before the first hole (the last
+        positioning block of the header, modal values resolved) and its line; None when the
+        header does not position every axis."""
+        if self.approach_state is None:
+            return None
+        machine = machine or Machine.default()
+        kind, v, line = self.approach_state
+        p = np.empty(5)
+        p[:3] = (v["X"], v["Y"], v["Z"])
+        if kind == "vector":
+            bax, cax = machine.axes["B"], machine.axes["C"]
+            c_range = None if cax.modulo else (cax.min, cax.max)
+            try:
+                p[3:] = direction_to_angles(
+                    (v["A3"], v["B3"], v["C3"]), (bax.min, bax.max), c_range, None
+                )
+            except ValueError:
+                return None
+        else:
+            p[3:] = (v["B"], v["C"])
+        if self.transformation != "TRAORI":
+            p = machine.to_workpiece(p)
+        return p, line
 
     @property
     def name(self) -> str:

@@ -472,6 +472,15 @@ def parse(text: str, path: str | Path = "<string>") -> Program:
     # Blocks between a separator's end and the next motion that spans[] cut short cannot
     # exist inside the region (barriers and terminators were refused above).
 
+    # where the machine is when the first hole's move starts: the last header motion
+    before = [mi for mi in motion_idx if mi < first]
+    approach = None
+    if before and block_state[before[-1]][0] == trafo0:
+        w, kind = resolved[before[-1]]
+        needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
+        if kind is not None and all(k in w and w[k][1] is not None for k in needed):
+            approach = (kind, {k: w[k][1] for k in needed}, blocks[before[-1]].line)
+
     numbered_blocks = [b for b in blocks if b.number is not None]
     nonempty = [b for b in blocks if b.kind != "empty"]
     numbered = bool(nonempty) and len(numbered_blocks) >= 0.5 * len(nonempty)
@@ -500,6 +509,7 @@ def parse(text: str, path: str | Path = "<string>") -> Program:
         number_step=max(1, step),
         newline=newline,
         trailing_newline=trailing,
+        approach_state=approach,
     )
     _warn(prog)
     return prog

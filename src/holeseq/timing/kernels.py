@@ -474,3 +474,35 @@ def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
     if strategy == 2:
         return s2_plan(P, lim, M)[3]
     return s3_plan(P, lim, M, int(opts[1]), opts[2], opts[3], opts[4], int(opts[5]))[2]
+
+
+# The velocity-only bound uses the midpoint rule on BOUND_INTERVALS intervals, with a margin
+# for the quadrature error; a move along the path cannot be faster (no timing law can beat
+# every axis' velocity limit everywhere).
+BOUND_INTERVALS = 16
+BOUND_MARGIN = 0.95
+
+
+@njit(cache=True)
+def path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+    """A lower bound [s] on any velocity-limited move along the path from p0 to p1, and on
+    the joint-space time: ``max(s1, margin * integral of max_i |q_i'(u)| / V_i du)``."""
+    if reversed_is_canonical(p0, p1):
+        p0, p1 = p1, p0
+    P = np.empty(NPARAM)
+    build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)
+    t1 = s1_time(P[6:11], lim)
+    if kind == 0:
+        return t1
+    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    q = np.empty((4, 5))
+    total = 0.0
+    for m in range(BOUND_INTERVALS):
+        path_eval(P, (m + 0.5) / BOUND_INTERVALS, q)
+        g = 0.0
+        for i in range(5):
+            v = abs(q[1, i]) / lim[0, i]
+            if v > g:
+                g = v
+        total += g
+    return max(t1, BOUND_MARGIN * total / BOUND_INTERVALS)

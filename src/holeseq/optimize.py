@@ -1,0 +1,367 @@
+"""The main job: from the planner's program to a shorter one, verified, with its numbers.
+
+Pipeline: read -> reach check -> travel times -> time of the planner's order -> sequence each
+group -> write -> verify -> summary (and report).
+
+Travel times for sequencing. A full s3 matrix of a 1500-hole part is a million s3 moves; the
+order needs only short ones. So each group gets a matrix that is exact where an order lives and
+a lower bound elsewhere: for every pair the larger of its joint-space time s1 and the
+velocity-limited time along its path (`matrix.bound_matrix`), overwritten by the exact time of
+every hole's k nearest holes (`candidate_times`). The sequencer works on
+it; every move of the order it returns is then timed exactly, written into the matrix, and the
+order polished again, until every move it uses is exact. The Held–Karp bound of that matrix is a
+valid lower bound of the true problem (no entry exceeds the true time), and the reported travel
+time is the exact time of the written order.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .machine import Machine
+from .matrix import bound_matrix, candidate_times, pair_times, time_matrix
+from .sequencing import METHODS, Status, solve
+from .sequencing.core import Problem
+from .sequencing.exact import DP_LIMIT
+from .sequencing.heuristics import polish
+
+__all__ = ["OptimizeResult", "choose_timing", "estimate", "optimize", "order_times"]
+
+EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
+
+
+def choose_timing(job) -> tuple[str, str, str]:
+    """Strategy, path and why, from the program's transformation and orientation mode.
+
+    Sinumerik G0 under TRAORI is linear interpolation: s3 on the great circle (ORIWKS,
+    ORIVECT) or with axis-interpolated angles (ORIMKS, ORIAXES); without a transformation each
+    axis runs on its own: s1.
+    """
+    if job.transformation == "TRAORI":
+        if job.orientation_mode in ("ORIMKS", "ORIAXES"):
+            return "s3", "tcp-axes-linear", f"TRAORI with {job.orientation_mode}"
+        return "s3", "tcp-great-circle", f"TRAORI with {job.orientation_mode}"
+    return "s1", "joint", "no transformation (G0 moves each axis on its own)"
+
+
+def order_times(machine, nodes: np.ndarray, order, strategy: str, path: str) -> np.ndarray:
+    """Exact time of every move along ``order`` (indices into ``nodes``), shape (len - 1,)."""
+    o = np.asarray(order, dtype=np.int64)
+    if o.size < 2:
+        return np.zeros(0)
+    return pair_times(machine, nodes, o[:-1], o[1:], strategy, path)
+
+
+@dataclass
+class GroupPlan:
+    order: np.ndarray  # hole indices (global), optimized
+    lower_bound: float
+    status: Status
+    exact_rounds: int
+
+
+@dataclass
+class OptimizeResult:
+    """What `optimize` found. ``summary`` holds the documented JSON keys."""
+
+    summary: dict
+    order: np.ndarray  # global hole order written
+    original_order: np.ndarray
+    poses: np.ndarray
+    approach: np.ndarray | None
+    original_move_s: np.ndarray  # per move, program order (approach move first, if any)
+    optimized_move_s: np.ndarray
+    strategy: str
+    path: str
+    machine: Machine
+    interrupted: bool = False
+    comparison: dict = field(default_factory=dict)
+
+
+def _resolve_end(spec: str, n: int, what: str) -> int | None:
+    spec = spec.strip().lower()
+    if spec in ("free", "program") and what == "start":
+        return None
+    if spec == "free":
+        return None
+    if spec.startswith("hole:"):
+        try:
+            k = int(spec[5:])
+        except ValueError:
+            raise InputError(f"--{what} {spec!r}: hole:N needs a hole number") from None
+        if not 1 <= k <= n:
+            raise InputError(f"--{what} {spec!r}: the program has holes 1..{n}")
+        return k - 1
+    choices = "program, free or hole:N" if what == "start" else "free or hole:N"
+    raise InputError(f"--{what} {spec!r}: give {choices}")
+
+
+def _group_matrix(machine, nodes, strategy, path, k, quiet):
+    """The group's sequencing matrix (see the module docstring) and which entries are exact."""
+    n = nodes.shape[0]
+    if n <= EXACT_MATRIX_LIMIT or strategy == "s1":
+        H = time_matrix(machine, nodes, strategy, path, quiet=True)
+        return H, np.ones((n, n), dtype=bool)
+    H = bound_matrix(machine, nodes, path, quiet=True)
+    cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
+                           quiet=quiet)  # fmt: skip
+    rows = np.repeat(np.arange(n), cand.k)
+    cols = cand.neighbors.ravel()
+    H[rows, cols] = H[cols, rows] = cand.times.ravel()
+    exact = np.zeros((n, n), dtype=bool)
+    exact[rows, cols] = exact[cols, rows] = True
+    np.fill_diagonal(exact, True)
+    return H, exact
+
+
+def _sequence_group(
+    machine: Machine,
+    nodes: np.ndarray,
+    start: int | None,
+    end: int | None,
+    method: str,
+    time_limit: float,
+    seed: int,
+    strategy: str,
+    path: str,
+    H: np.ndarray,
+    exact: np.ndarray,
+) -> tuple[np.ndarray, float, Status, int, bool]:
+    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given); the
+    moves the order uses are timed exactly into ``H`` (shared with later calls)."""
+    n = nodes.shape[0]
+    if n == 1:
+        return np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0, False
+    if n <= DP_LIMIT and method == "best":
+        method = "exact"  # small enough to be solved, not searched
+    r = solve(H, method, time_limit=time_limit, seed=seed, start=start, end=end)
+    order = r.order
+    rounds = 0
+    problem = Problem(C=H, start=start, end=end)
+    while rounds < 10:
+        a, b = order[:-1], order[1:]
+        todo = ~exact[a, b]
+        if not todo.any():
+            break
+        t = pair_times(machine, nodes, a[todo], b[todo], strategy, path)
+        H[a[todo], b[todo]] = H[b[todo], a[todo]] = t
+        exact[a[todo], b[todo]] = exact[b[todo], a[todo]] = True
+        order = polish(problem, order)
+        rounds += 1
+    return order, r.lower_bound, r.status, rounds, r.interrupted
+
+
+def optimize(
+    job,
+    machine: Machine,
+    *,
+    strategy: str | None = None,
+    path: str | None = None,
+    method: str = "best",
+    time_limit: float = 30.0,
+    start: str = "program",
+    end: str = "free",
+    seed: int = 0,
+    k: int = 16,
+    quiet: bool = False,
+    compare: bool = False,
+) -> OptimizeResult:
+    """Re-order ``job``'s holes (within their groups) to minimise the travel time.
+
+    Parameters
+    ----------
+    job : Program or HoleList
+    machine : Machine
+    strategy, path : str, optional
+        Default: `choose_timing` from the program.
+    method : str
+        Sequencer (`holeseq.sequencing.METHODS`).
+    time_limit : float
+        [s] of search, shared by the groups in proportion to their size.
+    start : "program", "free" or "hole:N"
+        ``program``: the move from the header's last positioning to the first hole counts.
+    end : "free" or "hole:N"
+    compare : bool
+        Also time the zig-zag, eq. (5.2) nearest-neighbour and chained 2-opt orders (report).
+    """
+    t_all = time.perf_counter()
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    auto_s, auto_p, why = choose_timing(job)
+    strategy = strategy or auto_s
+    path = path or auto_p
+    if strategy == "s1":
+        path = "joint"
+    poses = job.poses(machine)
+    n = poses.shape[0]
+    lines = getattr(job, "lines", None)
+    machine.check_reach(poses, lines, getattr(job, "path", None))
+    groups = job.groups
+    approach = None
+    if start.strip().lower() == "program" and hasattr(job, "approach"):
+        a = job.approach(machine)
+        approach = None if a is None else a[0]
+    first_hole = _resolve_end(start, n, "start")
+    last_hole = _resolve_end(end, n, "end")
+    if first_hole is not None and first_hole not in groups[0]:
+        raise InputError(f"--start hole:{first_hole + 1} is not in the first group")
+    if last_hole is not None and last_hole not in groups[-1]:
+        raise InputError(f"--end hole:{last_hole + 1} is not in the last group")
+
+    # the planner's order, exactly timed
+    nodes_all = poses if approach is None else np.vstack([poses, approach])
+    prog_order = np.concatenate(groups)
+    walk = prog_order if approach is None else np.concatenate([[n], prog_order])
+    t0 = time.perf_counter()
+    original_moves = order_times(machine, nodes_all, walk, strategy, path)
+
+    order_parts: list[np.ndarray] = []
+    lb_total = 0.0
+    statuses = []
+    interrupted = False
+    solve_s = 0.0
+    matrix_s = time.perf_counter() - t0
+    prev = approach
+    cache: list = []
+    for g, members in enumerate(groups):
+        budget = time_limit * len(members) / n
+        sub = poses[members]
+        s_local = None
+        if prev is not None:
+            sub = np.vstack([sub, prev])
+            s_local = len(members)
+        elif g == 0 and first_hole is not None:
+            s_local = int(np.flatnonzero(members == first_hole)[0])
+        e_local = None
+        if g == len(groups) - 1 and last_hole is not None:
+            e_local = int(np.flatnonzero(members == last_hole)[0])
+        if interrupted:  # keep the program's order for the groups not reached
+            order_parts.append(members)
+            continue
+        tm = time.perf_counter()
+        H, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+        matrix_s += time.perf_counter() - tm
+        cache.append((sub, s_local, H, exact))
+        ts = time.perf_counter()
+        o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
+                                             seed, strategy, path, H, exact)  # fmt: skip
+        solve_s += time.perf_counter() - ts
+        interrupted = interrupted or intr
+        if prev is not None:
+            o = o[o != len(members)]
+        order_parts.append(members[o])
+        lb_total += lb
+        statuses.append(st)
+        prev = poses[members[o[-1]]]
+    order = np.concatenate(order_parts)
+    walk = order if approach is None else np.concatenate([[n], order])
+    optimized_moves = order_times(machine, nodes_all, walk, strategy, path)
+    # the moves between groups go from one group's last hole to the next's first; the bound
+    # holds for each group from where the previous one ended, so the sum is a bound
+    orig = float(original_moves.sum())
+    opt = float(optimized_moves.sum())
+    if opt > orig and not interrupted:
+        # never hand back a slower program: the planner's order is a valid answer too
+        order, optimized_moves, opt = prog_order, original_moves, orig
+    firing = float(job.firing_time_s)
+    summary = {
+        "holes": int(n),
+        "groups": len(groups),
+        "strategy": strategy,
+        "path": path,
+        "timing_reason": why if (strategy, path) == (auto_s, auto_p) else "given",
+        "original_travel_s": orig,
+        "optimized_travel_s": opt,
+        "reduction_pct": 100.0 * (orig - opt) / orig if orig > 0 else 0.0,
+        "lower_bound_s": float(min(lb_total, opt)),
+        "gap_pct": 100.0 * (opt - lb_total) / lb_total if lb_total > 0 else 0.0,
+        "firing_time_s": firing,
+        "original_cycle_s": orig + firing,
+        "optimized_cycle_s": opt + firing,
+        "time_optimal_travel_s": None,
+        "matrix_s": matrix_s,
+        "solve_s": solve_s,
+        "method": method,
+        "status": [s.value for s in statuses],
+        "interrupted": interrupted,
+        "verified": False,
+        "output": None,
+        "elapsed_s": None,
+    }
+    res = OptimizeResult(summary, order, prog_order, poses, approach, original_moves,
+                         optimized_moves, strategy, path, machine, interrupted)  # fmt: skip
+    if compare and not interrupted:
+        res.comparison = _compare(machine, poses, approach, groups, strategy, path,
+                                  min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
+        res.comparison["planner"] = orig
+        res.comparison["best"] = opt
+        res.comparison["lower bound"] = summary["lower_bound_s"]
+    summary["elapsed_s"] = time.perf_counter() - t_all
+    return res
+
+
+def _compare(machine, poses, approach, groups, strategy, path, budget, seed, cache) -> dict:
+    """Travel times of the other methods' orders on this part, each group on its own and from
+    the same start as the written order (``cache``: the groups' nodes and matrices)."""
+    n = poses.shape[0]
+    nodes_all = poses if approach is None else np.vstack([poses, approach])
+    out = {}
+    for name in ("zigzag", "nn-distance", "chained-2opt"):
+        parts = []
+        for members, (sub, s_local, H, exact) in zip(groups, cache, strict=True):
+            m = len(members)
+            if m == 1:
+                parts.append(members)
+                continue
+            if name == "chained-2opt":
+                o, *_ = _sequence_group(machine, sub, s_local, None, name, budget * m / n,
+                                        seed, strategy, path, H, exact)  # fmt: skip
+                o = o[o != m]
+            else:
+                o = solve(np.zeros((m, m)), name, poses=poses[members], machine=machine,
+                          time_limit=1.0, bound=False).order  # fmt: skip
+            parts.append(members[o])
+        order = np.concatenate(parts)
+        walk = order if approach is None else np.concatenate([[n], order])
+        out[name] = float(order_times(machine, nodes_all, walk, strategy, path).sum())
+    return out
+
+
+def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | None = None,
+             start: str = "program") -> dict:  # fmt: skip
+    """Cycle-time estimate of the program as it stands: travel (program order) + firing."""
+    auto_s, auto_p, why = choose_timing(job)
+    strategy = strategy or auto_s
+    path = "joint" if strategy == "s1" else (path or auto_p)
+    poses = job.poses(machine)
+    machine.check_reach(poses, getattr(job, "lines", None), getattr(job, "path", None))
+    approach = None
+    if start == "program" and hasattr(job, "approach"):
+        a = job.approach(machine)
+        approach = None if a is None else a[0]
+    n = poses.shape[0]
+    nodes = poses if approach is None else np.vstack([poses, approach])
+    order = np.concatenate(job.groups)
+    walk = order if approach is None else np.concatenate([[n], order])
+    moves = order_times(machine, nodes, walk, strategy, path)
+    travel = float(moves.sum())
+    firing = float(job.firing_time_s)
+    k = int(np.argmax(moves)) if moves.size else 0
+    return {
+        "holes": int(n),
+        "groups": len(job.groups),
+        "strategy": strategy,
+        "path": path,
+        "timing_reason": why if (strategy, path) == (auto_s, auto_p) else "given",
+        "travel_s": travel,
+        "firing_time_s": firing,
+        "cycle_s": travel + firing,
+        "moves": int(moves.size),
+        "mean_move_s": float(moves.mean()) if moves.size else 0.0,
+        "slowest_move_s": float(moves.max()) if moves.size else 0.0,
+        "slowest_move_index": k,
+    }

@@ -1,0 +1,173 @@
+import itertools
+import json
+import re
+
+import numpy as np
+import pytest
+
+from holeseq import Machine, nc, travel_time
+from holeseq.cli import main
+from holeseq.optimize import choose_timing, estimate, optimize
+from holeseq.sample import PanelSpec, panel_program
+
+KEYS = {
+    "holes", "groups", "strategy", "path", "original_travel_s", "optimized_travel_s",
+    "reduction_pct", "lower_bound_s", "gap_pct", "firing_time_s", "original_cycle_s",
+    "optimized_cycle_s", "time_optimal_travel_s", "matrix_s", "solve_s", "method", "verified",
+    "output",
+}  # fmt: skip
+
+
+@pytest.fixture
+def part(tmp_path):
+    f = tmp_path / "part.mpf"
+    f.write_text(panel_program(PanelSpec(holes=150, seed=1), name="PART"))
+    return f
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_end_to_end(capsys, part, tmp_path):
+    out, js, rep = tmp_path / "opt.mpf", tmp_path / "s.json", tmp_path / "r.html"
+    before = part.read_bytes()
+    code, stdout, err = run(capsys, "optimize", part, "-o", out, "--time-limit", 3,
+                            "--json", js, "--report", rep)  # fmt: skip
+    assert code == 0, err
+    assert part.read_bytes() == before  # the input is never touched
+    s = json.loads(js.read_text())
+    assert set(s) >= KEYS
+    assert s["verified"] is True and s["output"] == str(out)
+    assert s["holes"] == 150 and s["groups"] == 2
+    assert (s["strategy"], s["path"]) == ("s3", "tcp-great-circle")
+    assert s["optimized_travel_s"] <= s["original_travel_s"]
+    assert s["lower_bound_s"] <= s["optimized_travel_s"]
+    assert s["optimized_cycle_s"] == pytest.approx(s["optimized_travel_s"] + s["firing_time_s"])
+    assert s["reduction_pct"] > 0
+    # the output is the same job, and its order takes the time the summary says
+    a, b = nc.read(part), nc.read(out)
+    nc.verify(a, b)
+    m = Machine.default()
+    est = estimate(b, m)
+    assert est["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    assert estimate(a, m)["travel_s"] == pytest.approx(s["original_travel_s"], rel=1e-9)
+    assert "verified" in stdout
+
+
+def test_report_is_self_contained(capsys, part, tmp_path):
+    rep = tmp_path / "r.html"
+    code, *_ = run(capsys, "optimize", part, "-o", tmp_path / "o.mpf", "--time-limit", 2,
+                   "--report", rep, "--quiet")  # fmt: skip
+    assert code == 0
+    h = rep.read_text()
+    # nothing is fetched: no script or style from elsewhere, no external image or link in
+    # the page itself (plotly's bundled code mentions URLs in strings, but loads none)
+    assert not re.search(r"<script[^>]*\bsrc=", h)
+    markup = re.sub(r"<script[^>]*>.*?</script>", "", h, flags=re.S)
+    assert not re.search(r"""(src|href)=["']https?://""", markup)
+    assert "plotly.js v" in h or "plotly.js" in h  # the library itself is embedded
+    assert "Plotly.newPlot" in h and 'id="fig-3d"' in h and 'id="fig-moves"' in h
+    assert 'id="static-png"' in h and "data:image/png;base64," in h
+    for label in ("planner's order", "zig-zag", "nearest neighbour, eq. (5.2)",
+                  "chained 2-opt", "lower bound", "Slowest moves", "verified"):  # fmt: skip
+        assert label in h
+
+
+def test_api_order_and_times(part):
+    job = nc.read(part)
+    m = Machine.default()
+    res = optimize(job, m, time_limit=2, quiet=True)
+    order = res.order
+    assert sorted(order.tolist()) == list(range(job.n_holes))
+    poses = job.poses(m)
+    walk = [poses[i] for i in order]
+    start = job.approach(m)[0]
+    t = travel_time(m, start, walk[0]) + sum(
+        travel_time(m, a, b) for a, b in itertools.pairwise(walk)
+    )
+    assert t == pytest.approx(res.summary["optimized_travel_s"], rel=1e-9)
+
+
+def test_start_and_end_holes(part):
+    job = nc.read(part)
+    m = Machine.default()
+    g0, g1 = job.groups
+    res = optimize(job, m, time_limit=1, start=f"hole:{g0[5] + 1}", end=f"hole:{g1[3] + 1}",
+                   quiet=True)  # fmt: skip
+    assert res.order[0] == g0[5] and res.order[-1] == g1[3]
+    with pytest.raises(Exception, match="not in the first group"):
+        optimize(job, m, time_limit=1, start=f"hole:{g1[0] + 1}", quiet=True)
+
+
+def test_timing_follows_the_program():
+    for head, expect in (("TRAORI\nORIWKS\n", ("s3", "tcp-great-circle")),
+                         ("TRAORI\nORIAXES\n", ("s3", "tcp-axes-linear")),
+                         ("TRAORI\nORIMKS\n", ("s3", "tcp-axes-linear")),
+                         ("G90\n", ("s1", "joint"))):  # fmt: skip
+        p = nc.parse(head + "G0 X0 Y0 Z0 B0 C0\nM64\nG0 X1 Y0 Z0 B0 C0\nM64\nM30\n", "p.mpf")
+        assert choose_timing(p)[:2] == expect
+
+
+def test_estimate_cli(capsys, part):
+    code, out, _ = run(capsys, "estimate", part, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["holes"] == 150
+    assert d["cycle_s"] == pytest.approx(d["travel_s"] + d["firing_time_s"])
+    code, out, _ = run(capsys, "estimate", part)
+    assert code == 0 and "cycle" in out
+
+
+def test_failure_leaves_no_output(capsys, tmp_path):
+    f = tmp_path / "far.mpf"
+    f.write_text("TRAORI\nG0 X0 Y0 Z0 B0 C0\nM64\nG0 X900 Y0 Z0 B0 C0\nM64\nM30\n")
+    out = tmp_path / "o.mpf"
+    code, _, err = run(capsys, "optimize", f, "-o", out)
+    assert code == 2 and "beyond the max travel 500 mm" in err and ":4:" in err
+    assert not out.exists()
+
+
+def test_interrupt_writes_best_so_far(part, tmp_path, monkeypatch, capsys):
+    import holeseq.optimize as opt
+
+    real = opt.solve
+    calls = []
+
+    def interrupted(*a, **kw):
+        r = real(*a, **{**kw, "time_limit": 0.2})
+        calls.append(1)
+        r.interrupted = True
+        return r
+
+    monkeypatch.setattr(opt, "solve", interrupted)
+    out = tmp_path / "o.mpf"
+    code, _, err = run(capsys, "optimize", part, "-o", out, "--quiet")
+    assert code == 0 and "interrupted" in err and out.exists()
+    assert len(calls) == 1  # the second group keeps the program's order
+    nc.verify(nc.read(part), nc.read(out))
+
+
+def test_interrupt_before_any_order(part, tmp_path, monkeypatch, capsys):
+    import holeseq.optimize as opt
+
+    def boom(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(opt, "candidate_times", boom)
+    monkeypatch.setattr(opt, "time_matrix", boom)
+    out = tmp_path / "o.mpf"
+    with pytest.raises(SystemExit) as e:
+        main(["optimize", str(part), "-o", str(out)])
+    assert e.value.code == 130 and not out.exists()
+
+
+def test_csv_hole_list(tmp_path, capsys):
+    f = tmp_path / "h.csv"
+    assert main(["sample", "panel", "--holes", "60", "-o", str(f)]) == 0
+    out = tmp_path / "o.csv"
+    code, _, err = run(capsys, "optimize", f, "-o", out, "--time-limit", 1, "--quiet")
+    assert code == 0, err
+    nc.verify(nc.read(f), nc.read(out))
+    assert np.any(nc.read(out).ids != nc.read(f).ids)
