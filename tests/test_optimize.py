@@ -171,3 +171,16 @@ def test_csv_hole_list(tmp_path, capsys):
     assert code == 0, err
     nc.verify(nc.read(f), nc.read(out))
     assert np.any(nc.read(out).ids != nc.read(f).ids)
+
+
+def test_bench_thesis_small(capsys, monkeypatch):
+    import holeseq.thesis as th
+
+    monkeypatch.setattr(th, "INSTANCES", ("pr76",) * 3)
+    rows = th.run_thesis(time_limit=0.5)
+    assert [r["holes"] for r in rows] == [76, 76, 76]
+    for r in rows:
+        assert r["lower_bound"] <= r["best"] <= r["proposed"] * 1.01
+        assert r["best"] < r["nn"] and r["best"] < r["zigzag"]
+    text = th.format_table(rows)
+    assert "thesis (Concorde optimum)" in text and "-75.8" in text

@@ -404,6 +404,39 @@ def estimate(program, machine_path, strategy, path_kind, as_json) -> None:
     )  # fmt: skip
 
 
+# -- bench ----------------------------------------------------------------------------------
+@cli.group()
+def bench() -> None:
+    """Reproduce published results."""
+
+
+@bench.command("thesis")
+@click.option(
+    "--data",
+    type=click.Path(file_okay=False),
+    help="TSPLIB folder (default: shared/data/tsplib near here, or $HOLESEQ_TSPLIB).",
+)
+@click.option(
+    "--time-limit",
+    default=10.0,
+    show_default=True,
+    type=click.FloatRange(min=0.1),
+    help="Search time per method and part [s].",
+)
+@click.option("--seed", default=0, show_default=True, help="Seed of the random Z, B, C.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON rows instead of the table.")
+def bench_thesis(data, time_limit, seed, as_json) -> None:
+    """Section 5.3 / Table 5.4: TSPLIB parts with random Z, B, C, Table 5.3 limits, s3 costs;
+    zig-zag, nearest neighbour (eq. 5.2), chained 2-opt, best and the lower bound."""
+    from .thesis import format_table, run_thesis
+
+    rows = run_thesis(data, time_limit=time_limit, seed=seed, quiet=as_json)
+    if as_json:
+        _echo_json({"rows": rows})
+    else:
+        click.echo(format_table(rows))
+
+
 # -- sample ---------------------------------------------------------------------------------
 @cli.group()
 def sample() -> None:
