@@ -1,7 +1,8 @@
 """Benchmark: the time matrix at scale (`holeseq.time_matrix`, `candidate_times`).
 
 For n holes of the sample panel: seconds per strategy, pairs/s, the speed-up over the thesis'
-0.1438 s per s3 pair (MATLAB), peak memory, and the worker threads used. Prints JSON and a
+0.1438 s per s3 pair (MATLAB), memory (the result's size and the process' peak RSS; no
+tracemalloc, which slows numba's allocations), and the worker threads used. Prints JSON and a
 table. Usage: python bench/matrix.py [--sizes 500 1500 5000] [--strategies s1 s2 s3]
 [--candidates 20000]
 """
@@ -13,7 +14,6 @@ import json
 import os
 import resource
 import time
-import tracemalloc
 
 import numpy as np
 
@@ -43,12 +43,10 @@ def run(sizes, strategies, cand_n, k) -> dict:
         p = panel(n)
         pairs = n * (n - 1) // 2
         for s in strategies:
-            tracemalloc.start()
             t0 = time.perf_counter()
-            time_matrix(m, p, s, quiet=True)
+            T = time_matrix(m, p, s, quiet=True)
             el = time.perf_counter() - t0
-            peak = tracemalloc.get_traced_memory()[1]
-            tracemalloc.stop()
+            peak = T.nbytes  # the result; the loops work in fixed-size chunks beside it
             rows.append(
                 {
                     "task": "matrix",
@@ -58,17 +56,16 @@ def run(sizes, strategies, cand_n, k) -> dict:
                     "pairs": pairs,
                     "pairs_per_s": pairs / el,
                     "speedup_vs_thesis": THESIS_S_PER_PAIR * pairs / el,
-                    "peak_mb": peak / 2**20,
+                    "result_mb": peak / 2**20,
+                    "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                 }
             )
     if cand_n:
         p = panel(cand_n)
-        tracemalloc.start()
         t0 = time.perf_counter()
         c = candidate_times(m, p, k=k, quiet=True)
         el = time.perf_counter() - t0
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
+        peak = c.neighbors.nbytes + c.times.nbytes
         rows.append(
             {
                 "task": f"candidates k={k}",
@@ -78,7 +75,8 @@ def run(sizes, strategies, cand_n, k) -> dict:
                 "pairs": c.evaluated,
                 "pairs_per_s": c.evaluated / el,
                 "speedup_vs_thesis": THESIS_S_PER_PAIR * c.evaluated / el,
-                "peak_mb": peak / 2**20,
+                "result_mb": peak / 2**20,
+                "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             }
         )
     return {
@@ -101,11 +99,11 @@ def main() -> None:
     print(json.dumps(out, indent=2))
     print(f"\ntime matrix, {out['threads']} threads on {out['cpu_count']} cores")
     print(f"{'task':>16} {'holes':>6} {'strat':>5} {'seconds':>9} {'pairs/s':>11} "
-          f"{'vs thesis':>11} {'peak MB':>8}")  # fmt: skip
+          f"{'vs thesis':>11} {'RSS MB':>8}")  # fmt: skip
     for r in out["results"]:
         print(
             f"{r['task']:>16} {r['holes']:>6} {r['strategy']:>5} {r['seconds']:>9.2f} "
-            f"{r['pairs_per_s']:>11,.0f} {r['speedup_vs_thesis']:>10,.0f}x {r['peak_mb']:>8.1f}"
+            f"{r['pairs_per_s']:>11,.0f} {r['speedup_vs_thesis']:>10,.0f}x {r['max_rss_mb']:>8.0f}"
         )
 
 

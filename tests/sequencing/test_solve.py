@@ -204,3 +204,26 @@ def test_tsplib_bound_below_optimum_and_best_close(name):
     assert r.lower_bound >= 0.96 * OPTIMA[name]
     assert r.cost >= OPTIMA[name]
     assert r.cost <= 1.01 * OPTIMA[name]
+
+
+def test_ctrl_c_returns_best_so_far(monkeypatch):
+    import holeseq.sequencing as seq
+
+    C, _ = random_costs(40, 9)
+
+    def interrupted(problem, time_limit, seed, inc, **_):
+        seq.nn(problem, time_limit, seed, inc)  # an order exists ...
+        raise KeyboardInterrupt  # ... when the user presses Ctrl-C
+
+    monkeypatch.setitem(seq.METHODS, "best", interrupted)
+    r = seq.solve(C, "best", time_limit=5)
+    assert r.interrupted and r.status == Status.TIME_LIMIT
+    assert sorted(r.order.tolist()) == list(range(40))
+
+    def early(problem, time_limit, seed, inc, **_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(seq.METHODS, "best", early)
+    monkeypatch.setattr(seq, "held_karp_bound", lambda *a, **k: 0.0)
+    with pytest.raises(KeyboardInterrupt):
+        seq.solve(C, "best", time_limit=5, bound=False)

@@ -33,8 +33,9 @@ def test_time_scaling_is_exact():
     pl = plan(M, path, "s3")
     f, g = pl.info["shape_f"], pl.info["shape_g"]
     D = _grid(path)
-    r = np.empty(3)
-    kernels.shape_ratios(D, 1 / M.limits, f, g, r)
+    work = np.empty((4, 5))
+    kernels.shape_ratios(D, 1 / M.limits, f, g, work)
+    r = work[0, :3]
     lam = pl.duration
     assert max(r[0] / lam, r[1] / lam**2, r[2] / lam**3) <= 1 + 1e-3
     assert max(r[0] / lam, r[1] / lam**2, r[2] / lam**3) >= 0.98

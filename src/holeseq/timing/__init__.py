@@ -23,11 +23,11 @@ __all__ = ["STRATEGIES", "Plan", "plan"]
 # the peak of a profile without cruise, is on it); s3 search: fixed-point iterations, first
 # and last pattern-search step [decades of g], smallest g; exact-check instants.
 GRID_POINTS = 17
-FP_ITERS = 4
+FP_ITERS = 3
 STEP0 = 0.5
-SHAPE_TOL = 2e-2
+SHAPE_TOL = 3e-2
 G_MIN = 1e-3
-VERIFY_SAMPLES = 64
+VERIFY_SAMPLES = 32
 
 
 @dataclass

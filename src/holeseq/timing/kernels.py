@@ -174,10 +174,12 @@ def _hermite(D, u, k, out):
 
 
 @njit(cache=True)
-def shape_ratios(D, ilim, f, g, r):
-    """Peak/limit ratios ``r`` (v, a, j) of the T = 1 profile of shape (f, g) on the path
-    whose derivatives are ``D``; ``ilim`` holds the inverse limits (3, 5)."""
+def shape_ratios(D, ilim, f, g, work):
+    """Peak/limit ratios (v, a, j) of the T = 1 profile of shape (f, g) on the path whose
+    derivatives are ``D``, into ``work[0, :3]``; ``work`` (4, 5) is scratch the caller owns
+    (no allocation in the search's inner loop); ``ilim`` holds the inverse limits (3, 5)."""
     tj, ta, _, J = _shape(f, g)
+    r = work[0]
     r[0] = 0.0
     r[1] = 0.0
     r[2] = 0.0
@@ -194,9 +196,9 @@ def shape_ratios(D, ilim, f, g, r):
     v2 = v1 + A * ta
     u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
     vp = v2 + A * tj - J * tj * tj / 2.0
-    d1 = np.empty(5)
-    d2 = np.empty(5)
-    d3 = np.empty(5)
+    d1 = work[1]
+    d2 = work[2]
+    d3 = work[3]
     bu = (u1, u2, u3, 1.0 - u3, 1.0 - u2, 1.0 - u1)
     bv = (v1, v2, vp, vp, v2, v1)
     ba = (A, A, 0.0, 0.0, -A, -A)
@@ -212,9 +214,9 @@ def shape_ratios(D, ilim, f, g, r):
 
 
 @njit(cache=True)
-def _lam(D, ilim, f, g, r):
-    shape_ratios(D, ilim, f, g, r)
-    return max(r[0], math.sqrt(r[1]), r[2] ** (1.0 / 3.0))
+def _lam(D, ilim, f, g, work):
+    shape_ratios(D, ilim, f, g, work)
+    return max(work[0, 0], math.sqrt(work[0, 1]), work[0, 2] ** (1.0 / 3.0))
 
 
 @njit(cache=True)
@@ -233,7 +235,7 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
     the step from ``step0`` to ``tol`` [decades of g; a quarter of that in f]. ``g >= gmin``.
     """
     ilim = 1.0 / lim
-    r = np.empty(3)
+    r = np.empty((4, 5))
     vu, au, ju = s2_limits(D, lim)
     if not np.isfinite(vu):
         return 1.0, 0.5, 0.0
@@ -244,7 +246,7 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
         f = _clip_shape((4.0 * tj + 2.0 * ta) / T)
         g = max(_clip_shape(4.0 * tj / (4.0 * tj + 2.0 * ta)), gmin)
         shape_ratios(D, ilim, f, g, r)
-        rv, ra, rj = r[0] / T, r[1] / (T * T), r[2] / (T * T * T)
+        rv, ra, rj = r[0, 0] / T, r[0, 1] / (T * T), r[0, 2] / (T * T * T)
         lam = T * max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
         if lam < best:
             best, bf, bg = lam, f, g
@@ -353,7 +355,8 @@ def exact_ratio(P, lim, f, g, lam, K):
 
     Evaluated at K instants and at the segment boundaries (one-sided jerks); each of the
     four highest local maxima of those is then refined by golden-section search between its
-    neighbours (narrow peaks: the end of an acceleration phase, the pass by the pole)."""
+    neighbours (narrow peaks: the pass by the pole), and so is the stretch around the ends of
+    the acceleration phases."""
     ilim = 1.0 / lim
     r = np.zeros(3)
     q = np.empty((4, 5))
@@ -389,8 +392,15 @@ def exact_ratio(P, lim, f, g, lam, K):
             break
         lo = ts[kb - 1] if kb > 0 else 0.0
         hi = ts[kb + 1] if kb + 1 < n else lam
-        worst = max(worst, _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, 14))
+        worst = max(worst, _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, 10))
         vals[kb] = -2.0  # done; the next highest local maximum next
+    # velocity peaks just before the end of an acceleration phase (and after the start of a
+    # deceleration), where |q'| still grows while u_dot stops growing: narrow, so refined
+    h = lam / K
+    for kk in (3, 4):
+        tb = lam * bnds[kk]
+        worst = max(worst, _golden_peak(P, ilim, f, g, lam, max(0.0, tb - 2 * h), tb, q, r, 10))
+        worst = max(worst, _golden_peak(P, ilim, f, g, lam, tb, min(lam, tb + 2 * h), q, r, 10))
     return worst
 
 
@@ -399,7 +409,7 @@ def s3_dense(D, lim, n):
     """Reference search (tests, benchmarks): an n x (n + 1) grid of shapes with the small-g
     edge, then the default search polished to 1e-6 from the best of both."""
     ilim = 1.0 / lim
-    r = np.empty(3)
+    r = np.empty((4, 5))
     best, bf, bg = np.inf, 1.0, 1.0
     for a in range(n):
         f = (a + 1.0) / n
