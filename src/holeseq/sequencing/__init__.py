@@ -205,6 +205,8 @@ def solve(
             quick = Incumbent()
             nn(problem, time_limit, seed, quick)
             share = 0.25 if method in ("best", "chained-2opt", "exact") else 0.5
+            if n > 2000:  # few subgradient steps fit anyway; leave the time to the search
+                share *= 0.5
             lb = held_karp_bound(problem, quick.cost, time_limit=share * time_limit)
         remaining = max(0.0, time_limit - (time.perf_counter() - t0))
         status = Status(METHODS[method](problem, remaining, seed, inc, **options))

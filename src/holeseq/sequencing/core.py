@@ -209,16 +209,33 @@ def two_opt_full(C, n, dcost, F, has_f, big, tour, eps):
 
 @njit(cache=True)
 def neighbour_lists(C, n, dcost, F, has_f, big, N, k):
-    """The k cheapest partners of every node (the dummy's and its partners' included)."""
+    """The k cheapest partners of every node (the dummy's and its partners' included),
+    cheapest first; O(N^2 k) by insertion into a sorted list of k (no full sort)."""
     k = min(k, N - 1)
     nb = np.empty((N, k), dtype=np.int64)
-    row = np.empty(N)
+    bestc = np.empty(k)
+    bestj = np.empty(k, dtype=np.int64)
     for i in range(N):
+        m = 0
         for j in range(N):
-            row[j] = np.inf if j == i else cost(C, n, dcost, F, has_f, big, i, j)
-        idx = np.argsort(row)
-        for m in range(k):
-            nb[i, m] = idx[m]
+            if j == i:
+                continue
+            c = cost(C, n, dcost, F, has_f, big, i, j)
+            if m < k:
+                p = m
+                m += 1
+            elif c < bestc[k - 1]:
+                p = k - 1
+            else:
+                continue
+            while p > 0 and bestc[p - 1] > c:
+                bestc[p] = bestc[p - 1]
+                bestj[p] = bestj[p - 1]
+                p -= 1
+            bestc[p] = c
+            bestj[p] = j
+        for q in range(k):
+            nb[i, q] = bestj[q]
     return nb
 
 

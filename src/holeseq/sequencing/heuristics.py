@@ -135,31 +135,33 @@ def chained_two_opt(
 
 
 def _uint16_matrix(problem: Problem) -> np.ndarray:
-    """The closed-tour form as fast-tsp's integers (< 65 536).
+    """The closed-tour form as fast-tsp's integers (< 65 536), scaled linearly.
 
-    Costs are scaled so that the typical short edge keeps ~4 significant digits; long edges,
-    which a good order never uses, are capped. Dummy edges to a fixed end cost 0 and to any
-    other node the cap, so that a tour dropping them pays the cap. The exact float costs are
-    used again in the polish afterwards.
+    Without fixed ends or forbidden pairs the largest cost maps to 65 000 (no clipping: the
+    search's candidate lists need the true order of the costs). With them, penalties must fit
+    too: costs map so that their 99th percentile is 21 000 (the rare longer ones, which no good
+    order uses, are capped there) and a dropped fixed-end edge or a forbidden pair costs
+    3 x 21 000 + 1. The exact float costs are used again in the polish afterwards.
     """
     C, _, F, has_f, _ = problem.arrays()
     n = problem.n
     N = problem.N
+    fixed = [] if problem.closed else [x for x in (problem.start, problem.end) if x is not None]
+    penalties = bool(fixed) or has_f
     off = C[~np.eye(n, dtype=bool)]
-    k = min(8, n - 1)
-    near = np.sort(C + np.diag(np.full(n, np.inf)), axis=1)[:, k - 1] if n > 1 else np.ones(1)
-    ref = float(np.percentile(near, 90)) if near.size else 1.0
+    if off.size == 0:
+        return np.zeros((N, N), dtype=np.int64)
+    cap = 21000 if penalties else 65000
+    ref = float(np.percentile(off, 99)) if penalties else float(off.max())
     if not ref > 0:
-        ref = float(off.max()) if off.size and off.max() > 0 else 1.0
-    cap = 20000
-    scale = 4000.0 / ref
+        ref = 1.0
     M = np.empty((N, N), dtype=np.int64)
-    M[:n, :n] = np.minimum(np.rint(C * scale), cap)
+    M[:n, :n] = np.minimum(np.rint(C * (cap / ref)), cap)
+    penalty = 3 * 21000 + 1
     if has_f:
-        M[:n, :n][F.astype(bool)] = 65535
+        M[:n, :n][F.astype(bool)] = penalty
     if not problem.closed:
-        fixed = [x for x in (problem.start, problem.end) if x is not None]
-        dummy = np.zeros(n, dtype=np.int64) if not fixed else np.full(n, 3 * cap + 1)
+        dummy = np.zeros(n, dtype=np.int64) if not fixed else np.full(n, penalty)
         for x in fixed:
             dummy[x] = 0
         M[n, :n] = dummy
@@ -188,11 +190,12 @@ def _repair(problem: Problem, tour: np.ndarray) -> np.ndarray:
     return np.array(o, dtype=np.int64)
 
 
-def polish(problem: Problem, order: np.ndarray, neighbours: int = 12) -> np.ndarray:
-    """2-opt + Or-opt over neighbour lists on the exact float costs."""
+def polish(problem: Problem, order: np.ndarray, neighbours: int = 12, nb=None) -> np.ndarray:
+    """2-opt + Or-opt over neighbour lists on the exact float costs (``nb``: lists to reuse)."""
     C, dcost, F, has_f, big = problem.arrays()
     tour = problem.order_to_tour(order)
-    nb = neighbour_lists(C, problem.n, dcost, F, has_f, big, tour.shape[0], neighbours)
+    if nb is None:
+        nb = neighbour_lists(C, problem.n, dcost, F, has_f, big, tour.shape[0], neighbours)
     local_search(C, problem.n, dcost, F, has_f, big, tour, nb, EPS, 50 * tour.shape[0])
     return problem.tour_to_order(tour)
 
@@ -204,17 +207,22 @@ def best(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) ->
     n = problem.n
     # a quick incumbent first: what Ctrl-C returns if it comes early
     nn(problem, time_limit, seed, inc)
-    inc.offer(problem, polish(problem, inc.order))
+    C, dcost, F, has_f, big = problem.arrays()
+    nb = neighbour_lists(C, n, dcost, F, has_f, big, problem.N, 12)
+    tp = time.perf_counter()
+    if n <= 2000:  # on large parts the time is better spent in fast-tsp
+        inc.offer(problem, polish(problem, inc.order, nb=nb))
+    t_polish = time.perf_counter() - tp
     if n <= 3:
         return "converged"
     import fast_tsp
 
     M = _uint16_matrix(problem)
     remaining = time_limit - (time.perf_counter() - t0)
-    # keep time for the polish (about 1 ms per 100 holes) and the result's bookkeeping
-    budget = max(0.05, remaining - min(0.5, 0.1 * time_limit) - 1e-5 * n)
+    # keep time for the final polish (from a good tour it is quicker than from NN's)
+    budget = max(0.05, remaining - min(0.5, 0.05 * time_limit) - 0.5 * t_polish)
     tour = np.asarray(fast_tsp.find_tour(M, budget, max_threads=2), dtype=np.int64)
     order = _repair(problem, tour)
     inc.offer(problem, order)
-    inc.offer(problem, polish(problem, order))
+    inc.offer(problem, polish(problem, order, nb=nb))
     return "time-limit"
