@@ -4,14 +4,14 @@ Pipeline: read -> reach check -> travel times -> time of the planner's order -> 
 group -> write -> verify -> summary (and report).
 
 Travel times for sequencing. A full s3 matrix of a 1500-hole part is a million s3 moves; the
-order needs only short ones. So each group gets a matrix that is exact where an order lives and
-a lower bound elsewhere: for every pair the larger of its joint-space time s1 and the
-velocity-limited time along its path (`matrix.bound_matrix`), overwritten by the exact time of
-every hole's k nearest holes (`candidate_times`). The sequencer works on
-it; every move of the order it returns is then timed exactly, written into the matrix, and the
-order polished again, until every move it uses is exact. The Held–Karp bound of that matrix is a
-valid lower bound of the true problem (no entry exceeds the true time), and the reported travel
-time is the exact time of the written order.
+order needs only short ones. So each group gets two matrices, both exact for every hole's k
+nearest holes (`candidate_times`): one to search on, with the s2 estimate elsewhere; one for the
+bound, with lower bounds elsewhere (the larger of the joint-space time s1 and the
+velocity-limited time along the path, `matrix.bound_matrix`). The sequencer works on the first;
+every move of the order it returns is then timed exactly, written into both, and the order
+polished again, until every move it uses is exact. The Held–Karp bound of the second is a valid
+lower bound of the true problem (no entry exceeds the true time), and the reported travel time
+is the exact time of the written order.
 """
 
 from __future__ import annotations
@@ -101,21 +101,28 @@ def _resolve_end(spec: str, n: int, what: str) -> int | None:
 
 
 def _group_matrix(machine, nodes, strategy, path, k, quiet):
-    """The group's sequencing matrix (see the module docstring) and which entries are exact."""
+    """The group's matrices (see the module docstring): ``E`` to search on (exact times of
+    the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
+    nearest, lower bounds elsewhere), and which entries are exact."""
     n = nodes.shape[0]
     if n <= EXACT_MATRIX_LIMIT or strategy == "s1":
         H = time_matrix(machine, nodes, strategy, path, quiet=True)
-        return H, np.ones((n, n), dtype=bool)
-    H = bound_matrix(machine, nodes, path, quiet=True)
+        return H, H, np.ones((n, n), dtype=bool)
+    B = bound_matrix(machine, nodes, path, quiet=True)
+    E = time_matrix(machine, nodes, "s2", path, quiet=True)
     cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
                            quiet=quiet)  # fmt: skip
     rows = np.repeat(np.arange(n), cand.k)
     cols = cand.neighbors.ravel()
-    H[rows, cols] = H[cols, rows] = cand.times.ravel()
+    t = cand.times.ravel()
+    for M in (B, E):
+        M[rows, cols] = M[cols, rows] = t
     exact = np.zeros((n, n), dtype=bool)
     exact[rows, cols] = exact[cols, rows] = True
     np.fill_diagonal(exact, True)
-    return H, exact
+    # an estimate below the bound would be a worse estimate than the bound
+    np.maximum(E, B, out=E)
+    return E, B, exact
 
 
 def _sequence_group(
@@ -128,31 +135,47 @@ def _sequence_group(
     seed: int,
     strategy: str,
     path: str,
-    H: np.ndarray,
+    E: np.ndarray,
+    B: np.ndarray,
     exact: np.ndarray,
+    bound: bool = True,
 ) -> tuple[np.ndarray, float, Status, int, bool]:
-    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given); the
-    moves the order uses are timed exactly into ``H`` (shared with later calls)."""
+    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given). The
+    search runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B``
+    (shared with later calls); the lower bound comes from ``B``."""
     n = nodes.shape[0]
     if n == 1:
         return np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0, False
     if n <= DP_LIMIT and method == "best":
         method = "exact"  # small enough to be solved, not searched
-    r = solve(H, method, time_limit=time_limit, seed=seed, start=start, end=end)
+    t0 = time.perf_counter()
+    separate = E is not B
+    r = solve(E, method, time_limit=time_limit * (0.8 if separate and bound else 1.0),
+              seed=seed, start=start, end=end, bound=bound and not separate)  # fmt: skip
     order = r.order
     rounds = 0
-    problem = Problem(C=H, start=start, end=end)
+    problem = Problem(C=E, start=start, end=end)
     while rounds < 10:
         a, b = order[:-1], order[1:]
         todo = ~exact[a, b]
         if not todo.any():
             break
         t = pair_times(machine, nodes, a[todo], b[todo], strategy, path)
-        H[a[todo], b[todo]] = H[b[todo], a[todo]] = t
+        for M in (E, B) if separate else (E,):
+            M[a[todo], b[todo]] = M[b[todo], a[todo]] = t
         exact[a[todo], b[todo]] = exact[b[todo], a[todo]] = True
         order = polish(problem, order)
         rounds += 1
-    return order, r.lower_bound, r.status, rounds, r.interrupted
+    lb = r.lower_bound
+    status = r.status
+    if separate and bound and not r.interrupted:
+        from .sequencing import held_karp_bound
+
+        cost = Problem(C=B, start=start, end=end).order_cost(order)
+        left = max(0.1, time_limit - (time.perf_counter() - t0))
+        lb = min(held_karp_bound(Problem(C=B, start=start, end=end), cost, left), cost)
+        status = Status.OPTIMAL if cost <= lb * (1 + 1e-9) else status
+    return order, lb, status, rounds, r.interrupted
 
 
 def optimize(
@@ -243,12 +266,12 @@ def optimize(
             order_parts.append(members)
             continue
         tm = time.perf_counter()
-        H, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
         matrix_s += time.perf_counter() - tm
-        cache.append((sub, s_local, H, exact))
+        cache.append((sub, s_local, E, B, exact))
         ts = time.perf_counter()
         o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
-                                             seed, strategy, path, H, exact)  # fmt: skip
+                                             seed, strategy, path, E, B, exact)  # fmt: skip
         solve_s += time.perf_counter() - ts
         interrupted = interrupted or intr
         if prev is not None:
@@ -312,14 +335,14 @@ def _compare(machine, poses, approach, groups, strategy, path, budget, seed, cac
     out = {}
     for name in ("zigzag", "nn-distance", "chained-2opt"):
         parts = []
-        for members, (sub, s_local, H, exact) in zip(groups, cache, strict=True):
+        for members, (sub, s_local, E, B, exact) in zip(groups, cache, strict=True):
             m = len(members)
             if m == 1:
                 parts.append(members)
                 continue
             if name == "chained-2opt":
                 o, *_ = _sequence_group(machine, sub, s_local, None, name, budget * m / n,
-                                        seed, strategy, path, H, exact)  # fmt: skip
+                                        seed, strategy, path, E, B, exact, bound=False)  # fmt: skip
                 o = o[o != m]
             else:
                 o = solve(np.zeros((m, m)), name, poses=poses[members], machine=machine,

@@ -56,6 +56,7 @@ def panel_holes(spec: PanelSpec = PanelSpec()) -> tuple[np.ndarray, np.ndarray, 
     xs = np.linspace(-spec.length / 2, spec.length / 2, rows)
     poses, fam, grp = [], [], []
     prev_c = 0.0
+    prev_b = 0.0
     count = 0
     for r, x in enumerate(xs):
         k = min(per_row, n - count)
@@ -78,11 +79,19 @@ def panel_holes(spec: PanelSpec = PanelSpec()) -> tuple[np.ndarray, np.ndarray, 
         lateral = np.cos(np.radians(comp)) * axial + np.sin(np.radians(comp)) * hoop
         d = np.cos(np.radians(incl)) * normal + np.sin(np.radians(incl)) * lateral
         for i in range(k):
-            b, c = direction_to_angles(d[i], (-120.0, 120.0), None, prev_c)
+            # as a CAM post does: of the two axis solutions, (b, c) and (-b, c + 180), the
+            # one nearest the previous hole's, with C continuous
+            b1, c1 = direction_to_angles(d[i], (0.0, 120.0), None, prev_c)
+            b2, c2 = direction_to_angles(d[i], (-120.0, 0.0), None, prev_c)
+            cost1 = max(abs(b1 - prev_b) / 500.0, abs(c1 - prev_c) / 1000.0)
+            cost2 = max(abs(b2 - prev_b) / 500.0, abs(c2 - prev_c) / 1000.0)
+            b, c = (b1, c1) if cost1 <= cost2 else (b2, c2)
+            prev_b = b
             if abs(b) < 1e-9:
                 c = prev_c
             prev_c = c
-            poses.append((x, y[i], z[i], b, c))
+            # written within (-180, 180]: the C axis is modulo; timing takes the short way
+            poses.append((x, y[i], z[i], b, (c + 180.0) % 360.0 - 180.0 if c != 180.0 else c))
             fam.append(f)
             grp.append(0 if r < rows // 2 else 1)
         count += k
