@@ -199,22 +199,24 @@ def solve(
     interrupted = False
     status = Status.CONVERGED
     lb = -np.inf
+    share = 0.25 if method in ("best", "chained-2opt", "exact") else 0.5
+    if n > 2000:  # few subgradient steps fit anyway; leave the time to the search
+        share *= 0.5
     try:
-        if bound:
-            # a quick feasible order gives the bound's step size something to aim at
-            quick = Incumbent()
-            nn(problem, time_limit, seed, quick)
-            share = 0.25 if method in ("best", "chained-2opt", "exact") else 0.5
-            if n > 2000:  # few subgradient steps fit anyway; leave the time to the search
-                share *= 0.5
-            lb = held_karp_bound(problem, quick.cost, time_limit=share * time_limit)
-        remaining = max(0.0, time_limit - (time.perf_counter() - t0))
-        status = Status(METHODS[method](problem, remaining, seed, inc, **options))
+        budget = time_limit * (1.0 - share) if bound else time_limit
+        status = Status(METHODS[method](problem, budget, seed, inc, **options))
     except KeyboardInterrupt:
         interrupted = True
         status = Status.TIME_LIMIT
         if inc.order is None:
             raise
+    if bound and not interrupted and status != Status.OPTIMAL:
+        # after the search: its cost is the target the subgradient steps aim at
+        left = max(0.05, time_limit - (time.perf_counter() - t0))
+        try:
+            lb = held_karp_bound(problem, inc.cost, time_limit=left)
+        except KeyboardInterrupt:
+            interrupted = True
     order = inc.order
     if problem.violations(order):
         # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised
