@@ -15,6 +15,15 @@ from .machine import AXES, Machine
 WCS = ("x", "y", "z", "b", "c")
 
 
+_machine_option = click.option(
+    "--machine",
+    "-m",
+    "machine_path",
+    type=click.Path(dir_okay=False),
+    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
+)
+
+
 def _machine(path: str | None) -> Machine:
     return Machine.default() if path is None else Machine.from_toml(path)
 
@@ -149,13 +158,7 @@ def move_data(traj) -> dict:
 
 
 @cli.command()
-@click.option(
-    "--machine",
-    "-m",
-    "machine_path",
-    type=click.Path(dir_okay=False),
-    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
-)
+@_machine_option
 @click.option(
     "--from",
     "p_from",
@@ -240,13 +243,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
-@click.option(
-    "--machine",
-    "-m",
-    "machine_path",
-    type=click.Path(dir_okay=False),
-    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
-)
+@_machine_option
 @click.option(
     "--output",
     "-o",
@@ -377,13 +374,7 @@ def _print_summary(s: dict) -> None:
 
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
-@click.option(
-    "--machine",
-    "-m",
-    "machine_path",
-    type=click.Path(dir_okay=False),
-    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
-)
+@_machine_option
 @click.option("--strategy", type=_STRATEGY, default=None, help="Timing law (default: auto).")
 @click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")

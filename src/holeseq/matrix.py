@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from .machine import Machine
 from .paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
-from .timing import STRATEGIES, default_options, kernels
+from .timing import STRATEGIES, default_options, kernel_args, kernels
 
 __all__ = [
     "FULL_MATRIX_LIMIT",
@@ -102,15 +102,8 @@ def _poses(poses) -> np.ndarray:
 
 
 def _kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
-    return (
-        kernels.STRATEGY_CODES[strategy],
-        PATH_KINDS.index(path),
-        machine.offset_array,
-        machine.c_modulo,
-        DEFAULT_POLE_LIMIT_DEG * D2R,
-        machine.limits,
-        default_options(),
-    )
+    head, tail = kernel_args(machine, strategy, path)
+    return (*head, *tail)
 
 
 def pair_times(

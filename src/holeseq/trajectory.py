@@ -8,10 +8,8 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from .machine import AXES, Machine
-from .paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS, make_path
-from .timing import STRATEGIES, Plan, default_options, kernels, plan
-
-_OPTIONS = default_options()
+from .paths import PATH_KINDS, make_path
+from .timing import STRATEGIES, Plan, kernel_args, kernels, plan
 
 __all__ = ["Trajectory", "trajectory", "travel_time"]
 
@@ -54,19 +52,8 @@ def travel_time(
     b = np.asarray(p1, dtype=np.float64).reshape(5)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("poses must be finite")
-    return float(
-        kernels.move_time(
-            kernels.STRATEGY_CODES[strategy],
-            PATH_KINDS.index(path),
-            a,
-            b,
-            machine.offset_array,
-            machine.c_modulo,
-            DEFAULT_POLE_LIMIT_DEG * D2R,
-            machine.limits,
-            _OPTIONS,
-        )
-    )
+    head, tail = kernel_args(machine, strategy, path)
+    return float(kernels.move_time(*head, a, b, *tail))
 
 
 @dataclass

@@ -160,6 +160,23 @@ def plan_s3(
 STRATEGIES: dict[str, Callable[..., Plan]] = {"s1": plan_s1, "s2": plan_s2, "s3": plan_s3}
 
 
+def kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
+    """What `kernels.move_time` takes besides the two poses, in its order: (strategy code,
+    path index) and (offsets, modulo C, pole limit [rad], limits, knobs)."""
+    from ..paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
+
+    return (
+        kernels.STRATEGY_CODES[strategy],
+        PATH_KINDS.index(path),
+    ), (
+        machine.offset_array,
+        machine.c_modulo,
+        DEFAULT_POLE_LIMIT_DEG * D2R,
+        machine.limits,
+        _OPTIONS,
+    )
+
+
 def default_options() -> np.ndarray:
     """The s2/s3 knobs as the kernels take them (`kernels.move_time`)."""
     return np.array(
@@ -176,3 +193,6 @@ def plan(machine: Machine, path: Path, strategy: str = "s3", **options) -> Plan:
             f"unknown strategy {strategy!r} (known: {', '.join(STRATEGIES)})"
         ) from None
     return fn(machine, path, **options)
+
+
+_OPTIONS = default_options()

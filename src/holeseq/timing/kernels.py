@@ -98,17 +98,26 @@ def _shape(f, g):
 
 
 @njit(cache=True)
-def _state_at(u, tj, ta, J):
-    """(u_dot, u_ddot, u_dddot) of the T = 1 profile where it passes ``u`` (0 <= u <= 1)."""
-    mirror = u > 0.5
-    if mirror:
-        u = 1.0 - u
+def _boundaries(tj, ta, J):
+    """Peak acceleration and (u, u_dot) at the ends of the first three segments of the T = 1
+    profile: ``A, u1, v1, u2, v2, u3, vp``."""
     A = J * tj
     u1 = J * tj**3 / 6.0
     v1 = J * tj * tj / 2.0
     u2 = u1 + v1 * ta + A * ta * ta / 2.0
     v2 = v1 + A * ta
     u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
+    vp = v2 + A * tj - J * tj * tj / 2.0
+    return A, u1, v1, u2, v2, u3, vp
+
+
+@njit(cache=True)
+def _state_at(u, tj, ta, J):
+    """(u_dot, u_ddot, u_dddot) of the T = 1 profile where it passes ``u`` (0 <= u <= 1)."""
+    mirror = u > 0.5
+    if mirror:
+        u = 1.0 - u
+    A, u1, v1, u2, v2, u3, _ = _boundaries(tj, ta, J)
     if u <= u1:
         tau = (6.0 * u / J) ** (1.0 / 3.0)
         ud, udd, uddd = J * tau * tau / 2.0, J * tau, J
@@ -189,13 +198,7 @@ def shape_ratios(D, ilim, f, g, work):
         ud, udd, uddd = _state_at(u, tj, ta, J)
         _ratio_point(D[0, m], D[1, m], D[2, m], ilim, ud, udd, uddd, r)
     # the segment boundaries, where the jerk jumps: both one-sided jerks
-    A = J * tj
-    u1 = J * tj**3 / 6.0
-    v1 = J * tj * tj / 2.0
-    u2 = u1 + v1 * ta + A * ta * ta / 2.0
-    v2 = v1 + A * ta
-    u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
-    vp = v2 + A * tj - J * tj * tj / 2.0
+    A, u1, v1, u2, v2, u3, vp = _boundaries(tj, ta, J)
     d1 = work[1]
     d2 = work[2]
     d3 = work[3]
@@ -289,13 +292,7 @@ def profile_u(f, g, lam, t):
     mirror = s > 0.5
     if mirror:
         s = 1.0 - s
-    A = J * tj
-    u1 = J * tj**3 / 6.0
-    v1 = J * tj * tj / 2.0
-    u2 = u1 + v1 * ta + A * ta * ta / 2.0
-    v2 = v1 + A * ta
-    u3 = u2 + v2 * tj + A * tj * tj / 2.0 - J * tj**3 / 6.0
-    vp = v2 + A * tj - J * tj * tj / 2.0
+    A, u1, v1, u2, v2, u3, vp = _boundaries(tj, ta, J)
     if s <= tj:
         tau = s
         u, ud, udd, uddd = J * tau**3 / 6.0, J * tau * tau / 2.0, J * tau, J
