@@ -158,6 +158,8 @@ def test_zero_move():
     p = [1, 2, 3, 20, 30]
     for strategy in ("s1", "s2", "s3"):
         assert travel_time(M, p, p, strategy) == 0.0
+        # a displacement far below any machine's resolution is standstill, not an overflow
+        assert travel_time(M, [0, 0, 0, 0, 0], [0, 0, 5.7e-307, 0, 0], strategy) == 0.0
         tr = trajectory(M, p, p, strategy)
         assert tr.t.tolist() == [0.0] and np.all(np.isfinite(tr.axes))
 

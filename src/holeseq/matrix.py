@@ -231,25 +231,12 @@ def time_matrix(
                     return T
             except (OSError, ValueError):
                 pass  # a damaged cache file is recomputed
-    total = n * (n - 1) // 2
-    T = np.zeros((n, n))
     args = _kernel_args(machine, strategy, path)
-    bar = _Progress(total, f"{strategy} time matrix", quiet)
-    ii = np.empty(min(_CHUNK, max(total, 1)), dtype=np.int64)
-    jj = np.empty_like(ii)
-    out = np.empty(ii.shape[0])
-    try:
-        for start in range(0, total, _CHUNK):
-            cnt = min(_CHUNK, total - start)
-            _upper_pairs(n, start, cnt, ii, jj)
-            _pairs_kernel(p, ii[:cnt], jj[:cnt], *args, out[:cnt])
-            T[ii[:cnt], jj[:cnt]] = out[:cnt]
-            bar.advance(cnt)
-            if progress:
-                progress(start + cnt, total)
-    finally:
-        bar.close()
-    T += T.T
+
+    def fill(ii, jj, out):
+        _pairs_kernel(p, ii, jj, *args, out)
+
+    T = _symmetric(n, fill, f"{strategy} time matrix", quiet, progress)
     if cache_file is not None:
         _save_npy(cache_file, T)
     return T
@@ -262,25 +249,36 @@ def bound_matrix(
     the joint-space time and the velocity-limited time along the path
     (`kernels.path_time_bound`); a few microseconds a pair."""
     p = _poses(poses)
-    n = p.shape[0]
+    args = (PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
+            DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits)  # fmt: skip
+
+    def fill(ii, jj, out):
+        _bounds_kernel(p, ii, jj, *args, out)
+
+    return _symmetric(p.shape[0], fill, "time bounds", quiet)
+
+
+def _symmetric(n: int, fill, label: str, quiet: bool, progress=None) -> np.ndarray:
+    """An (n, n) symmetric matrix, zero diagonal, its upper half computed chunk by chunk by
+    ``fill(ii, jj, out)`` (the parallel kernels), with progress."""
     total = n * (n - 1) // 2
-    B = np.zeros((n, n))
+    M = np.zeros((n, n))
     ii = np.empty(min(_CHUNK, max(total, 1)), dtype=np.int64)
     jj = np.empty_like(ii)
     out = np.empty(ii.shape[0])
-    args = (PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
-            DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits)  # fmt: skip
-    bar = _Progress(total, "time bounds", quiet)
+    bar = _Progress(total, label, quiet)
     try:
         for start in range(0, total, _CHUNK):
             cnt = min(_CHUNK, total - start)
             _upper_pairs(n, start, cnt, ii, jj)
-            _bounds_kernel(p, ii[:cnt], jj[:cnt], *args, out[:cnt])
-            B[ii[:cnt], jj[:cnt]] = out[:cnt]
+            fill(ii[:cnt], jj[:cnt], out[:cnt])
+            M[ii[:cnt], jj[:cnt]] = out[:cnt]
             bar.advance(cnt)
+            if progress:
+                progress(start + cnt, total)
     finally:
         bar.close()
-    return B + B.T
+    return M + M.T
 
 
 def _save_npy(path: FsPath, a: np.ndarray) -> None:

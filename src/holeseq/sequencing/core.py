@@ -143,28 +143,6 @@ def tour_cost(C, n, dcost, F, has_f, big, tour):
 
 
 @njit(cache=True)
-def nearest_neighbour(C, n, dcost, F, has_f, big, N, first):
-    """Greedy tour from ``first``: always the cheapest unvisited next node."""
-    tour = np.empty(N, dtype=np.int64)
-    used = np.zeros(N, dtype=np.bool_)
-    cur = first
-    tour[0] = cur
-    used[cur] = True
-    for k in range(1, N):
-        best = np.inf
-        bj = -1
-        for j in range(N):
-            if not used[j]:
-                c = cost(C, n, dcost, F, has_f, big, cur, j)
-                if c < best or bj < 0:
-                    best, bj = c, j
-        tour[k] = bj
-        used[bj] = True
-        cur = bj
-    return tour
-
-
-@njit(cache=True)
 def _reverse(tour, pos, i, j):
     """Reverse tour[i..j] (i <= j) and keep ``pos`` in step."""
     while i < j:

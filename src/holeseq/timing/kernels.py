@@ -45,6 +45,8 @@ from ..paths import NPARAM, build_path, path_eval
 from ..scurve import scurve_segments, scurve_time
 
 EPS_SHAPE = 1e-6
+# an axis moving less than this [mm or deg] stands still (no time, no overflow in V / q')
+STANDSTILL = 1e-12
 
 
 @njit(cache=True)
@@ -52,6 +54,8 @@ def s1_time(dq, lim):
     """Slowest axis' minimum rest-to-rest time for travels ``dq`` (5,), limits ``lim`` (3, 5)."""
     t = 0.0
     for i in range(5):
+        if abs(dq[i]) <= STANDSTILL:
+            continue
         ti = scurve_time(abs(dq[i]), lim[0, i], lim[1, i], lim[2, i])
         if ti > t:
             t = ti
@@ -80,7 +84,7 @@ def s2_limits(D, lim):
             a = abs(D[0, m, i])
             if a > g:
                 g = a
-        if g > 0.0:
+        if g > STANDSTILL:
             vu = min(vu, lim[0, i] / g)
             au = min(au, lim[1, i] / g)
             ju = min(ju, lim[2, i] / g)
