@@ -46,23 +46,28 @@ def _pairs_kernel(poses, ii, jj, strategy, kind, offsets, c_mod, pole, lim, opts
 
 
 @njit(parallel=True, cache=True)
-def _bounds_kernel(poses, ii, jj, kind, offsets, c_mod, pole, lim, out):
+def _bounds_kernel(poses, ii, jj, kind, offsets, c_mod, pole, lim, scurve, out):
     for k in prange(ii.shape[0]):
-        out[k] = kernels.path_time_bound(
-            kind, poses[ii[k]], poses[jj[k]], offsets, c_mod, pole, lim
-        )
+        a, b = poses[ii[k]], poses[jj[k]]
+        if scurve:
+            out[k] = kernels.s3_candidate_bound(kind, a, b, offsets, c_mod, pole, lim)
+        else:
+            out[k] = kernels.path_time_bound(kind, a, b, offsets, c_mod, pole, lim)
 
 
-def pair_bounds(machine: Machine, poses, i, j, path: str = "tcp-great-circle") -> np.ndarray:
-    """Lower bounds [s] of the pairs' travel times on ``path`` (any strategy but s2's limit
-    breaking, which keeps velocity): `kernels.path_time_bound`."""
+def pair_bounds(
+    machine: Machine, poses, i, j, path: str = "tcp-great-circle", scurve: bool = False
+) -> np.ndarray:
+    """Lower bounds [s] of the pairs' travel times on ``path``: `kernels.path_time_bound`
+    (any timing law keeping the velocity limits), or with ``scurve`` also
+    `kernels.scurve_family_bound` (s2 and s3 only)."""
     p = _poses(poses)
     ii = np.ascontiguousarray(np.asarray(i, dtype=np.int64).ravel())
     jj = np.ascontiguousarray(np.asarray(j, dtype=np.int64).ravel())
     out = np.empty(ii.shape[0])
     if ii.size:
         _bounds_kernel(p, ii, jj, PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
-                       DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits, out)  # fmt: skip
+                       DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits, scurve, out)  # fmt: skip
     return out.reshape(np.shape(i))
 
 
@@ -253,7 +258,7 @@ def bound_matrix(
             DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits)  # fmt: skip
 
     def fill(ii, jj, out):
-        _bounds_kernel(p, ii, jj, *args, out)
+        _bounds_kernel(p, ii, jj, *args, False, out)
 
     return _symmetric(p.shape[0], fill, "time bounds", quiet)
 
@@ -424,6 +429,7 @@ def candidate_times(
         boxsize[4] = 360.0 / scale[4]
         pts[:, 4] = np.mod(q[:, 4], 360.0) / scale[4]
     tree = cKDTree(pts, boxsize=boxsize)
+    scurve = strategy in ("s2", "s3")  # one s-curve on u: the tighter bound holds
     nb = np.empty((n, k), dtype=np.int64)
     tm = np.empty((n, k))
     evaluated = 0
@@ -441,7 +447,7 @@ def candidate_times(
             cand_i = np.repeat(rows, m1 + 1)
             cand_j = first.ravel()
             bpath = "joint" if strategy == "s1" else path
-            lb_first = pair_bounds(machine, p, cand_i, cand_j, bpath).reshape(-1, m1 + 1)
+            lb_first = pair_bounds(machine, p, cand_i, cand_j, bpath, scurve).reshape(-1, m1 + 1)
             sel_i, sel_j = [], []
             for r_i, i in enumerate(rows):
                 js = first[r_i]
@@ -476,7 +482,7 @@ def candidate_times(
                     box = box[inside]
                 if box.size:
                     bpath = "joint" if strategy == "s1" else path
-                    lb = pair_bounds(machine, p, np.full(box.size, i), box, bpath)
+                    lb = pair_bounds(machine, p, np.full(box.size, i), box, bpath, scurve)
                     box = box[lb <= tk * (1 + 1e-12)]
                 more_i.append(np.full(box.size, i))
                 more_j.append(box)

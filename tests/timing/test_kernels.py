@@ -49,3 +49,24 @@ def test_exact_check_stretches_when_grid_is_coarse():
     assert (f, g) == (f2, g2)
     assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1e-6
     assert lam >= lam_model
+
+
+def test_lower_bounds_hold():
+    """The pruning bounds never exceed the times they bound (s1 for all; s2/s3 for the
+    s-curve family's own bound)."""
+    from holeseq import travel_time
+    from holeseq.timing import kernel_args
+
+    (_, kind), (off, cm, pole, lim, _) = kernel_args(M, "s3", "tcp-great-circle")
+    tighter = 0
+    for p0, p1 in random_moves(120, seed=12, spread=10.0):
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        t3 = travel_time(M, p0, p1, "s3")
+        t2 = travel_time(M, p0, p1, "s2")
+        t1 = travel_time(M, p0, p1, "s1")
+        vb = kernels.path_time_bound(kind, p0, p1, off, cm, pole, lim)
+        sb = kernels.s3_candidate_bound(kind, p0, p1, off, cm, pole, lim)
+        assert t1 <= vb * (1 + 1e-12) and vb <= sb
+        assert sb <= t3 * (1 + 1e-9) and sb <= t2 * (1 + 1e-9)
+        tighter += sb > vb * (1 + 1e-6)
+    assert tighter > 10  # the s-curve bound adds something

@@ -517,3 +517,41 @@ def path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
                 g = v
         total += g
     return max(t1, BOUND_MARGIN * total / BOUND_INTERVALS)
+
+
+@njit(cache=True)
+def s3_candidate_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+    """The larger of `path_time_bound` and `scurve_family_bound`: a lower bound of s2 / s3."""
+    a = path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim)
+    if kind == 0:
+        return a
+    return max(a, scurve_family_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim))
+
+
+@njit(cache=True)
+def scurve_family_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+    """A lower bound [s] of s2 and s3 (one s-curve on u for all axes): at the start and the
+    end the jerk is ``q_i'(u) u_dddot`` alone, and the peak ``u_dot`` is reached at u = 1/2,
+    so any such profile has ``J_u <= J_i / max(|q_i'(0)|, |q_i'(1)|)`` and
+    ``V_u <= V_i / |q_i'(1/2)|``; none is faster than the s-curve with those limits."""
+    if reversed_is_canonical(p0, p1):
+        p0, p1 = p1, p0
+    P = np.empty(NPARAM)
+    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    q = np.empty((4, 5))
+    ju = np.inf
+    vu = np.inf
+    for u in (0.0, 1.0):
+        path_eval(P, u, q)
+        for i in range(5):
+            d = abs(q[1, i])
+            if d > STANDSTILL:
+                ju = min(ju, lim[2, i] / d)
+    path_eval(P, 0.5, q)
+    for i in range(5):
+        d = abs(q[1, i])
+        if d > STANDSTILL:
+            vu = min(vu, lim[0, i] / d)
+    if not (np.isfinite(ju) and np.isfinite(vu)):
+        return 0.0
+    return scurve_time(1.0, vu, 1e300, ju)
