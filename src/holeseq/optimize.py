@@ -57,14 +57,6 @@ def order_times(machine, nodes: np.ndarray, order, strategy: str, path: str) -> 
 
 
 @dataclass
-class GroupPlan:
-    order: np.ndarray  # hole indices (global), optimized
-    lower_bound: float
-    status: Status
-    exact_rounds: int
-
-
-@dataclass
 class OptimizeResult:
     """What `optimize` found. ``summary`` holds the documented JSON keys."""
 

@@ -21,13 +21,12 @@ def _esc(x) -> str:
     return html.escape(str(x))
 
 
-def _path_points(res: OptimizeResult, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tool-tip polyline of an order (approach first, if any) and the time of the move that
-    ends at each point."""
+def _path_points(res: OptimizeResult, order: np.ndarray) -> np.ndarray:
+    """Tool-tip polyline of an order (approach first, if any), shape (m, 3)."""
     pts = res.poses[order, :3]
     if res.approach is not None:
         pts = np.vstack([res.approach[:3], pts])
-    return pts, pts
+    return pts
 
 
 def _static_png(res: OptimizeResult) -> bytes:
@@ -48,7 +47,7 @@ def _static_png(res: OptimizeResult) -> bytes:
         )
     ):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        pts, _ = _path_points(res, order)
+        pts = _path_points(res, order)
         segs = np.stack([pts[:-1], pts[1:]], axis=1)
         lc = Line3DCollection(segs, cmap=cm.viridis, norm=norm, linewidths=1.4)
         lc.set_array(np.maximum(moves, norm.vmin))
@@ -86,7 +85,7 @@ def _figures(res: OptimizeResult) -> list[str]:
     for col, (order, moves) in enumerate(
         ((res.original_order, res.original_move_s), (res.order, res.optimized_move_s)), 1
     ):
-        pts, _ = _path_points(res, order)
+        pts = _path_points(res, order)
         color = np.concatenate([[moves[0] if moves.size else 0.0], moves])
         fig.add_trace(go.Scatter3d(
             x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="lines",

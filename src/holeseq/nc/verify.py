@@ -82,12 +82,12 @@ def verify(original, reordered) -> VerifyReport:
     if (a.transformation, a.orientation_mode) != (b.transformation, b.orientation_mode):
         raise fail("transformation or orientation mode differs")
 
-    def texts(prog, blocks):
+    def texts(blocks):
         return [x.body for x in blocks]
 
-    if texts(a, a.header) != texts(b, b.header):
+    if texts(a.header) != texts(b.header):
         raise fail("header differs")
-    if texts(a, a.footer) != texts(b, b.footer):
+    if texts(a.footer) != texts(b.footer):
         raise fail("footer differs")
     if [k for k, _ in a.layout] != [k for k, _ in b.layout]:
         raise fail("groups and separators are not in the same places")

@@ -11,7 +11,7 @@ that keep those edges.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -44,6 +44,7 @@ class Problem:
     forbidden: np.ndarray | None = None
     poses: np.ndarray | None = None
     machine: object | None = None
+    _arrays: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n(self) -> int:
@@ -61,7 +62,15 @@ class Problem:
         return 1e3 * max(m, 1e-12) * max(self.n, 1) + 1.0
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, float]:
-        """What the kernels take: C, dcost (n,), F (n, n) uint8, has_forbidden, BIG."""
+        """What the kernels take: C, dcost (n,), F (n, n) uint8, has_forbidden, BIG.
+
+        Built once (BIG scans the whole matrix); ``C`` is the problem's own array, so costs
+        written into it later (exact times replacing estimates) are seen."""
+        if self._arrays is None:
+            self._arrays = self._build_arrays()
+        return self._arrays
+
+    def _build_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, float]:
         big = self.big
         dcost = np.zeros(self.n)
         for s in (self.start, self.end):
