@@ -89,12 +89,12 @@ def test_move_json(capsys, tmp_path):
 
 def test_move_strategies_order(capsys):
     times = {}
-    for s in ("s1", "s2", "s3"):
+    for s in ("s1", "s2", "s3", "s4"):
         code, out, _ = run(capsys, "move", "--from", "0,0,0,10,0", "--to", "20,10,-3,40,60",
                            "-s", s, "--json")  # fmt: skip
         assert code == 0
         times[s] = json.loads(out)["duration_s"]
-    assert times["s1"] <= times["s3"]
+    assert times["s1"] <= times["s4"] < times["s3"]
     code, out, _ = run(capsys, "move", "--from", "0,0,0,10,0", "--to", "20,10,-3,40,60", "-s", "s2")
     assert "> limit" in out  # s2 breaks a limit on this move, and says so
 

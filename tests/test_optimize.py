@@ -184,3 +184,25 @@ def test_bench_thesis_small(capsys, monkeypatch):
         assert r["best"] < r["nn"] and r["best"] < r["zigzag"]
     text = th.format_table(rows)
     assert "thesis (Concorde optimum)" in text and "-75.8" in text
+
+
+def test_time_optimal_retime(capsys, part, tmp_path):
+    """--time-optimal re-times the written order with s4: below the controller's s3 time,
+    above the joint-space bound; the estimate with --strategy s4 agrees."""
+    out, js, rep = tmp_path / "opt.mpf", tmp_path / "s.json", tmp_path / "r.html"
+    code, stdout, err = run(capsys, "optimize", part, "-o", out, "--time-limit", 1,
+                            "--json", js, "--report", rep, "--time-optimal")  # fmt: skip
+    assert code == 0, err
+    s = json.loads(js.read_text())
+    assert 0 < s["time_optimal_travel_s"] < s["optimized_travel_s"]
+    assert s["time_optimal_pct"] == pytest.approx(
+        100 * (1 - s["time_optimal_travel_s"] / s["optimized_travel_s"])
+    )
+    assert "time-optimal trajectories (s4)" in stdout
+    assert "time-optimal trajectory (s4)" in rep.read_text()
+    m = Machine.default()
+    b = nc.read(out)
+    assert estimate(b, m, strategy="s4")["travel_s"] == pytest.approx(
+        s["time_optimal_travel_s"], rel=1e-9
+    )
+    assert estimate(b, m, strategy="s1")["travel_s"] < s["time_optimal_travel_s"]

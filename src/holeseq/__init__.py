@@ -21,6 +21,7 @@ from .kinematics import direction_to_angles, tool_direction
 from .machine import Axis, Machine
 from .matrix import CandidateTimes, candidate_times, time_matrix
 from .paths import PATH_KINDS, Path, make_path
+from .retime import retime
 from .scurve import SCurve, scurve_duration
 from .sequencing import SequenceResult, Status, solve
 from .timing import STRATEGIES
@@ -53,6 +54,7 @@ __all__ = [
     "direction_to_angles",
     "make_path",
     "nc",
+    "retime",
     "scurve_duration",
     "sequencing",
     "solve",

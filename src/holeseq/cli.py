@@ -178,8 +178,8 @@ def move_data(traj) -> dict:
     "-s",
     default="s3",
     show_default=True,
-    type=click.Choice(["s1", "s2", "s3"]),
-    help="Timing law.",
+    type=click.Choice(["s1", "s2", "s3", "s4"]),
+    help="Timing law (s4: time-optimal along the path, linear programs).",
 )
 @click.option(
     "--path",
@@ -292,6 +292,11 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 @click.option("--seed", default=0, show_default=True, help="Seed of the randomised searches.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
 @click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
+@click.option(
+    "--time-optimal",
+    is_flag=True,
+    help="Also re-time the result with s4: what a time-optimal controller would take.",
+)
 def optimize(
     program,
     machine_path,
@@ -307,6 +312,7 @@ def optimize(
     seed,
     quiet,
     overwrite_input,
+    time_optimal,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
@@ -330,6 +336,7 @@ def optimize(
             seed=seed,
             quiet=quiet,
             compare=report is not None,
+            time_optimal=time_optimal,
         )
     except KeyboardInterrupt:
         click.echo("holeseq: interrupted before any order was found; nothing written", err=True)
@@ -369,13 +376,24 @@ def _print_summary(s: dict) -> None:
         f"firing {s['firing_time_s']:.2f} s",
         highlight=False,
     )
+    if s.get("time_optimal_travel_s") is not None:
+        con.print(
+            f"time-optimal trajectories (s4) on this order: {s['time_optimal_travel_s']:.2f} s "
+            f"travel, {s['time_optimal_pct']:.1f} % less than the controller's",
+            highlight=False,
+        )
     con.print(f"wrote {s['output']} (verified)", highlight=False)
 
 
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
 @_machine_option
-@click.option("--strategy", type=_STRATEGY, default=None, help="Timing law (default: auto).")
+@click.option(
+    "--strategy",
+    type=click.Choice(["s1", "s2", "s3", "s4"]),
+    default=None,
+    help="Timing law (default: auto; s4 = a time-optimal controller, ~20 ms a move).",
+)
 @click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def estimate(program, machine_path, strategy, path_kind, as_json) -> None:

@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from .machine import Machine
 from .paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
-from .timing import STRATEGIES, default_options, kernel_args, kernels
+from .timing import KERNEL_STRATEGIES, STRATEGIES, default_options, kernel_args, kernels
 
 __all__ = [
     "FULL_MATRIX_LIMIT",
@@ -91,6 +91,11 @@ def _upper_pairs(n, start, count, ii, jj):
 
 
 def _check(strategy: str, path: str) -> None:
+    if strategy in STRATEGIES and strategy not in KERNEL_STRATEGIES:
+        raise ValueError(
+            f"strategy {strategy!r} is not for matrices (~20 ms a move); "
+            "time a sequence with holeseq.retime instead"
+        )
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r} (known: {', '.join(STRATEGIES)})")
     if path not in PATH_KINDS:

@@ -24,6 +24,7 @@ import numpy as np
 from .errors import InputError
 from .machine import Machine
 from .matrix import bound_matrix, candidate_times, pair_times, time_matrix
+from .retime import move_times, retime
 from .sequencing import METHODS, Status, solve
 from .sequencing.core import Problem
 from .sequencing.exact import DP_LIMIT
@@ -53,7 +54,7 @@ def order_times(machine, nodes: np.ndarray, order, strategy: str, path: str) -> 
     o = np.asarray(order, dtype=np.int64)
     if o.size < 2:
         return np.zeros(0)
-    return pair_times(machine, nodes, o[:-1], o[1:], strategy, path)
+    return move_times(machine, nodes, o[:-1], o[1:], strategy, path, quiet=True)
 
 
 @dataclass
@@ -72,6 +73,7 @@ class OptimizeResult:
     machine: Machine
     interrupted: bool = False
     comparison: dict = field(default_factory=dict)
+    time_optimal_move_s: np.ndarray | None = None  # s4, optimized order
 
 
 def _resolve_end(spec: str, n: int, what: str) -> int | None:
@@ -184,6 +186,7 @@ def optimize(
     k: int = 16,
     quiet: bool = False,
     compare: bool = False,
+    time_optimal: bool = False,
 ) -> OptimizeResult:
     """Re-order ``job``'s holes (within their groups) to minimise the travel time.
 
@@ -202,6 +205,9 @@ def optimize(
     end : "free" or "hole:N"
     compare : bool
         Also time the zig-zag, eq. (5.2) nearest-neighbour and chained 2-opt orders (report).
+    time_optimal : bool
+        Also re-time the written order with s4 on the same path (`holeseq.retime`): what a
+        time-optimal controller would take (``time_optimal_travel_s``).
     """
     t_all = time.perf_counter()
     if method not in METHODS:
@@ -298,6 +304,7 @@ def optimize(
         "original_cycle_s": orig + firing,
         "optimized_cycle_s": opt + firing,
         "time_optimal_travel_s": None,
+        "time_optimal_pct": None,
         "matrix_s": matrix_s,
         "solve_s": solve_s,
         "method": method,
@@ -309,7 +316,16 @@ def optimize(
     }
     res = OptimizeResult(summary, order, prog_order, poses, approach, original_moves,
                          optimized_moves, strategy, path, machine, interrupted)  # fmt: skip
-    if compare and not interrupted:
+    if time_optimal and not interrupted:
+        try:
+            s4 = retime(machine, nodes_all, walk, "s4", path, quiet=quiet)
+        except KeyboardInterrupt:
+            res.interrupted = summary["interrupted"] = True
+        else:
+            res.time_optimal_move_s = s4
+            summary["time_optimal_travel_s"] = float(s4.sum())
+            summary["time_optimal_pct"] = 100.0 * (opt - s4.sum()) / opt if opt > 0 else 0.0
+    if compare and not res.interrupted:
         res.comparison = _compare(machine, poses, approach, groups, strategy, path,
                                   min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
         res.comparison["planner"] = orig

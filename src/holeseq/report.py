@@ -187,6 +187,13 @@ def render_report(res: OptimizeResult, job, verify_note: str) -> str:
         ("cycle, planner's order", f"{s['original_cycle_s']:.2f} s"),
         ("cycle, optimized", f"{s['optimized_cycle_s']:.2f} s"),
     ]
+    if s.get("time_optimal_travel_s") is not None:
+        numbers.append(
+            (
+                "time-optimal trajectory (s4) on the optimized order",
+                f"{s['time_optimal_travel_s']:.2f} s travel: −{s['time_optimal_pct']:.1f} %",
+            )
+        )
     num_html = "".join(f"<tr><td>{_esc(a)}</td><td><b>{_esc(b)}</b></td></tr>" for a, b in numbers)
     name = _esc(Path(str(getattr(job, "path", "part"))).name)
     return f"""<!DOCTYPE html>
@@ -238,6 +245,10 @@ the next one's first (the retract between them is not timed).</li>
 <li>The lower bound is a Held–Karp bound of each group's problem from where the previous group
 ends; no order of the holes within their groups is faster.</li>
 <li>Holes are re-ordered only within their groups; header, separators and footer stay.</li>
+<li>"Time-optimal trajectory" (when asked for) re-times the written order's moves along the
+same paths with strategy s4, the fastest law under the same limits (linear programs,
+<code>holeseq.timing.topp</code>): what a time-optimal controller would save beyond the
+controller modelled above; the order was not searched for it.</li>
 </ul>
 <p style="color:#888">holeseq — search {s["solve_s"]:.1f} s, timing {s["matrix_s"]:.1f} s,
 total {s["elapsed_s"] or 0:.1f} s.</p>

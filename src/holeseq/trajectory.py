@@ -9,7 +9,7 @@ import numpy as np
 
 from .machine import AXES, Machine
 from .paths import PATH_KINDS, make_path
-from .timing import STRATEGIES, Plan, kernel_args, kernels, plan
+from .timing import KERNEL_STRATEGIES, STRATEGIES, Plan, kernel_args, kernels, plan
 
 __all__ = ["Trajectory", "trajectory", "travel_time"]
 
@@ -39,13 +39,13 @@ def travel_time(
     machine : Machine
     p0, p1 : array_like, shape (5,)
         Workpiece poses ``[x, y, z, b, c]`` [mm, deg].
-    strategy : {"s1", "s2", "s3"}
-        Timing law (see `holeseq.timing.kernels`); ``s1`` plans in joint space and ignores
-        ``path``.
+    strategy : {"s1", "s2", "s3", "s4"}
+        Timing law (see `holeseq.timing.kernels`; ``s4`` in `holeseq.timing.topp`); ``s1``
+        plans in joint space and ignores ``path``.
     path : {"joint", "tcp-great-circle", "tcp-axes-linear"}
         Geometry (see `holeseq.paths`).
     """
-    if options:
+    if options or strategy not in KERNEL_STRATEGIES:
         return move_plan(machine, p0, p1, strategy, path, **options).duration
     _check(strategy, path)
     a = np.asarray(p0, dtype=np.float64).reshape(5)

@@ -157,7 +157,22 @@ def plan_s3(
     return Plan("s3", path, float(lam), sampler, {"shape_f": f, "shape_g": g})
 
 
-STRATEGIES: dict[str, Callable[..., Plan]] = {"s1": plan_s1, "s2": plan_s2, "s3": plan_s3}
+def plan_s4(machine: Machine, path: Path, **options) -> Plan:
+    """The time-optimal law along the path: linear programs on a B-spline of ``u_dot^2``
+    (section 4.4.2, with the changes documented in `holeseq.timing.topp`)."""
+    from .topp import plan_s4 as _plan
+
+    return _plan(machine, path, **options)
+
+
+STRATEGIES: dict[str, Callable[..., Plan]] = {
+    "s1": plan_s1,
+    "s2": plan_s2,
+    "s3": plan_s3,
+    "s4": plan_s4,
+}
+# strategies the compiled kernels (`kernels.move_time`, the time matrix) run
+KERNEL_STRATEGIES = ("s1", "s2", "s3")
 
 
 def kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
