@@ -206,3 +206,76 @@ def _unwrap_near(c: float, ref: float, c_range: tuple[float, float] | None) -> f
     if not inside:
         return None
     return float(min(inside, key=lambda x: abs(x - ref)))
+
+
+# -- the kinematic vector: one affine form for every table-tilting-rotary machine --------------
+#
+# Both kinematics kinds are ``[X, Y, Z] = M_B(b) (M_C(c) (p + e) - d) + t`` with the plane
+# rotations ``M_C(c) = R_z(-c)`` and ``M_B(b) = R_y(-b)`` of eq. (3.8) (``R = M_B M_C``), and
+# machine angles ``B = s_B b``, ``C = s_C c``, where ``(b, c)`` are always the tool-direction
+# angles of eq. (4.5). The vector ``K = [e_x, e_y, e_z, d_x, d_z, t_x, t_y, t_z, s_B, s_C]``:
+#
+# * ``table-tilting-rotary`` (eq. 3.8): ``e = (0, 0, dc)``, ``d = 0``,
+#   ``t = (dx, dy, dz - df)``, ``s = (1, 1)``;
+# * ``xyzbc-trt`` (LinuxCNC's xyzbc-trt-kins in TCP mode): joints ``J = R_y(B) (R_z(C) (p - r)
+#   - d) + d + r`` with the C rotation point ``r`` and the offsets ``d = (x_offset, 0,
+#   z_offset + tool_offset)`` of the B centre from the C centre; its rotations turn the other
+#   way, so ``B = -b``, ``C = -c``: ``e = -r``, ``t = d + r``, ``s = (-1, -1)``. (Checked
+#   against LinuxCNC's own joint and world positions in tests/data/linuxcnc.)
+
+KVEC = 10
+
+THESIS_OFFSETS = ("dx", "dy", "dz", "df", "dc")
+XYZBC_OFFSETS = ("x_offset", "z_offset", "tool_offset", "x_rot_point", "y_rot_point", "z_rot_point")
+OFFSET_NAMES = {"table-tilting-rotary": THESIS_OFFSETS, "xyzbc-trt": XYZBC_OFFSETS}
+
+
+def kinematic_vector(kind: str, offsets: dict) -> np.ndarray:
+    """The vector ``K`` (10,) of kinematics ``kind`` with its named ``offsets`` [mm]."""
+    if kind == "table-tilting-rotary":
+        dx, dy, dz, df, dc = (float(offsets[k]) for k in THESIS_OFFSETS)
+        return np.array([0.0, 0.0, dc, 0.0, 0.0, dx, dy, dz - df, 1.0, 1.0])
+    if kind == "xyzbc-trt":
+        xo, zo, to, rx, ry, rz = (float(offsets[k]) for k in XYZBC_OFFSETS)
+        dz = zo + to
+        return np.array([-rx, -ry, -rz, xo, dz, xo + rx, ry, dz + rz, -1.0, -1.0])
+    raise ValueError(f"unknown kinematics {kind!r}")
+
+
+def to_machine_k(poses, K) -> np.ndarray:
+    """Workpiece ``[x, y, z, b, c]`` → machine ``[X, Y, Z, B, C]`` by the vector ``K``."""
+    p = np.asarray(poses, dtype=float)
+    b = np.radians(p[..., 3])
+    c = np.radians(p[..., 4])
+    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
+    x, y, z = p[..., 0] + K[0], p[..., 1] + K[1], p[..., 2] + K[2]
+    x1 = cc * x + sc * y - K[3]
+    y1 = -sc * x + cc * y
+    z1 = z - K[4]
+    out = np.empty_like(p)
+    out[..., 0] = cb * x1 - sb * z1 + K[5]
+    out[..., 1] = y1 + K[6]
+    out[..., 2] = sb * x1 + cb * z1 + K[7]
+    out[..., 3] = K[8] * p[..., 3]
+    out[..., 4] = K[9] * p[..., 4]
+    return out
+
+
+def to_workpiece_k(axes, K) -> np.ndarray:
+    """Machine ``[X, Y, Z, B, C]`` → workpiece ``[x, y, z, b, c]``: the inverse of
+    `to_machine_k`."""
+    q = np.asarray(axes, dtype=float)
+    bd, cd = K[8] * q[..., 3], K[9] * q[..., 4]
+    b, c = np.radians(bd), np.radians(cd)
+    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
+    X, Y, Z = q[..., 0] - K[5], q[..., 1] - K[6], q[..., 2] - K[7]
+    x1 = cb * X + sb * Z + K[3]
+    y1 = Y
+    z1 = -sb * X + cb * Z + K[4]
+    out = np.empty_like(q)
+    out[..., 0] = cc * x1 - sc * y1 - K[0]
+    out[..., 1] = sc * x1 + cc * y1 - K[1]
+    out[..., 2] = z1 - K[2]
+    out[..., 3] = bd
+    out[..., 4] = cd
+    return out

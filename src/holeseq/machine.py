@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import MachineFileError, ReachError
-from .kinematics import machine_to_workpiece, workpiece_to_machine
+from .kinematics import OFFSET_NAMES, kinematic_vector, to_machine_k, to_workpiece_k
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -23,8 +23,8 @@ else:  # pragma: no cover
 __all__ = ["AXES", "KINEMATICS", "Axis", "Machine"]
 
 AXES = ("X", "Y", "Z", "B", "C")
-OFFSETS = ("dx", "dy", "dz", "df", "dc")
-KINEMATICS = ("table-tilting-rotary",)
+OFFSETS = OFFSET_NAMES["table-tilting-rotary"]
+KINEMATICS = tuple(OFFSET_NAMES)
 _UNITS = {"X": "mm", "Y": "mm", "Z": "mm", "B": "deg", "C": "deg"}
 
 
@@ -54,9 +54,18 @@ class Machine:
     name : str
     kinematics : str
         ``"table-tilting-rotary"``: B tilts the table about y, C turns it about its normal
-        (the thesis' machine, eq. 3.8).
+        (the thesis' machine, eq. 3.8). ``"xyzbc-trt"``: the same mechanics as LinuxCNC's
+        xyzbc-trt-kins models it (its rotation senses, pivot offsets, C rotation point).
     offsets : dict
-        ``dx, dy, dz, df, dc`` [mm], the constants of eq. (3.8).
+        ``table-tilting-rotary``: ``dx, dy, dz, df, dc`` [mm], the constants of eq. (3.8).
+        ``xyzbc-trt``: ``x_offset, z_offset, tool_offset, x_rot_point, y_rot_point,
+        z_rot_point`` [mm], LinuxCNC's HAL pins of that name.
+    controller : dict
+        Optional controller data: ``g00_accel_factor``, ``g00_jerk_factor`` (Sinumerik
+        machine data multiplying the axis limits for G0, default 1), ``servo_period`` [s]
+        (LinuxCNC, default 0.001), and ``world`` — the limits of the programmed coordinates
+        ``x y z B C`` (LinuxCNC's ``[AXIS_*]``; shape (2, 5) velocity / acceleration) — where
+        they differ from the axes' (LinuxCNC's ``[JOINT_*]``).
     axes : dict of Axis
         Keyed ``"X" "Y" "Z" "B" "C"``.
     """
@@ -66,6 +75,7 @@ class Machine:
     offsets: dict[str, float]
     axes: dict[str, Axis]
     source: str | None = field(default=None, compare=False)
+    controller: dict = field(default_factory=dict)
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -126,7 +136,12 @@ class Machine:
             raise err("offsets", "missing table [offsets]")
         if not isinstance(off_t, dict):
             raise err("offsets", "must be a table")
-        offsets = {k: number(off_t, k, "offsets.") for k in OFFSETS}
+        known = OFFSET_NAMES[kin]
+        defaults = {} if kin == "table-tilting-rotary" else dict.fromkeys(known, 0.0)
+        extra = sorted(set(off_t) - set(known))
+        if extra:
+            raise err(f"offsets.{extra[0]}", f"not an offset of {kin} (known: {', '.join(known)})")
+        offsets = {k: number(off_t, k, "offsets.", defaults.get(k)) for k in known}
         axes_t = data.get("axes")
         if not isinstance(axes_t, dict):
             raise err("axes", "missing table [axes.X] ... [axes.C]")
@@ -157,7 +172,22 @@ class Machine:
                     raise err(pre + k, f"must be > 0, got {v:g}")
                 lims[k] = v
             axes[a] = Axis(a, lo, hi, modulo=modulo, **lims)
-        return cls(name=name, kinematics=kin, offsets=offsets, axes=axes, source=source)
+        controller = _controller(data.get("controller", {}), err, number)
+        return cls(
+            name=name,
+            kinematics=kin,
+            offsets=offsets,
+            axes=axes,
+            source=source,
+            controller=controller,
+        )
+
+    @classmethod
+    def from_linuxcnc_ini(cls, path: str | Path) -> Machine:
+        """A machine from a LinuxCNC 2.9 INI file with xyzbc-trt-kins (see `holeseq.linuxcnc`)."""
+        from .linuxcnc import read_ini
+
+        return read_ini(path)
 
     @classmethod
     def default(cls) -> Machine:
@@ -176,7 +206,19 @@ class Machine:
         """The machine as a TOML text that `from_toml` reads back."""
         lines = [f"name = {_toml_str(self.name)}", f'kinematics = "{self.kinematics}"', ""]
         lines.append("[offsets]")
-        lines += [f"{k} = {self.offsets[k]!r}" for k in OFFSETS]
+        lines += [f"{k} = {self.offsets[k]!r}" for k in OFFSET_NAMES[self.kinematics]]
+        ctl = {k: v for k, v in self.controller.items() if k != "world"}
+        if ctl or "world" in self.controller:
+            lines += ["", "[controller]"]
+            lines += [f"{k} = {v!r}" for k, v in ctl.items()]
+        if "world" in self.controller:
+            w = self.controller["world"]
+            for i, a in enumerate(AXES):
+                lines += ["", f"[controller.world.{a}]"]
+                lines += [
+                    f"max_velocity = {float(w[0][i])!r}",
+                    f"max_acceleration = {float(w[1][i])!r}",
+                ]
         for a in AXES:
             ax = self.axes[a]
             lines += ["", f"[axes.{a}]"]
@@ -196,8 +238,8 @@ class Machine:
     # -- arrays -------------------------------------------------------------------------
     @cached_property
     def offset_array(self) -> np.ndarray:
-        """``[dx, dy, dz, df, dc]`` [mm], shape (5,)."""
-        return _frozen([self.offsets[k] for k in OFFSETS])
+        """The kinematic vector ``K`` (10,) of `holeseq.kinematics` (what the kernels take)."""
+        return _frozen(kinematic_vector(self.kinematics, self.offsets))
 
     @cached_property
     def max_velocity(self) -> np.ndarray:
@@ -232,11 +274,11 @@ class Machine:
         poses : array_like, shape (N, 5) or (5,)
             [mm] and [deg].
         """
-        return workpiece_to_machine(poses, self.offsets)
+        return to_machine_k(poses, self.offset_array)
 
     def to_workpiece(self, axes: np.ndarray) -> np.ndarray:
         """Machine ``[X, Y, Z, B, C]`` → workpiece ``[x, y, z, b, c]`` (inverse of eq. 3.8)."""
-        return machine_to_workpiece(axes, self.offsets)
+        return to_workpiece_k(axes, self.offset_array)
 
     def reach_problems(self, axes: np.ndarray) -> list[tuple[int, str, float, str, float]]:
         """Every (hole index, axis, value, 'min'/'max', limit) outside the travel.
@@ -279,6 +321,40 @@ class Machine:
                 line=None if lines is None else lines[i],
             )
         return q
+
+
+CONTROLLER_FACTORS = ("g00_accel_factor", "g00_jerk_factor")
+
+
+def _controller(t, err, number) -> dict:
+    """The optional ``[controller]`` table, checked (see `Machine`)."""
+    if not isinstance(t, dict):
+        raise err("controller", "must be a table")
+    out: dict = {}
+    for k, v in t.items():
+        if k in CONTROLLER_FACTORS or k == "servo_period":
+            x = number(t, k, "controller.")
+            if x <= 0:
+                raise err(f"controller.{k}", f"must be > 0, got {x:g}")
+            out[k] = x
+        elif k == "world":
+            if not isinstance(v, dict):
+                raise err("controller.world", "must be a table of axes X Y Z B C")
+            w = np.full((2, 5), np.nan)
+            for i, a in enumerate(AXES):
+                at = v.get(a)
+                if not isinstance(at, dict):
+                    raise err(f"controller.world.{a}", "missing table")
+                for r, key in enumerate(("max_velocity", "max_acceleration")):
+                    x = number(at, key, f"controller.world.{a}.")
+                    if x <= 0:
+                        raise err(f"controller.world.{a}.{key}", f"must be > 0, got {x:g}")
+                    w[r, i] = x
+            out["world"] = w.tolist()
+        else:
+            known = ", ".join((*CONTROLLER_FACTORS, "servo_period", "world"))
+            raise err(f"controller.{k}", f"unknown field (known: {known})")
+    return out
 
 
 def _frozen(values) -> np.ndarray:

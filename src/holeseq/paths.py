@@ -11,7 +11,8 @@ A path maps ``u`` in [0, 1] to machine axes ``q(u) = [X, Y, Z, B, C]`` with anal
 ``tcp-axes-linear``
     Tool tip straight, ``b`` and ``c`` linear in ``u`` (ORIMKS / ORIAXES).
 
-The machine transform eq. (3.8) is two plane rotations, ``R(b, c) = M_B(b) M_C(c)``, so the
+The machine transform (eq. 3.8, or any kinematics of `holeseq.kinematics`' vector ``K``) is
+two plane rotations, ``R(b, c) = M_B(b) M_C(c)``, and constant shifts, so the
 derivatives of ``q`` follow from Leibniz' rule on ``e^{i phi(u)} r(u)`` in complex arithmetic.
 The tool angles on the great circle follow from ``cos b = v_z`` and ``c = arg(v_x + i v_y)``,
 with derivatives of ``log(v_x + i v_y)``.
@@ -38,7 +39,8 @@ __all__ = ["PATH_KINDS", "Path", "make_path"]
 
 PATH_KINDS = ("joint", "tcp-great-circle", "tcp-axes-linear")
 KIND_JOINT, KIND_GREAT, KIND_AXES = 0, 1, 2
-NPARAM = 24
+NPARAM = 34  # [24:34] hold the kinematic vector K (`holeseq.kinematics`)
+KOFF = 24
 FALLBACKS = {
     0: None,
     1: "passes within the pole limit of b = 0",
@@ -74,7 +76,9 @@ def build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P):
     ``p1`` ([x, y, z, b, c] in mm and deg). Returns the fallback code (0: none)."""
     for k in range(NPARAM):
         P[k] = 0.0
-    dx, dy, dz, df, dc = offsets[0], offsets[1], offsets[2], offsets[3], offsets[4]
+    K = offsets  # the kinematic vector (10,)
+    for k in range(10):
+        P[KOFF + k] = K[k]
     b0, c0 = p0[3] * D2R, p0[4] * D2R
     b1, c1 = p1[3] * D2R, p1[4] * D2R
     dcw = _wrap(c1 - c0) if c_modulo else c1 - c0
@@ -85,21 +89,20 @@ def build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P):
             bb = pp[3] * D2R
             cc = pp[4] * D2R if j == 0 else c0 + dcw
             sb, cb, sc, ccs = math.sin(bb), math.cos(bb), math.sin(cc), math.cos(cc)
-            x, y, zz = pp[0], pp[1], pp[2] + dc
-            X = cb * ccs * x + cb * sc * y - sb * zz + dx
-            Y = -sc * x + ccs * y + dy
-            Z = sb * ccs * x + sb * sc * y + cb * zz + dz - df
+            x, y, z = pp[0] + K[0], pp[1] + K[1], pp[2] + K[2]
+            x1 = ccs * x + sc * y - K[3]
+            z1 = z - K[4]
             base = 1 if j == 0 else 6
-            P[base], P[base + 1], P[base + 2] = X, Y, Z
-            P[base + 3], P[base + 4] = pp[3], cc * R2D
+            P[base] = cb * x1 - sb * z1 + K[5]
+            P[base + 1] = -sc * x + ccs * y + K[6]
+            P[base + 2] = sb * x1 + cb * z1 + K[7]
+            P[base + 3], P[base + 4] = K[8] * pp[3], K[9] * cc * R2D
         for k in range(5):
             P[6 + k] -= P[1 + k]
         return 0
     for k in range(3):
         P[1 + k] = p0[k]
         P[4 + k] = p1[k] - p0[k]
-    for k in range(5):
-        P[7 + k] = offsets[k]
     code = 0
     if kind == KIND_GREAT:
         v0x, v0y, v0z = _dir(b0, c0)
@@ -224,9 +227,9 @@ def path_eval(P, u, out):
             out[3, i] = 0.0
         return
     b0, b1, b2, b3, c0, c1, c2, c3, cb, sb, cc, sc = _angles(P, u)
-    wx = P[1] + P[4] * u
-    wy = P[2] + P[5] * u
-    wz = P[3] + P[6] * u + P[11]
+    wx = P[1] + P[4] * u + P[KOFF]
+    wy = P[2] + P[5] * u + P[KOFF + 1]
+    wz = P[3] + P[6] * u + P[KOFF + 2]
     # z1 = (wx + i wy) e^{-ic}: the C rotation
     e0 = complex(cc, -sc)
     g0 = complex(cb, sb)
@@ -244,7 +247,7 @@ def path_eval(P, u, out):
     g1 = 1j * b1 * g0
     g2 = complex(-b1 * b1, b2) * g0
     g3 = complex(-3.0 * b1 * b2, b3 - b1**3) * g0
-    s0 = complex(z10.real, wz)
+    s0 = complex(z10.real - P[KOFF + 3], wz - P[KOFF + 4])
     s1 = complex(z11.real, P[6])
     s2 = complex(z12.real, 0.0)
     s3 = complex(z13.real, 0.0)
@@ -252,14 +255,15 @@ def path_eval(P, u, out):
     z21 = g1 * s0 + g0 * s1
     z22 = g2 * s0 + 2.0 * g1 * s1 + g0 * s2
     z23 = g3 * s0 + 3.0 * g2 * s1 + 3.0 * g1 * s2 + g0 * s3
-    out[0, 0] = z20.real + P[7]
-    out[0, 1] = z10.imag + P[8]
-    out[0, 2] = z20.imag + P[9] - P[10]
+    out[0, 0] = z20.real + P[KOFF + 5]
+    out[0, 1] = z10.imag + P[KOFF + 6]
+    out[0, 2] = z20.imag + P[KOFF + 7]
     out[1, 0], out[1, 1], out[1, 2] = z21.real, z11.imag, z21.imag
     out[2, 0], out[2, 1], out[2, 2] = z22.real, z12.imag, z22.imag
     out[3, 0], out[3, 1], out[3, 2] = z23.real, z13.imag, z23.imag
-    out[0, 3], out[1, 3], out[2, 3], out[3, 3] = b0 * R2D, b1 * R2D, b2 * R2D, b3 * R2D
-    out[0, 4], out[1, 4], out[2, 4], out[3, 4] = c0 * R2D, c1 * R2D, c2 * R2D, c3 * R2D
+    sB, sC = P[KOFF + 8] * R2D, P[KOFF + 9] * R2D
+    out[0, 3], out[1, 3], out[2, 3], out[3, 3] = b0 * sB, b1 * sB, b2 * sB, b3 * sB
+    out[0, 4], out[1, 4], out[2, 4], out[3, 4] = c0 * sC, c1 * sC, c2 * sC, c3 * sC
 
 
 @njit(cache=True)

@@ -39,12 +39,15 @@ def travel_time(
     machine : Machine
     p0, p1 : array_like, shape (5,)
         Workpiece poses ``[x, y, z, b, c]`` [mm, deg].
-    strategy : {"s1", "s2", "s3", "s4"}
+    strategy : {"s1", "s2", "s3", "s4", "linuxcnc"}
         Timing law (see `holeseq.timing.kernels`; ``s4`` in `holeseq.timing.topp`); ``s1``
         plans in joint space and ignores ``path``.
     path : {"joint", "tcp-great-circle", "tcp-axes-linear"}
-        Geometry (see `holeseq.paths`).
+        Geometry (see `holeseq.paths`); ``linuxcnc`` always runs ``tcp-axes-linear``.
+    **options
+        Strategy knobs; ``blend="G61"|"G64"`` for ``linuxcnc`` (default G64, LinuxCNC's).
     """
+    blend = options.pop("blend", "G64") if strategy == "linuxcnc" else "G64"
     if options or strategy not in KERNEL_STRATEGIES:
         return move_plan(machine, p0, p1, strategy, path, **options).duration
     _check(strategy, path)
@@ -52,7 +55,7 @@ def travel_time(
     b = np.asarray(p1, dtype=np.float64).reshape(5)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("poses must be finite")
-    head, tail = kernel_args(machine, strategy, path)
+    head, tail = kernel_args(machine, strategy, path, blend)
     return float(kernels.move_time(*head, a, b, *tail))
 
 

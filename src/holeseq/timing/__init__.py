@@ -165,21 +165,86 @@ def plan_s4(machine: Machine, path: Path, **options) -> Plan:
     return _plan(machine, path, **options)
 
 
+BLENDS = {"G61": 1.0, "G64": 0.5}  # LinuxCNC: share of [AXIS_*] acceleration a G0 gets
+
+
+def world_limits(machine: Machine, blend: str = "G64") -> np.ndarray:
+    """LinuxCNC's limits of the programmed coordinates (3, 5): ``[AXIS_*]`` velocity and
+    acceleration (the machine file's ``controller.world``, else the axes' own), the
+    acceleration scaled for ``blend`` (G64 blending plans a G0 with half of it, even one
+    that ends in a dwell: measured), no jerk limit."""
+    if blend not in BLENDS:
+        raise ValueError(f"unknown blend {blend!r} (known: {', '.join(BLENDS)})")
+    w = machine.controller.get("world")
+    lim = np.array(machine.limits[:2] if w is None else w, dtype=float)
+    lim[1] *= BLENDS[blend]
+    return np.vstack([lim, np.full(5, np.inf)])
+
+
+def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64", **_) -> Plan:
+    """LinuxCNC 2.9's G0 in TCP mode (`kernels.linuxcnc_time`): the tool tip straight, B and C
+    linear (the ``tcp-axes-linear`` path, whatever ``path`` asked), a trapezoid on the line
+    under the world limits, whole servo cycles; sampled with the motion starting one servo
+    cycle in."""
+    lin = make_path(machine, path.p0, path.p1, "tcp-axes-linear")
+    lim = world_limits(machine, blend)
+    period = float(machine.controller.get("servo_period", 0.001))
+    d = np.empty(5)
+    kernels.world_delta(path.p0, path.p1, machine.offset_array, machine.c_modulo, d)
+    T = float(kernels.linuxcnc_time(d, lim, period))
+    with np.errstate(divide="ignore"):
+        ad = np.abs(d)
+        mv = ad > kernels.STANDSTILL
+        v = float(np.min(lim[0, mv] / ad[mv])) if mv.any() else np.inf
+        a = float(np.min(lim[1, mv] / ad[mv])) if mv.any() else np.inf
+    Tc = float(kernels.trapezoid_time(v, a)) if mv.any() else 0.0
+    t0 = period if T > 0 else 0.0
+
+    def sampler(t):
+        tau = np.clip(t - t0, 0.0, Tc)
+        ta = min(v / a, 0.5 * Tc) if Tc > 0 else 0.0
+        vp = a * ta
+        u = np.where(
+            tau < ta,
+            0.5 * a * tau**2,
+            np.where(
+                tau <= Tc - ta, 0.5 * a * ta**2 + vp * (tau - ta), 1.0 - 0.5 * a * (Tc - tau) ** 2
+            ),
+        )
+        ud = np.where(tau < ta, a * tau, np.where(tau <= Tc - ta, vp, a * (Tc - tau)))
+        udd = np.where(tau < ta, a, np.where(tau <= Tc - ta, 0.0, -a))
+        udd = np.where((t < t0) | (t > t0 + Tc), 0.0, udd)
+        u = np.where(Tc > 0, u, np.where(t > 0, 1.0, 0.0))
+        return _chain(lin, u, ud, udd, np.zeros_like(u))
+
+    info = {"blend": blend, "continuous_s": Tc, "servo_period_s": period, "u_dot_max": v,
+            "u_ddot_max": a}  # fmt: skip
+    return Plan("linuxcnc", lin, T, sampler, info)
+
+
 STRATEGIES: dict[str, Callable[..., Plan]] = {
     "s1": plan_s1,
     "s2": plan_s2,
     "s3": plan_s3,
     "s4": plan_s4,
+    "linuxcnc": plan_linuxcnc,
 }
 # strategies the compiled kernels (`kernels.move_time`, the time matrix) run
-KERNEL_STRATEGIES = ("s1", "s2", "s3")
+KERNEL_STRATEGIES = ("s1", "s2", "s3", "linuxcnc")
 
 
-def kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
+def kernel_args(machine: Machine, strategy: str, path: str, blend: str = "G64") -> tuple:
     """What `kernels.move_time` takes besides the two poses, in its order: (strategy code,
-    path index) and (offsets, modulo C, pole limit [rad], limits, knobs)."""
+    path index) and (kinematic vector, modulo C, pole limit [rad], limits, knobs).
+
+    ``linuxcnc`` gets the world limits of ``blend`` and the machine's servo period."""
     from ..paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
 
+    lim, opts = machine.limits, _OPTIONS
+    if strategy == "linuxcnc":
+        lim = world_limits(machine, blend)
+        opts = _OPTIONS.copy()
+        opts[6] = float(machine.controller.get("servo_period", 0.001))
     return (
         kernels.STRATEGY_CODES[strategy],
         PATH_KINDS.index(path),
@@ -187,15 +252,15 @@ def kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
         machine.offset_array,
         machine.c_modulo,
         DEFAULT_POLE_LIMIT_DEG * D2R,
-        machine.limits,
-        _OPTIONS,
+        lim,
+        opts,
     )
 
 
 def default_options() -> np.ndarray:
     """The s2/s3 knobs as the kernels take them (`kernels.move_time`)."""
     return np.array(
-        [GRID_POINTS, FP_ITERS, STEP0, SHAPE_TOL, G_MIN, VERIFY_SAMPLES], dtype=np.float64
+        [GRID_POINTS, FP_ITERS, STEP0, SHAPE_TOL, G_MIN, VERIFY_SAMPLES, 0.001], dtype=np.float64
     )
 
 

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..paths import NPARAM, build_path, path_eval
+from ..paths import D2R, NPARAM, R2D, _wrap, build_path, path_eval
 from ..scurve import scurve_segments, scurve_time
 
 EPS_SHAPE = 1e-6
@@ -450,7 +450,51 @@ def s2_plan(P, lim, M):
     return vu, au, ju, scurve_time(1.0, vu, au, ju)
 
 
-STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3}
+STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3, "linuxcnc": 5}
+
+
+@njit(cache=True)
+def trapezoid_time(v, a):
+    """Rest-to-rest time [s] over a unit path with velocity ``v`` [1/s] and acceleration
+    ``a`` [1/s^2] limits (no jerk limit)."""
+    if v * v >= a:  # never reaches v: two acceleration phases
+        return 2.0 * math.sqrt(1.0 / a)
+    return 1.0 / v + v / a
+
+
+@njit(cache=True)
+def linuxcnc_time(d, lim, period):
+    """LinuxCNC 2.9's G0 in TCP mode: a straight line in the programmed coordinates ``d``
+    (5,) [mm, deg], trapezoidal on the line with the tightest ``[AXIS_*]`` velocity and
+    acceleration ``lim`` (rows 0, 1), in whole servo cycles ``period`` [s]: ``ceil(T /
+    period) + 2`` cycles from the last sample at rest to the first at the goal (measured,
+    tests/data/linuxcnc)."""
+    v = math.inf
+    a = math.inf
+    for i in range(5):
+        ad = abs(d[i])
+        if ad > STANDSTILL:
+            v = min(v, lim[0, i] / ad)
+            a = min(a, lim[1, i] / ad)
+    if v == math.inf:
+        return 0.0
+    T = trapezoid_time(v, a)
+    if period <= 0.0:
+        return T
+    return (math.ceil(T / period - 1e-9) + 2.0) * period
+
+
+@njit(cache=True)
+def world_delta(p0, p1, offsets, c_modulo, out):
+    """Programmed-coordinate travel ``[dx, dy, dz, dB, dC]`` of a move (B, C as the machine
+    angles, C the shortest way on a modulo axis)."""
+    for k in range(3):
+        out[k] = p1[k] - p0[k]
+    out[3] = offsets[8] * (p1[3] - p0[3])
+    dc = p1[4] - p0[4]
+    if c_modulo:
+        dc = _wrap(dc * D2R) * R2D
+    out[4] = offsets[9] * dc
 
 
 @njit(cache=True)
@@ -472,10 +516,15 @@ def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
     timed in the canonical direction (`reversed_is_canonical`).
 
     ``strategy`` is a `STRATEGY_CODES` value, ``kind`` a path-kind index, ``opts`` the s2/s3
-    knobs ``[grid_points, fp_iters, step0, tol, gmin, verify_samples]``.
+    knobs ``[grid_points, fp_iters, step0, tol, gmin, verify_samples]`` and the servo period
+    [s] (linuxcnc, whose ``lim`` are the world limits, the blend's factor applied).
     """
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
+    if strategy == 5:
+        d = np.empty(5)
+        world_delta(p0, p1, offsets, c_modulo, d)
+        return linuxcnc_time(d, lim, opts[6])
     P = np.empty(NPARAM)
     if strategy == 1:
         build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)
