@@ -17,7 +17,11 @@ def test_version(capsys):
     assert code == 0 and __version__ in out
 
 
-@pytest.mark.parametrize("cmd", [[], ["inspect"], ["sample"], ["sample", "panel"]])
+@pytest.mark.parametrize(
+    "cmd",
+    [[], ["inspect"], ["sample"], ["sample", "panel"], ["validate"], ["calibrate"], ["move"],
+     ["optimize"], ["estimate"]],
+)  # fmt: skip
 def test_help_everywhere(capsys, cmd):
     code, out, _ = run(capsys, *cmd, "--help")
     assert code == 0 and "Usage:" in out

@@ -105,12 +105,12 @@ def test_kinematic_vector_is_eq_3_8():
 def test_linuxcnc_model_by_hand():
     m = Machine.from_linuxcnc_ini(INI)
     p0 = np.zeros(5)
-    # X alone 100 mm at 50 mm/s, 500 mm/s^2: 2 s + 0.1 s, then two servo cycles
-    assert travel_time(m, p0, [100, 0, 0, 0, 0], "linuxcnc", blend="G61") == pytest.approx(2.102)
+    # X alone 100 mm at 50 mm/s, 500 mm/s^2: 2 s + 0.1 s, and one servo cycle
+    assert travel_time(m, p0, [100, 0, 0, 0, 0], "linuxcnc", blend="G61") == pytest.approx(2.101)
     # G64: half the acceleration, 2 s + 0.2 s
-    assert travel_time(m, p0, [100, 0, 0, 0, 0], "linuxcnc") == pytest.approx(2.202)
+    assert travel_time(m, p0, [100, 0, 0, 0, 0], "linuxcnc") == pytest.approx(2.201)
     # short: no cruise, 2 sqrt(L / a) = 2 sqrt(0.5 / 500), rounded up to whole cycles
-    assert travel_time(m, p0, [0.5, 0, 0, 0, 0], "linuxcnc", blend="G61") == pytest.approx(0.066)
+    assert travel_time(m, p0, [0.5, 0, 0, 0, 0], "linuxcnc", blend="G61") == pytest.approx(0.065)
     with pytest.raises(ValueError, match="unknown blend 'G65'"):
         travel_time(m, p0, [1, 0, 0, 0, 0], "linuxcnc", blend="G65")
 
@@ -126,7 +126,11 @@ def test_recorded_traces_within_2_ms(mode):
     overdriven = 0
     for a, b in ms:
         p0, p1 = m.to_workpiece(J[a]), m.to_workpiece(J[b])
-        assert abs((t[b] - t[a]) - travel_time(m, p0, p1, "linuxcnc", blend=mode)) <= 0.002 + 1e-9
+        # the last sample at rest and the first at the goal, less one cycle (midway, trace)
+        assert (
+            abs((t[b] - t[a] - 0.001) - travel_time(m, p0, p1, "linuxcnc", blend=mode))
+            <= 0.002 + 1e-9
+        )
         seen = np.abs(np.diff(J[a : b + 1], axis=0)).max(axis=0) / 0.001 / m.max_velocity
         ex = joint_excess(m, p0, p1, mode)
         for i, ax in enumerate("XYZBC"):
@@ -153,4 +157,4 @@ def test_live_linuxcnc(tmp_path):
     assert len(ms) == 4
     for a, b in ms:
         T = travel_time(m, m.to_workpiece(J[a]), m.to_workpiece(J[b]), "linuxcnc", blend="G61")
-        assert abs((t[b] - t[a]) - T) <= 0.002 + 1e-9
+        assert abs((t[b] - t[a] - 0.001) - T) <= 0.002 + 1e-9

@@ -9,6 +9,7 @@ from pathlib import Path
 import click
 
 from . import __version__, nc
+from .controllers import CONTROLLERS as CONTROLLER_NAMES
 from .errors import HoleseqError, InputError
 from .machine import AXES, Machine
 
@@ -20,12 +21,16 @@ _machine_option = click.option(
     "-m",
     "machine_path",
     type=click.Path(dir_okay=False),
-    help="Machine file (TOML); default: the bundled Table 5.3 machine.",
+    help="Machine file (TOML, or a LinuxCNC .ini); default: the bundled Table 5.3 machine.",
 )
 
 
 def _machine(path: str | None) -> Machine:
-    return Machine.default() if path is None else Machine.from_toml(path)
+    if path is None:
+        return Machine.default()
+    if str(path).lower().endswith(".ini"):
+        return Machine.from_linuxcnc_ini(path)
+    return Machine.from_toml(path)
 
 
 def _echo_json(data: dict) -> None:
@@ -178,8 +183,9 @@ def move_data(traj) -> dict:
     "-s",
     default="s3",
     show_default=True,
-    type=click.Choice(["s1", "s2", "s3", "s4"]),
-    help="Timing law (s4: time-optimal along the path, linear programs).",
+    type=click.Choice(["s1", "s2", "s3", "s4", "linuxcnc"]),
+    help="Timing law (s4: time-optimal along the path, linear programs; linuxcnc: LinuxCNC "
+    "2.9's G0 in TCP mode).",
 )
 @click.option(
     "--path",
@@ -203,17 +209,24 @@ def move_data(traj) -> dict:
 )
 @click.option("--plot", type=click.Path(dir_okay=False),
               help="Write a figure of the move (PNG).")  # fmt: skip
-def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, plot) -> None:
+@click.option("--blend", type=click.Choice(["G61", "G64"]), default="G64", show_default=True,
+              help="LinuxCNC's blending mode (strategy linuxcnc).")  # fmt: skip
+def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, plot, blend) -> None:
     """Time one hole-to-hole move: duration, limiting axis and peak/limit ratios per axis."""
     from .trajectory import trajectory
 
     machine = _machine(machine_path)
     p0, p1 = _pose(p_from, "--from"), _pose(p_to, "--to")
     machine.check_reach([p0, p1])
-    traj = trajectory(machine, p0, p1, strategy, path_kind, dt=min(dt, 0.0005))
+    opts = {"blend": blend} if strategy == "linuxcnc" else {}
+    traj = trajectory(machine, p0, p1, strategy, path_kind, dt=min(dt, 0.0005), **opts)
     data = move_data(traj)
+    if strategy == "linuxcnc":
+        from .linuxcnc import joint_excess
+
+        data["joint_limit_excess"] = joint_excess(machine, p0, p1, blend)
     if trace or plot:
-        coarse = trajectory(machine, p0, p1, strategy, path_kind, dt=dt)
+        coarse = trajectory(machine, p0, p1, strategy, path_kind, dt=dt, **opts)
         if trace:
             coarse.to_csv(trace)
         if plot:
@@ -237,7 +250,7 @@ def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, pl
 
 
 # -- optimize / estimate ------------------------------------------------------------------
-_STRATEGY = click.Choice(["s1", "s2", "s3"])
+_STRATEGY = click.Choice(["s1", "s2", "s3", "linuxcnc"])
 _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 
 
@@ -293,6 +306,13 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
 @click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
 @click.option(
+    "--controller",
+    type=click.Choice(list(CONTROLLER_NAMES)),
+    default=None,
+    help="Controller model (default: from the program: TRAORI -> sinumerik-traori, "
+    "else sinumerik-rtliof).",
+)
+@click.option(
     "--time-optimal",
     is_flag=True,
     help="Also re-time the result with s4: what a time-optimal controller would take.",
@@ -312,6 +332,7 @@ def optimize(
     seed,
     quiet,
     overwrite_input,
+    controller,
     time_optimal,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
@@ -337,6 +358,7 @@ def optimize(
             quiet=quiet,
             compare=report is not None,
             time_optimal=time_optimal,
+            controller=controller,
         )
     except KeyboardInterrupt:
         click.echo("holeseq: interrupted before any order was found; nothing written", err=True)
@@ -390,19 +412,25 @@ def _print_summary(s: dict) -> None:
 @_machine_option
 @click.option(
     "--strategy",
-    type=click.Choice(["s1", "s2", "s3", "s4"]),
+    type=click.Choice(["s1", "s2", "s3", "s4", "linuxcnc"]),
     default=None,
     help="Timing law (default: auto; s4 = a time-optimal controller, ~20 ms a move).",
 )
 @click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
+@click.option(
+    "--controller",
+    type=click.Choice(list(CONTROLLER_NAMES)),
+    default=None,
+    help="Controller model (default: from the program).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
-def estimate(program, machine_path, strategy, path_kind, as_json) -> None:
+def estimate(program, machine_path, strategy, path_kind, controller, as_json) -> None:
     """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
     from .optimize import estimate as run
 
     machine = _machine(machine_path)
     job = nc.read(program)
-    d = run(job, machine, strategy=strategy, path=path_kind)
+    d = run(job, machine, strategy=strategy, path=path_kind, controller=controller)
     if as_json:
         _echo_json(d)
         return
@@ -411,6 +439,125 @@ def estimate(program, machine_path, strategy, path_kind, as_json) -> None:
         f"= cycle {d['cycle_s']:.2f} s ({d['strategy']} on {d['path']}: {d['timing_reason']}); "
         f"mean move {d['mean_move_s'] * 1000:.1f} ms, slowest {d['slowest_move_s'] * 1000:.1f} ms"
     )  # fmt: skip
+
+
+# -- validate / calibrate -------------------------------------------------------------------
+_trace_options = [
+    click.option("--trace", "trace_path", required=True, type=click.Path(dir_okay=False),
+                 help="Measured axis trace: CSV with a header (t, X, Y, Z, B, C) or "
+                 "halsampler output; .gz is read too."),
+    click.option("--columns", help="Columns of t,X,Y,Z,B,C (names or 0-based indices)."),
+    click.option("--units", help="Units of the trace, e.g. 'ms,mm,deg' (default s, mm, deg)."),
+]  # fmt: skip
+
+
+def _with_trace_options(f):
+    for opt in reversed(_trace_options):
+        f = opt(f)
+    return f
+
+
+@cli.command()
+@_machine_option
+@_with_trace_options
+@click.option("--models", help="Comma-separated models: s1 s2 s3 s4 linuxcnc-G61 linuxcnc-G64 "
+              "(default: s1-s4, and linuxcnc-G61/G64 for a LinuxCNC machine).")  # fmt: skip
+@click.option("--path", "path_kind", type=_PATH, default="tcp-great-circle", show_default=True,
+              help="Path of s2-s4.")  # fmt: skip
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
+@click.option("--report", type=click.Path(dir_okay=False), help="Write an HTML report.")
+def validate(machine_path, trace_path, columns, units, models, path_kind, json_path, report):
+    """Compare the timing models with a measured trace: per model the error of every
+    rest-to-rest move, as in the thesis' Table 4.2 (all, slowest, median, fastest moves)."""
+    from .trace import read_trace
+    from .validate import default_models, report_html
+    from .validate import validate as run
+
+    machine = _machine(machine_path)
+    tr = read_trace(trace_path, columns, units)
+    avail = default_models(machine, path_kind)
+    for b in ("G61", "G64"):
+        avail.setdefault(f"linuxcnc-{b}", {"strategy": "linuxcnc", "path": "tcp-axes-linear",
+                                           "blend": b})  # fmt: skip
+    chosen = {k: v for k, v in default_models(machine, path_kind).items()}
+    if models:
+        chosen = {}
+        for name in (x.strip() for x in models.split(",")):
+            if name not in avail:
+                raise InputError(f"--models: unknown model {name!r} (known: {', '.join(avail)})")
+            chosen[name] = avail[name]
+    v = run(machine, tr, chosen)
+    if not v.moves:
+        raise InputError("no rest-to-rest move found in the trace", path=trace_path)
+    summ = {"trace": str(trace_path), "machine": machine.name, **v.summary()}
+    if json_path:
+        nc.atomic_write(json_path, json.dumps(summ, indent=2, allow_nan=False) + "\n")
+    if report:
+        nc.atomic_write(report, report_html(v, machine, str(trace_path)))
+    groups = {k: i.size for k, i in v.groups().items()}
+    click.echo(f"{len(v.moves)} moves, sampled every {v.period * 1e3:.2f} ms"
+               f"{'; models timed as the noisy trace sees them' if v.noise_corrected else ''}; "
+               f"matured early (no limit reached): {int(v.matured.sum())}")  # fmt: skip
+    click.echo(f"{'model':<14}" + "".join(f"{g + f' ({n})':>22}" for g, n in groups.items())
+               + "   model - measured [ms], mean ± std")  # fmt: skip
+    for name, row in v.table().items():
+        click.echo(f"{name:<14}" + "".join(
+            f"{row[g]['mean_ms']:>+12.2f} ± {row[g]['std_ms']:<7.2f}" for g in groups))  # fmt: skip
+
+
+@cli.command()
+@_machine_option
+@_with_trace_options
+@click.option(
+    "--controller",
+    type=click.Choice(list(CONTROLLER_NAMES)),
+    default="sinumerik-traori",
+    show_default=True,
+    help="Controller model to fit.",
+)
+@click.option(
+    "--path",
+    "path_kind",
+    type=_PATH,
+    default="tcp-great-circle",
+    show_default=True,
+    help="The program's orientation path (for the controllers that follow it).",
+)
+@click.option(
+    "--blend",
+    type=click.Choice(["G61", "G64"]),
+    default=None,
+    help="LinuxCNC's blending mode of the trace (controller linuxcnc; default G64).",
+)
+@click.option("--fit", type=click.Choice(["limits", "factors"]), default="limits",
+              show_default=True, help="Fit the axes' limits, or the G00 factors.")  # fmt: skip
+@click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
+              help="The calibrated machine file (TOML) to write.")  # fmt: skip
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
+def calibrate(machine_path, trace_path, columns, units, controller, path_kind, blend, fit,
+              output, json_path):  # fmt: skip
+    """Fit the effective limits (or G00 factors) that make a controller model match a
+    measured trace; write the machine file and report the error before and after."""
+    from .calibrate import calibrate as run
+    from .trace import read_trace
+
+    machine = _machine(machine_path)
+    tr = read_trace(trace_path, columns, units)
+    try:
+        cal = run(machine, tr, controller, path=path_kind, blend=blend, fit=fit)
+    except ValueError as exc:
+        raise InputError(str(exc), path=trace_path) from None
+    nc.atomic_write(output, cal.machine.to_toml())
+    summ = cal.summary()
+    if json_path:
+        nc.atomic_write(json_path, json.dumps(summ, indent=2, allow_nan=False) + "\n")
+    b, a = summ["before"], summ["after"]
+    click.echo(f"{controller} on {summ['moves']} moves: error {b['mean_ms']:+.2f} ± "
+               f"{b['std_ms']:.2f} ms -> {a['mean_ms']:+.2f} ± {a['std_ms']:.2f} ms")  # fmt: skip
+    for k, p in summ["parameters"].items():
+        if abs(p["fitted"] / p["start"] - 1) > 1e-6:
+            click.echo(f"  {k}: {p['start']:.6g} -> {p['fitted']:.6g}")
+    click.echo(f"wrote {output}")
 
 
 # -- bench ----------------------------------------------------------------------------------

@@ -49,6 +49,42 @@ def choose_timing(job) -> tuple[str, str, str]:
     return "s1", "joint", "no transformation (G0 moves each axis on its own)"
 
 
+def resolve_timing(job, machine: Machine, strategy, path, controller):
+    """``(machine, strategy, path, reason, controller)`` of a job: the controller's model
+    (`holeseq.controllers`; default from the program: TRAORI -> sinumerik-traori, else
+    sinumerik-rtliof), then ``strategy``/``path`` where given."""
+    from .controllers import controller_model
+
+    auto_s, auto_p, why = choose_timing(job)
+    if controller is None:
+        controller = "sinumerik-traori" if auto_s == "s3" else "sinumerik-rtliof"
+    elif controller not in ("sinumerik-traori", "sinumerik-rtliof"):
+        why = f"controller {controller}"
+    m, c_s, c_p, _ = controller_model(controller, machine, auto_p if auto_s == "s3" else
+                                      "tcp-great-circle")  # fmt: skip
+    given = strategy is not None or path is not None
+    strategy = strategy or c_s
+    path = "joint" if strategy == "s1" else (path or c_p)
+    return m, strategy, path, ("given" if given else why), controller
+
+
+def joint_warnings(machine: Machine, nodes, order, limit: int = 20) -> dict:
+    """LinuxCNC drives joints beyond their ``[JOINT_*]`` limits without a word: every move
+    along ``order`` that will (`holeseq.linuxcnc.joint_excess`), the first ``limit`` listed."""
+    from .linuxcnc import joint_excess
+
+    o = np.asarray(order)
+    moves = []
+    for k in range(o.size - 1):
+        ex = joint_excess(machine, nodes[o[k]], nodes[o[k + 1]])
+        if ex:
+            ax, r = max(ex.items(), key=lambda kv: max(kv[1].values()))
+            moves.append({"move": k + 1, "axis": ax, "velocity_ratio": r["velocity"],
+                          "acceleration_ratio": r["acceleration"]})  # fmt: skip
+    worst = max((max(m["velocity_ratio"], m["acceleration_ratio"]) for m in moves), default=0.0)
+    return {"moves": len(moves), "worst_ratio": worst, "first": moves[:limit]}
+
+
 def order_times(machine, nodes: np.ndarray, order, strategy: str, path: str) -> np.ndarray:
     """Exact time of every move along ``order`` (indices into ``nodes``), shape (len - 1,)."""
     o = np.asarray(order, dtype=np.int64)
@@ -187,6 +223,7 @@ def optimize(
     quiet: bool = False,
     compare: bool = False,
     time_optimal: bool = False,
+    controller: str | None = None,
 ) -> OptimizeResult:
     """Re-order ``job``'s holes (within their groups) to minimise the travel time.
 
@@ -208,15 +245,14 @@ def optimize(
     time_optimal : bool
         Also re-time the written order with s4 on the same path (`holeseq.retime`): what a
         time-optimal controller would take (``time_optimal_travel_s``).
+    controller : str, optional
+        A controller model of `holeseq.controllers` (default: from the program).
     """
     t_all = time.perf_counter()
     if method not in METHODS:
         raise InputError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
-    auto_s, auto_p, why = choose_timing(job)
-    strategy = strategy or auto_s
-    path = path or auto_p
-    if strategy == "s1":
-        path = "joint"
+    machine, strategy, path, why, controller = resolve_timing(job, machine, strategy, path,
+                                                              controller)  # fmt: skip
     poses = job.poses(machine)
     n = poses.shape[0]
     lines = getattr(job, "lines", None)
@@ -294,7 +330,8 @@ def optimize(
         "groups": len(groups),
         "strategy": strategy,
         "path": path,
-        "timing_reason": why if (strategy, path) == (auto_s, auto_p) else "given",
+        "timing_reason": why,
+        "controller": controller,
         "original_travel_s": orig,
         "optimized_travel_s": opt,
         "reduction_pct": 100.0 * (orig - opt) / orig if orig > 0 else 0.0,
@@ -331,6 +368,8 @@ def optimize(
         res.comparison["planner"] = orig
         res.comparison["best"] = opt
         res.comparison["lower bound"] = summary["lower_bound_s"]
+    if strategy == "linuxcnc":
+        summary["joint_limit_warnings"] = joint_warnings(machine, nodes_all, walk)
     summary["elapsed_s"] = time.perf_counter() - t_all
     return res
 
@@ -363,11 +402,10 @@ def _compare(machine, poses, approach, groups, strategy, path, budget, seed, cac
 
 
 def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | None = None,
-             start: str = "program") -> dict:  # fmt: skip
+             start: str = "program", controller: str | None = None) -> dict:  # fmt: skip
     """Cycle-time estimate of the program as it stands: travel (program order) + firing."""
-    auto_s, auto_p, why = choose_timing(job)
-    strategy = strategy or auto_s
-    path = "joint" if strategy == "s1" else (path or auto_p)
+    machine, strategy, path, why, controller = resolve_timing(job, machine, strategy, path,
+                                                              controller)  # fmt: skip
     poses = job.poses(machine)
     machine.check_reach(poses, getattr(job, "lines", None), getattr(job, "path", None))
     approach = None
@@ -387,7 +425,8 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
         "groups": len(job.groups),
         "strategy": strategy,
         "path": path,
-        "timing_reason": why if (strategy, path) == (auto_s, auto_p) else "given",
+        "timing_reason": why,
+        "controller": controller,
         "travel_s": travel,
         "firing_time_s": firing,
         "cycle_s": travel + firing,
@@ -395,4 +434,9 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
         "mean_move_s": float(moves.mean()) if moves.size else 0.0,
         "slowest_move_s": float(moves.max()) if moves.size else 0.0,
         "slowest_move_index": k,
+        **(
+            {"joint_limit_warnings": joint_warnings(machine, nodes, walk)}
+            if strategy == "linuxcnc"
+            else {}
+        ),
     }

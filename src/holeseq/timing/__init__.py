@@ -184,8 +184,7 @@ def world_limits(machine: Machine, blend: str = "G64") -> np.ndarray:
 def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64", **_) -> Plan:
     """LinuxCNC 2.9's G0 in TCP mode (`kernels.linuxcnc_time`): the tool tip straight, B and C
     linear (the ``tcp-axes-linear`` path, whatever ``path`` asked), a trapezoid on the line
-    under the world limits, whole servo cycles; sampled with the motion starting one servo
-    cycle in."""
+    under the world limits, whole servo cycles."""
     lin = make_path(machine, path.p0, path.p1, "tcp-axes-linear")
     lim = world_limits(machine, blend)
     period = float(machine.controller.get("servo_period", 0.001))
@@ -198,22 +197,21 @@ def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64", **_) -> P
         v = float(np.min(lim[0, mv] / ad[mv])) if mv.any() else np.inf
         a = float(np.min(lim[1, mv] / ad[mv])) if mv.any() else np.inf
     Tc = float(kernels.trapezoid_time(v, a)) if mv.any() else 0.0
-    t0 = period if T > 0 else 0.0
+    # sampled as the continuous trapezoid stretched over the whole cycles it occupies, so a
+    # trace of it and LinuxCNC's own are alike to within a cycle
+    r = Tc / T if T > 0 else 1.0
 
     def sampler(t):
-        tau = np.clip(t - t0, 0.0, Tc)
+        tau = np.clip(t * r, 0.0, Tc)
         ta = min(v / a, 0.5 * Tc) if Tc > 0 else 0.0
         vp = a * ta
-        u = np.where(
-            tau < ta,
-            0.5 * a * tau**2,
-            np.where(
-                tau <= Tc - ta, 0.5 * a * ta**2 + vp * (tau - ta), 1.0 - 0.5 * a * (Tc - tau) ** 2
-            ),
-        )
-        ud = np.where(tau < ta, a * tau, np.where(tau <= Tc - ta, vp, a * (Tc - tau)))
-        udd = np.where(tau < ta, a, np.where(tau <= Tc - ta, 0.0, -a))
-        udd = np.where((t < t0) | (t > t0 + Tc), 0.0, udd)
+        rise = 0.5 * a * tau**2
+        cruise = 0.5 * a * ta**2 + vp * (tau - ta)
+        fall = 1.0 - 0.5 * a * (Tc - tau) ** 2
+        u = np.where(tau < ta, rise, np.where(tau <= Tc - ta, cruise, fall))
+        ud = np.where(tau < ta, a * tau, np.where(tau <= Tc - ta, vp, a * (Tc - tau))) * r
+        udd = np.where(tau < ta, a, np.where(tau <= Tc - ta, 0.0, -a)) * r * r
+        udd = np.where((t <= 0) | (t >= T), 0.0, udd)
         u = np.where(Tc > 0, u, np.where(t > 0, 1.0, 0.0))
         return _chain(lin, u, ud, udd, np.zeros_like(u))
 

@@ -466,9 +466,10 @@ def trapezoid_time(v, a):
 def linuxcnc_time(d, lim, period):
     """LinuxCNC 2.9's G0 in TCP mode: a straight line in the programmed coordinates ``d``
     (5,) [mm, deg], trapezoidal on the line with the tightest ``[AXIS_*]`` velocity and
-    acceleration ``lim`` (rows 0, 1), in whole servo cycles ``period`` [s]: ``ceil(T /
-    period) + 2`` cycles from the last sample at rest to the first at the goal (measured,
-    tests/data/linuxcnc)."""
+    acceleration ``lim`` (rows 0, 1), in whole servo cycles ``period`` [s]: the positions
+    change on ``ceil(T / period) + 1`` cycles (measured, tests/data/linuxcnc: the last sample
+    at rest and the first at the goal are ``ceil(T / period) + 2`` cycles apart; durations
+    here are midway, `holeseq.trace`)."""
     v = math.inf
     a = math.inf
     for i in range(5):
@@ -481,7 +482,7 @@ def linuxcnc_time(d, lim, period):
     T = trapezoid_time(v, a)
     if period <= 0.0:
         return T
-    return (math.ceil(T / period - 1e-9) + 2.0) * period
+    return (math.ceil(T / period - 1e-9) + 1.0) * period
 
 
 @njit(cache=True)
