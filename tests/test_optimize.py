@@ -206,3 +206,25 @@ def test_time_optimal_retime(capsys, part, tmp_path):
         s["time_optimal_travel_s"], rel=1e-9
     )
     assert estimate(b, m, strategy="s1")["travel_s"] < s["time_optimal_travel_s"]
+
+
+def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
+    """Above FULL_MATRIX_LIMIT holes a group is searched on candidate lists (no n x n
+    matrix): the job stays the same, is never slower, and the bound stays below."""
+    import holeseq.optimize as opt
+
+    monkeypatch.setattr(opt, "FULL_MATRIX_LIMIT", 60)
+    f = tmp_path / "part.mpf"
+    f.write_text(panel_program(PanelSpec(holes=300, seed=2), name="PART"))
+    job = nc.read(f)
+    res = opt.optimize(job, Machine.default(), time_limit=3, quiet=True)
+    s = res.summary
+    assert s["optimized_travel_s"] < s["original_travel_s"]
+    assert 0 < s["lower_bound_s"] <= s["optimized_travel_s"]
+    out = tmp_path / "opt.mpf"
+    nc.write(job, res.order, out)
+    assert estimate(nc.read(out), Machine.default())["travel_s"] == pytest.approx(
+        s["optimized_travel_s"], rel=1e-9
+    )
+    with pytest.raises(Exception, match="--end is not supported in a group of more than 60"):
+        opt.optimize(job, Machine.default(), time_limit=1, quiet=True, end=f"hole:{len(res.order)}")

@@ -394,8 +394,12 @@ def _print_summary(s: dict) -> None:
     con.print(t)
     con.print(
         f"{s['holes']} holes, {s['groups']} group(s): travel {s['reduction_pct']:.1f} % shorter; "
-        f"lower bound {s['lower_bound_s']:.2f} s (at most {s['gap_pct']:.2f} % from optimal); "
-        f"firing {s['firing_time_s']:.2f} s",
+        + (
+            f"lower bound {s['lower_bound_s']:.2f} s (at most {s['gap_pct']:.2f} % from optimal); "
+            if s["gap_pct"] is not None
+            else "no lower bound for this timing; "
+        )
+        + f"firing {s['firing_time_s']:.2f} s",
         highlight=False,
     )
     if s.get("time_optimal_travel_s") is not None:

@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import InputError
 from .machine import Machine
-from .matrix import bound_matrix, candidate_times, pair_times, time_matrix
+from .matrix import FULL_MATRIX_LIMIT, bound_matrix, candidate_times, pair_times, time_matrix
 from .retime import move_times, retime
 from .sequencing import METHODS, Status, solve
 from .sequencing.core import Problem
@@ -155,6 +155,30 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet):
     return E, B, exact
 
 
+LARGE_K = 10  # candidates per hole in a group above FULL_MATRIX_LIMIT
+
+
+def _sequence_large(machine, nodes, start, time_limit, strategy, path, quiet):
+    """A group above `FULL_MATRIX_LIMIT` holes (`holeseq.sequencing.sparse`): every hole's
+    exact ``LARGE_K`` nearest by the joint-space time s1 (cheap to find, and below every
+    limit-keeping strategy, so they also give a valid bound for s1, s3 and s4; 0 for the
+    others), searched on the s2 estimate from the better of the program's order and a
+    nearest-neighbour path. The order is timed exactly afterwards."""
+    from .sequencing.sparse import candidate_bound, sparse_search
+
+    t0 = time.perf_counter()
+    n = nodes.shape[0]
+    cand = candidate_times(machine, nodes, k=min(LARGE_K, n - 1), strategy="s1",
+                           path="joint", quiet=quiet)  # fmt: skip
+    m_s = time.perf_counter() - t0
+    initial = np.arange(n) if start is None else np.r_[start, np.delete(np.arange(n), start)]
+    est = "s1" if strategy == "s1" else "s2"
+    order, _ = sparse_search(cand, max(0.1, time_limit - m_s), start, strategy=est,
+                             path="joint" if est == "s1" else path, initial=initial)  # fmt: skip
+    lb = candidate_bound(cand) if strategy in ("s1", "s3", "s4") else 0.0
+    return order, lb, Status.TIME_LIMIT, m_s
+
+
 def _sequence_group(
     machine: Machine,
     nodes: np.ndarray,
@@ -284,6 +308,7 @@ def optimize(
     matrix_s = time.perf_counter() - t0
     prev = approach
     cache: list = []
+    large = False
     for g, members in enumerate(groups):
         budget = time_limit * len(members) / n
         sub = poses[members]
@@ -300,13 +325,23 @@ def optimize(
             order_parts.append(members)
             continue
         tm = time.perf_counter()
-        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
-        matrix_s += time.perf_counter() - tm
-        cache.append((sub, s_local, E, B, exact))
-        ts = time.perf_counter()
-        o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
-                                             seed, strategy, path, E, B, exact)  # fmt: skip
-        solve_s += time.perf_counter() - ts
+        if sub.shape[0] > FULL_MATRIX_LIMIT:
+            large = True
+            if e_local is not None:
+                raise InputError(f"--end is not supported in a group of more than "
+                                 f"{FULL_MATRIX_LIMIT} holes")  # fmt: skip
+            o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
+            matrix_s += m_s
+            solve_s += time.perf_counter() - tm - m_s
+            intr = False
+        else:
+            E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+            matrix_s += time.perf_counter() - tm
+            cache.append((sub, s_local, E, B, exact))
+            ts = time.perf_counter()
+            o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
+                                                 seed, strategy, path, E, B, exact)  # fmt: skip
+            solve_s += time.perf_counter() - ts
         interrupted = interrupted or intr
         if prev is not None:
             o = o[o != len(members)]
@@ -336,7 +371,7 @@ def optimize(
         "optimized_travel_s": opt,
         "reduction_pct": 100.0 * (orig - opt) / orig if orig > 0 else 0.0,
         "lower_bound_s": float(min(lb_total, opt)),
-        "gap_pct": 100.0 * (opt - lb_total) / lb_total if lb_total > 0 else 0.0,
+        "gap_pct": 100.0 * (opt - lb_total) / lb_total if lb_total > 0 else None,
         "firing_time_s": firing,
         "original_cycle_s": orig + firing,
         "optimized_cycle_s": opt + firing,
@@ -362,7 +397,7 @@ def optimize(
             res.time_optimal_move_s = s4
             summary["time_optimal_travel_s"] = float(s4.sum())
             summary["time_optimal_pct"] = 100.0 * (opt - s4.sum()) / opt if opt > 0 else 0.0
-    if compare and not res.interrupted:
+    if compare and not res.interrupted and not large:
         res.comparison = _compare(machine, poses, approach, groups, strategy, path,
                                   min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
         res.comparison["planner"] = orig

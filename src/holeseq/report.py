@@ -182,7 +182,10 @@ def render_report(res: OptimizeResult, job, verify_note: str) -> str:
         ("travel, optimized", f"{s['optimized_travel_s']:.2f} s"),
         ("reduction", f"{s['reduction_pct']:.1f} %"),
         ("lower bound (no order is faster)", f"{s['lower_bound_s']:.2f} s"),
-        ("at most this far from optimal", f"{s['gap_pct']:.2f} %"),
+        (
+            "at most this far from optimal",
+            f"{s['gap_pct']:.2f} %" if s["gap_pct"] is not None else "no bound for this timing",
+        ),
         ("firing (dwell)", f"{s['firing_time_s']:.2f} s"),
         ("cycle, planner's order", f"{s['original_cycle_s']:.2f} s"),
         ("cycle, optimized", f"{s['optimized_cycle_s']:.2f} s"),

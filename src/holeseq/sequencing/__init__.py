@@ -96,6 +96,34 @@ class SequenceResult:
     problems: list[str] = field(default_factory=list)
 
 
+def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t0):
+    """`solve` on `holeseq.matrix.CandidateTimes` (`holeseq.sequencing.sparse`): any method
+    name runs the candidate-list search; the bound is the candidates' (exact) one."""
+    from .sparse import candidate_bound, sparse_search
+
+    n = cand.n
+    for name, v in (("end", end), ("forbidden", forbidden)):
+        if v is not None:
+            raise ValueError(f"{name} is not supported on candidate lists (a large part)")
+    if closed:
+        raise ValueError("closed tours are not supported on candidate lists (a large part)")
+    if method == "exact":
+        raise ValueError("method 'exact' needs a cost matrix, not candidate lists")
+    start = _check_index("start", start, n)
+    order, cost = sparse_search(cand, max(0.05, 0.95 * time_limit), start)
+    lb = min(candidate_bound(cand), cost)
+    gap = (cost - lb) / lb if lb > 0 else float("inf")
+    if cost <= lb * (1 + 1e-9):
+        status = Status.OPTIMAL
+    elif time.perf_counter() - t0 >= 0.95 * time_limit:
+        status = Status.TIME_LIMIT
+    else:
+        status = Status.CONVERGED
+    elapsed = time.perf_counter() - t0
+    name = f"{method} (candidate lists)"
+    return SequenceResult(np.asarray(order), float(cost), float(lb), gap, status, name, elapsed)
+
+
 def _forbidden(forbidden, n: int) -> np.ndarray | None:
     if forbidden is None:
         return None
@@ -140,8 +168,10 @@ def solve(
 
     Parameters
     ----------
-    cost : array_like, shape (n, n)
-        Symmetric travel times [s] (`holeseq.time_matrix`), zero diagonal.
+    cost : array_like, shape (n, n), or CandidateTimes
+        Symmetric travel times [s] (`holeseq.time_matrix`), zero diagonal; or, for a large
+        part, `holeseq.candidate_times`' lists (every method then runs the candidate-list
+        search of `holeseq.sequencing.sparse`, with its candidate bound; ``start`` only).
     method : str
         A key of `METHODS`.
     time_limit : float
@@ -167,6 +197,8 @@ def solve(
     t0 = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    if hasattr(cost, "neighbors") and hasattr(cost, "times"):  # CandidateTimes: a large part
+        return _solve_candidates(cost, method, time_limit, start, end, closed, forbidden, t0)
     C = np.asarray(cost, dtype=np.float64)
     if C.ndim != 2 or C.shape[0] != C.shape[1]:
         raise ValueError(f"cost must be a square matrix, got shape {C.shape}")

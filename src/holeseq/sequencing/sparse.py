@@ -1,0 +1,294 @@
+"""Large parts: sequencing on candidate lists, never an n x n matrix.
+
+Above `holeseq.matrix.FULL_MATRIX_LIMIT` holes a matrix neither fits nor finishes. The
+search then runs on `holeseq.matrix.CandidateTimes` (every hole's k nearest by exact time)
+with a compiled time oracle for the other pairs it asks about:
+
+1. a nearest-neighbour path along the candidate lists (when every candidate of the current
+   hole is taken, the next untaken hole of a zig-zag order of the part);
+2. 2-opt and Or-opt (segments of 1-3 holes, either way round) on the open path, every move
+   built from a candidate edge (the classic neighbour-list restriction), repeated until no
+   move improves or the time is up; edges on the path are cached, the one new edge a move
+   needs beyond its candidate edge comes from the oracle.
+
+The lower bound uses only exact candidate data: on an open path every hole has at most two
+and at least one incident edge, each no shorter than its nearest and second-nearest
+candidate, so ``sum_i (t1_i + t2_i) / 2 - max_i t2_i`` is below any order's cost.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from ..timing import kernels
+
+__all__ = ["candidate_bound", "sparse_search"]
+
+
+@njit(cache=True)
+def _t(poses, i, j, code, kind, K, cmod, pole, lim, opts):
+    if i == j:
+        return 0.0
+    return kernels.move_time(code, kind, poses[i], poses[j], K, cmod, pole, lim, opts)
+
+
+@njit(cache=True)
+def _nn_path(neighbors, fallback, start):
+    n = neighbors.shape[0]
+    taken = np.zeros(n, dtype=np.bool_)
+    order = np.empty(n, dtype=np.int64)
+    cur = start
+    taken[cur] = True
+    order[0] = cur
+    fb = 0
+    for k in range(1, n):
+        nxt = -1
+        for c in neighbors[cur]:
+            if not taken[c]:
+                nxt = c
+                break
+        if nxt < 0:
+            while taken[fallback[fb]]:
+                fb += 1
+            nxt = fallback[fb]
+        taken[nxt] = True
+        order[k] = nxt
+        cur = nxt
+    return order
+
+
+@njit(cache=True)
+def _reverse(o, pos, ec, a, b):
+    """Reverse positions a..b (inclusive) of the path, with their edge costs."""
+    i, j = a, b
+    while i < j:
+        o[i], o[j] = o[j], o[i]
+        pos[o[i]] = i
+        pos[o[j]] = j
+        i += 1
+        j -= 1
+    if i == j:
+        pos[o[i]] = i
+    # edges a..b-1 lie inside the segment: reversed
+    i, j = a, b - 1
+    while i < j:
+        ec[i], ec[j] = ec[j], ec[i]
+        i += 1
+        j -= 1
+
+
+@njit(cache=True)
+def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, K, cmod, pole,
+                  lim, opts):  # fmt: skip
+    n = o.shape[0]
+    gain_total = 0.0
+    for i in range(n):
+        a = o[i]
+        for kk in range(neighbors.shape[1]):
+            c = neighbors[a, kk]
+            tac = ntimes[a, kk]
+            ia, ic = pos[a], pos[c]
+            # successor form: a -> b ... c -> d  becomes  a -> c ... b -> d
+            if ic > ia + 1 and ia < n - 1:
+                old = ec[ia] + (ec[ic] if ic < n - 1 else 0.0)
+                if tac < old - 1e-12:
+                    b = o[ia + 1]
+                    tbd = (
+                        _t(poses, b, o[ic + 1], code, kind, K, cmod, pole, lim, opts)
+                        if ic < n - 1
+                        else 0.0
+                    )
+                    if tac + tbd < old - 1e-12:
+                        _reverse(o, pos, ec, ia + 1, ic)
+                        ec[ia] = tac
+                        if ic < n - 1:
+                            ec[ic] = tbd
+                        gain_total += old - tac - tbd
+                        continue
+            # predecessor form: d -> c ... b -> a  becomes  d -> b ... c -> a
+            if ic < ia - 1:
+                if ic == 0 and fixed_start:
+                    continue
+                old = ec[ia - 1] + (ec[ic - 1] if ic > 0 else 0.0)
+                if tac < old - 1e-12:
+                    b = o[ia - 1]
+                    tdb = (
+                        _t(poses, o[ic - 1], b, code, kind, K, cmod, pole, lim, opts)
+                        if ic > 0
+                        else 0.0
+                    )
+                    if tac + tdb < old - 1e-12:
+                        _reverse(o, pos, ec, ic, ia - 1)
+                        ec[ia - 1] = tac
+                        if ic > 0:
+                            ec[ic - 1] = tdb
+                        gain_total += old - tac - tdb
+    return gain_total
+
+
+@njit(cache=True)
+def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, K, cmod, pole,
+                 lim, opts):  # fmt: skip
+    """Move a segment of 1-3 holes next to a candidate ``c`` of its first hole ``s0``: after
+    ``c`` (``c -> s0 ... s1 -> d``) or, reversed, before it (``d -> s1 ... s0 -> c``)."""
+    n = o.shape[0]
+    gain_total = 0.0
+    tmp = np.empty(n, dtype=np.int64)
+    ec_new = np.empty(max(n - 1, 0))
+    for L in (1, 2, 3):
+        for s0 in range(n):
+            i = pos[s0]
+            j = i + L - 1
+            if j >= n or (i == 0 and fixed_start):
+                continue
+            s1 = o[j]
+            p = o[i - 1] if i > 0 else -1
+            nx = o[j + 1] if j < n - 1 else -1
+            removed = (ec[i - 1] if i > 0 else 0.0) + (ec[j] if j < n - 1 else 0.0)
+            joined = 0.0
+            if p >= 0 and nx >= 0:
+                joined = _t(poses, p, nx, code, kind, K, cmod, pole, lim, opts)
+            base = removed - joined
+            if base <= 1e-12:
+                continue
+            best, bc, after = 1e-12, -1, True
+            for kk in range(neighbors.shape[1]):
+                c = neighbors[s0, kk]
+                ic = pos[c]
+                if i <= ic <= j:
+                    continue
+                tcs = ntimes[s0, kk]
+                if tcs >= base:
+                    break  # nearest first: no later candidate can gain
+                if ic == n - 1:  # after the last hole
+                    if base - tcs > best:
+                        best, bc, after = base - tcs, c, True
+                elif not (i <= ic + 1 <= j):
+                    d = o[ic + 1]
+                    add = tcs + _t(poses, s1, d, code, kind, K, cmod, pole, lim, opts) - ec[ic]
+                    if base - add > best:
+                        best, bc, after = base - add, c, True
+                if ic == 0:  # before the first hole, reversed
+                    if not fixed_start and base - tcs > best:
+                        best, bc, after = base - tcs, c, False
+                elif not (i <= ic - 1 <= j):
+                    d = o[ic - 1]
+                    add = tcs + _t(poses, d, s1, code, kind, K, cmod, pole, lim, opts) - ec[ic - 1]
+                    if base - add > best:
+                        best, bc, after = base - add, c, False
+            if bc < 0:
+                continue
+            m = 0
+            for k in range(n):
+                if i <= k <= j:
+                    continue
+                if o[k] == bc and not after:
+                    for x in range(j, i - 1, -1):
+                        tmp[m] = o[x]
+                        m += 1
+                tmp[m] = o[k]
+                m += 1
+                if o[k] == bc and after:
+                    for x in range(i, j + 1):
+                        tmp[m] = o[x]
+                        m += 1
+            # edge costs: the old ones where the pair was an edge, the oracle for the new few
+            for k in range(n - 1):
+                a, b = tmp[k], tmp[k + 1]
+                pa = pos[a]
+                if pa < n - 1 and o[pa + 1] == b:
+                    ec_new[k] = ec[pa]
+                elif pa > 0 and o[pa - 1] == b:
+                    ec_new[k] = ec[pa - 1]
+                else:
+                    ec_new[k] = _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+            for k in range(n):
+                o[k] = tmp[k]
+                pos[o[k]] = k
+            for k in range(n - 1):
+                ec[k] = ec_new[k]
+            gain_total += best
+    return gain_total
+
+
+@njit(cache=True)
+def _edges(o, poses, code, kind, K, cmod, pole, lim, opts):
+    ec = np.empty(max(o.shape[0] - 1, 0))
+    for k in range(o.shape[0] - 1):
+        ec[k] = _t(poses, o[k], o[k + 1], code, kind, K, cmod, pole, lim, opts)
+    return ec
+
+
+def candidate_bound(cand) -> float:
+    """``sum_i (t1_i + t2_i) / 2 - max_i t2_i`` (see the module): below any open path's
+    cost, from exact candidate times."""
+    t = cand.times
+    if t.shape[0] < 2:
+        return 0.0
+    t1 = t[:, 0]
+    t2 = t[:, 1] if t.shape[1] > 1 else t[:, 0]
+    return float(max(0.0, 0.5 * np.sum(t1 + t2) - np.max(t2)))
+
+
+def sparse_search(
+    cand,
+    time_limit: float,
+    start: int | None = None,
+    *,
+    strategy: str | None = None,
+    path: str | None = None,
+    initial: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """Order (n,) and its cost [s] by the search of the module docstring, within
+    ``time_limit`` [s].
+
+    The candidate lists give the moves tried; their costs, and every other pair's, are
+    ``strategy`` on ``path`` (default: the candidates' own), so cheap exact candidates (s1)
+    can steer a search on a closer estimate (s2). ``initial`` (a permutation; with ``start``
+    first) competes with the nearest-neighbour path as the starting point.
+    """
+    from ..matrix import pair_times
+    from ..timing import kernel_args
+    from .industry import zigzag_order
+
+    t0 = time.perf_counter()
+    n = cand.n
+    if n == 1:
+        return np.zeros(1, dtype=np.int64), 0.0
+    strategy = strategy or cand.strategy
+    path = path or cand.path
+    poses = np.ascontiguousarray(cand.poses, dtype=np.float64)
+    head, tail = kernel_args(cand.machine, strategy, path)
+    args = (*head, *tail)
+    nb = np.ascontiguousarray(cand.neighbors, dtype=np.int64)
+    if (strategy, path) == (cand.strategy, cand.path):
+        nt = np.ascontiguousarray(cand.times, dtype=np.float64)
+    else:  # the candidates' costs in the search's own terms, nearest first again
+        rows = np.repeat(np.arange(n), nb.shape[1])
+        nt = pair_times(cand.machine, poses, rows, nb.ravel(), strategy, path).reshape(nb.shape)
+        srt = np.argsort(nt, axis=1, kind="stable")
+        nb = np.ascontiguousarray(np.take_along_axis(nb, srt, axis=1))
+        nt = np.ascontiguousarray(np.take_along_axis(nt, srt, axis=1))
+    zz = np.ascontiguousarray(zigzag_order(poses), dtype=np.int64)
+    first = int(start) if start is not None else int(zz[0])
+    o = _nn_path(nb, zz, first)
+    ec = _edges(o, poses, *args)
+    if initial is not None:
+        o2 = np.ascontiguousarray(initial, dtype=np.int64)
+        ec2 = _edges(o2, poses, *args)
+        if ec2.sum() < ec.sum():
+            o, ec = o2.copy(), ec2
+    pos = np.empty(n, dtype=np.int64)
+    pos[o] = np.arange(n)
+    fixed = start is not None
+    while time.perf_counter() - t0 < time_limit:
+        g = _two_opt_pass(o, pos, ec, nb, nt, poses, fixed, *args)
+        if time.perf_counter() - t0 >= time_limit:
+            break
+        g += _or_opt_pass(o, pos, ec, nb, nt, poses, fixed, *args)
+        if g <= 1e-9:
+            break
+    return o, float(_edges(o, poses, *args).sum())
