@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bound import held_karp_bound
-from .core import Problem
+from .core import Problem, symmetric
 from .exact import exact
 from .heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
 from .industry import nn_distance, weighted_distance_matrix, zigzag, zigzag_order
@@ -216,7 +216,7 @@ def solve(
     if start is not None and start == end and n > 1:
         raise ValueError("start and end must differ")
     problem = Problem(
-        C=np.ascontiguousarray(np.maximum(C, C.T) if not np.allclose(C, C.T) else C),
+        C=symmetric(C),
         closed=closed,
         start=start,
         end=end,

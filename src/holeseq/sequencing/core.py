@@ -460,3 +460,34 @@ def rng_state(seed: int) -> np.ndarray:
     """A non-zero xorshift state from a seed."""
     x = (int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64)
     return np.array([x or 1], dtype=np.uint64)
+
+
+def symmetric(C) -> np.ndarray:
+    """``C`` itself if symmetric (to ``np.allclose``'s tolerances), else ``max(C, C.T)``;
+    one compiled pass (``np.allclose(C, C.T)`` took 1.9 s at 6000 holes)."""
+    C = np.ascontiguousarray(C, dtype=np.float64)
+    return C if _is_symmetric(C) else _sym_max(C)
+
+
+@njit(cache=True)
+def _is_symmetric(C):
+    n = C.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            a, b = C[i, j], C[j, i]
+            if abs(a - b) > 1e-8 + 1e-5 * abs(b):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _sym_max(C):
+    n = C.shape[0]
+    out = np.empty_like(C)
+    for i in range(n):
+        out[i, i] = C[i, i]
+        for j in range(i + 1, n):
+            v = max(C[i, j], C[j, i])
+            out[i, j] = v
+            out[j, i] = v
+    return out

@@ -148,18 +148,21 @@ def _uint16_matrix(problem: Problem) -> np.ndarray:
     N = problem.N
     fixed = [] if problem.closed else [x for x in (problem.start, problem.end) if x is not None]
     penalties = bool(fixed) or has_f
-    off = C[~np.eye(n, dtype=bool)]
-    if off.size == 0:
+    if n < 2:
         return np.zeros((N, N), dtype=np.int64)
     cap = 21000 if penalties else 65000
-    ref = float(np.percentile(off, 99)) if penalties else float(off.max())
+    if penalties:  # the 99th percentile of the off-diagonal costs (a sample: only a scale)
+        rng = np.random.default_rng(0)
+        m = min(n * (n - 1), 400_000)
+        i = rng.integers(0, n, m)
+        j = (i + rng.integers(1, n, m)) % n
+        ref = float(np.percentile(C[i, j], 99))
+    else:
+        ref = float(_offdiag_max(C, n))
     if not ref > 0:
         ref = 1.0
-    M = np.empty((N, N), dtype=np.int64)
-    M[:n, :n] = np.minimum(np.rint(C * (cap / ref)), cap)
     penalty = 3 * 21000 + 1
-    if has_f:
-        M[:n, :n][F.astype(bool)] = penalty
+    M = _scaled(C, n, N, cap / ref, cap, F, has_f, penalty)
     if not problem.closed:
         dummy = np.zeros(n, dtype=np.int64) if not fixed else np.full(n, penalty)
         for x in fixed:
@@ -167,9 +170,34 @@ def _uint16_matrix(problem: Problem) -> np.ndarray:
         M[n, :n] = dummy
         M[:n, n] = dummy
         M[n, n] = 0
-    np.fill_diagonal(M, 0)
-    M = np.maximum(M, M.T)  # symmetric to the last unit
-    return np.clip(M, 0, 65535).astype(np.int64)
+    return M
+
+
+@njit(cache=True)
+def _offdiag_max(C, n):
+    m = 0.0
+    for i in range(n):
+        for j in range(n):
+            if i != j and C[i, j] > m:
+                m = C[i, j]
+    return m
+
+
+@njit(cache=True)
+def _scaled(C, n, N, scale, cap, F, has_f, penalty):
+    """Symmetric (the larger of the two directions) integer costs, capped; forbidden pairs
+    at ``penalty``; the dummy row and column left 0 for the caller."""
+    M = np.zeros((N, N), dtype=np.int64)
+    for i in range(n):
+        for j in range(i + 1, n):
+            c = max(C[i, j], C[j, i])
+            v = min(round(c * scale), cap)
+            if has_f and (F[i, j] or F[j, i]):
+                v = penalty
+            v = min(max(v, 0), 65535)
+            M[i, j] = v
+            M[j, i] = v
+    return M
 
 
 def _repair(problem: Problem, tour: np.ndarray) -> np.ndarray:
