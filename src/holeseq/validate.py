@@ -190,29 +190,28 @@ def _detected(pl, tol: np.ndarray, coarse: int = 48, iters: int = 30) -> float:
         q = pl.sample(np.atleast_1d(t))[1]
         return np.max(np.abs(q - ends[end]) / tol, axis=1)
 
-    # leaving: the first instant beyond tol of the start
+    # leaving: the first instant beyond tol of the start; arriving: the last one beyond tol
+    # of the goal (a coarse scan, then bisection on the step where the test flips)
     ts = np.linspace(0.0, T, coarse)
     d = dist(ts, 0)
     k = int(np.argmax(d > 1.0)) if np.any(d > 1.0) else coarse - 1
-    lo, hi = ts[max(k - 1, 0)], ts[k]
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        if dist(mid, 0)[0] > 1.0:
-            hi = mid
-        else:
-            lo = mid
-    t_leave = hi
-    d = dist(ts, 1)
-    far = np.flatnonzero(d > 1.0)
+    t_leave = _flip(lambda t: dist(t, 0)[0] > 1.0, ts[max(k - 1, 0)], ts[k], iters)[1]
+    far = np.flatnonzero(dist(ts, 1) > 1.0)
     k = int(far[-1]) if far.size else 0
-    lo, hi = ts[k], ts[min(k + 1, coarse - 1)]
+    t_arrive = _flip(lambda t: dist(t, 1)[0] > 1.0, ts[k], ts[min(k + 1, coarse - 1)], iters)[0]
+    return max(t_arrive - t_leave, 0.0)
+
+
+def _flip(test, lo: float, hi: float, iters: int) -> tuple[float, float]:
+    """Narrow ``[lo, hi]``, where ``test`` differs at the two ends, by bisection."""
+    at_lo = test(lo)
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        if dist(mid, 1)[0] > 1.0:
+        if test(mid) == at_lo:
             lo = mid
         else:
             hi = mid
-    return max(lo - t_leave, 0.0)
+    return lo, hi
 
 
 def density_png(v: Validation, width: float = 8.0) -> bytes:
