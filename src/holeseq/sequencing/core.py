@@ -163,16 +163,19 @@ def _reverse(tour, pos, i, j):
 
 
 @njit(cache=True)
-def two_opt_full(C, n, dcost, F, has_f, big, tour, eps):
-    """2-opt to a local optimum over all pairs of edges (first improvement), the thesis'
-    Table 5.2 inner loop. Returns the number of moves made."""
+def two_opt_full(C, n, dcost, F, has_f, big, tour, eps, max_passes=-1):
+    """2-opt over all pairs of edges (first improvement), the thesis' Table 5.2 inner loop,
+    to a local optimum or for ``max_passes`` passes (-1: no limit; the caller checks the
+    clock between calls). Returns the number of moves made (0: a local optimum)."""
     N = tour.shape[0]
     pos = np.empty(N, dtype=np.int64)
     for k in range(N):
         pos[tour[k]] = k
     moves = 0
     improved = True
-    while improved:
+    passes = 0
+    while improved and passes != max_passes:
+        passes += 1
         improved = False
         for i in range(N - 1):
             a, b = tour[i], tour[i + 1]

@@ -88,13 +88,18 @@ def nn(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> s
 
 
 def two_opt(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
-    """Nearest neighbour, then 2-opt over all pairs of edges to a local optimum."""
+    """Nearest neighbour, then 2-opt over all pairs of edges to a local optimum (pass by
+    pass, so that the time limit holds on large parts)."""
+    t0 = time.perf_counter()
     nn(problem, time_limit, seed, inc)
     C, dcost, F, has_f, big = problem.arrays()
     tour = problem.order_to_tour(inc.order)
-    two_opt_full(C, problem.n, dcost, F, has_f, big, tour, EPS)
+    while time.perf_counter() - t0 < time_limit:
+        if two_opt_full(C, problem.n, dcost, F, has_f, big, tour, EPS, 1) == 0:
+            inc.offer(problem, problem.tour_to_order(tour))
+            return "converged"
     inc.offer(problem, problem.tour_to_order(tour))
-    return "converged"
+    return "time-limit"
 
 
 def chained_two_opt(
@@ -114,9 +119,19 @@ def chained_two_opt(
     C, dcost, F, has_f, big = problem.arrays()
     n = problem.n
     cur = problem.order_to_tour(inc.order)
-    two_opt_full(C, n, dcost, F, has_f, big, cur, EPS)
+
+    def local_optimum(tour) -> bool:
+        """2-opt pass by pass while the time lasts; True if it reached a local optimum."""
+        while time.perf_counter() - t0 < time_limit:
+            if two_opt_full(C, n, dcost, F, has_f, big, tour, EPS, 1) == 0:
+                return True
+        return False
+
+    done = local_optimum(cur)
     best = tour_cost(C, n, dcost, F, has_f, big, cur)
     inc.offer(problem, problem.tour_to_order(cur))
+    if not done:
+        return "time-limit"
     rng = rng_state(seed)
     kicks = 0
     while time.perf_counter() - t0 < time_limit:
@@ -125,7 +140,7 @@ def chained_two_opt(
         if cur.shape[0] < 4:
             return "converged"
         cur = double_bridge(cur, rng)
-        two_opt_full(C, n, dcost, F, has_f, big, cur, EPS)
+        local_optimum(cur)
         kicks += 1
         c = tour_cost(C, n, dcost, F, has_f, big, cur)
         if c < best - EPS * abs(best):
