@@ -24,8 +24,7 @@ demo: $(STAMP) numba-cache
 	@mkdir -p out
 	$(BIN)/holeseq inspect examples/panel.mpf --machine examples/machine.toml
 	$(BIN)/holeseq optimize examples/panel.mpf --machine examples/machine.toml \
-		-o out/panel.opt.mpf --report out/report.html --json out/summary.json \
-		--time-limit 20 --time-optimal
+		-o out/panel.opt.mpf --report out/report.html --json out/summary.json
 	@echo "report: out/report.html"
 
 lint: $(STAMP)
