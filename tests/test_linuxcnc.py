@@ -158,3 +158,28 @@ def test_live_linuxcnc(tmp_path):
     for a, b in ms:
         T = travel_time(m, m.to_workpiece(J[a]), m.to_workpiece(J[b]), "linuxcnc", blend="G61")
         assert abs((t[b] - t[a] - 0.001) - T) <= 0.002 + 1e-9
+
+
+def test_estimate_warns_about_overdriven_joints(tmp_path, capsys):
+    """A program run by LinuxCNC: estimate with the linuxcnc controller names the moves that
+    drive a joint beyond its [JOINT_*] limit (one line on stderr, all of them in JSON)."""
+    import json
+
+    from holeseq.cli import main
+
+    prog = tmp_path / "p.mpf"
+    # machine positions of the first recorded moves (no TRAORI: the words are the axes)
+    prog.write_text(
+        "G0 X0 Y0 Z0 B0 C0\nG4 F0.2\nG0 X-2.311 Y3.648 Z10.648 B31.315 C-43.339\n"
+        "G4 F0.2\nG0 X-5.806 Y-0.338 Z18.289 B31.474 C-19.661\nG4 F0.2\nM30\n"
+    )
+    code = main(
+        ["estimate", str(prog), "--machine", str(INI), "--controller", "linuxcnc", "--json"]
+    )
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    d = json.loads(out.out)
+    assert d["strategy"] == "linuxcnc" and d["controller"] == "linuxcnc"
+    w = d["joint_limit_warnings"]
+    assert w["moves"] >= 1 and w["worst_ratio"] > 1.0
+    assert "drive a joint beyond its [JOINT_*] limit" in out.err

@@ -376,8 +376,22 @@ def optimize(
         write_report(report, res, job, note)
     if res.interrupted:
         click.echo("holeseq: interrupted: wrote the best verified order found so far", err=True)
+    _warn_joints(s)
     if not quiet:
         _print_summary(s)
+
+
+def _warn_joints(d: dict) -> None:
+    """One line on stderr when a LinuxCNC program will overdrive a joint (it does not check)."""
+    w = d.get("joint_limit_warnings")
+    if w and w["moves"]:
+        first = w["first"][0]
+        click.echo(
+            f"holeseq: warning: {w['moves']} move(s) drive a joint beyond its [JOINT_*] limit "
+            f"(LinuxCNC does not check); worst {w['worst_ratio']:.2f}x, first: move "
+            f"{first['move']}, joint {first['axis']}",
+            err=True,
+        )
 
 
 def _print_summary(s: dict) -> None:
@@ -435,6 +449,7 @@ def estimate(program, machine_path, strategy, path_kind, controller, as_json) ->
     machine = _machine(machine_path)
     job = nc.read(program)
     d = run(job, machine, strategy=strategy, path=path_kind, controller=controller)
+    _warn_joints(d)
     if as_json:
         _echo_json(d)
         return
