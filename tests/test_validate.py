@@ -153,5 +153,12 @@ def test_cli_validate_and_calibrate(capsys, tmp_path):
     o = capsys.readouterr()
     assert code == 0, o.err
     assert Machine.from_toml(out).kinematics == "xyzbc-trt"
+    mf = tmp_path / "m.toml"
+    mf.write_text(M.to_toml())
+    before = mf.read_text()
+    code = main(["calibrate", "--machine", str(mf), "--trace", str(DATA / "trace-G61.csv.gz"),
+                 "-o", str(mf)])  # fmt: skip
+    assert code == 2 and "refusing to overwrite the machine file" in capsys.readouterr().err
+    assert mf.read_text() == before
     code = main(["validate", "--trace", str(DATA / "trace-G61.csv.gz"), "--models", "s9"])
     assert code == 2 and "unknown model 's9'" in capsys.readouterr().err

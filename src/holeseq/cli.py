@@ -560,6 +560,10 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     from .calibrate import calibrate as run
     from .trace import read_trace
 
+    for given, what in ((machine_path, "machine file"), (trace_path, "trace")):
+        if given and Path(output).resolve() == Path(given).resolve():
+            raise InputError(f"refusing to overwrite the {what} with the calibrated machine",
+                             path=output)  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     try:
