@@ -27,10 +27,10 @@ def path_cost(P, o, strategy="s1", path="joint"):
 def test_permutation_cost_and_fixed_start():
     P = poses(300)
     c = candidate_times(M, P, k=8, strategy="s1", path="joint", quiet=True)
-    o, cost = sparse_search(c, 5.0)
+    o, cost = sparse_search(c, 1.0)
     assert sorted(o.tolist()) == list(range(300))
     assert cost == pytest.approx(path_cost(P, o), rel=1e-12)
-    o2, _ = sparse_search(c, 5.0, start=17)
+    o2, _ = sparse_search(c, 1.0, start=17)
     assert o2[0] == 17 and sorted(o2.tolist()) == list(range(300))
     # near what the dense search finds on the full matrix
     dense = solve(time_matrix(M, P, "s1", "joint", quiet=True), "best", time_limit=3).cost
@@ -51,7 +51,7 @@ def test_bound_below_the_optimum():
 def test_solve_takes_candidate_lists():
     P = poses(200, 3)
     c = candidate_times(M, P, k=8, strategy="s1", path="joint", quiet=True)
-    r = solve(c, time_limit=3, start=4)
+    r = solve(c, time_limit=1, start=4)
     assert r.order[0] == 4 and r.lower_bound <= r.cost and r.method == "best (candidate lists)"
     assert r.cost == pytest.approx(path_cost(P, r.order), rel=1e-12)
     with pytest.raises(ValueError, match="end is not supported on candidate lists"):
@@ -64,7 +64,7 @@ def test_search_on_another_estimate():
     """s1 candidates steering a search on s2: the order's s2 cost is what it reports."""
     P = poses(150, 5)
     c = candidate_times(M, P, k=8, strategy="s1", path="joint", quiet=True)
-    o, cost = sparse_search(c, 3.0, strategy="s2", path="tcp-great-circle",
+    o, cost = sparse_search(c, 1.0, strategy="s2", path="tcp-great-circle",
                             initial=np.arange(150))  # fmt: skip
     assert cost == pytest.approx(path_cost(P, o, "s2", "tcp-great-circle"), rel=1e-12)
     assert cost <= path_cost(P, np.arange(150), "s2", "tcp-great-circle")

@@ -96,7 +96,7 @@ class SequenceResult:
     problems: list[str] = field(default_factory=list)
 
 
-def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t0):
+def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t0, seed=0):
     """`solve` on `holeseq.matrix.CandidateTimes` (`holeseq.sequencing.sparse`): any method
     name runs the candidate-list search; the bound is the candidates' (exact) one."""
     from .sparse import candidate_bound, sparse_search
@@ -110,7 +110,7 @@ def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t
     if method == "exact":
         raise ValueError("method 'exact' needs a cost matrix, not candidate lists")
     start = _check_index("start", start, n)
-    order, cost = sparse_search(cand, max(0.05, 0.95 * time_limit), start)
+    order, cost = sparse_search(cand, max(0.05, 0.95 * time_limit), start, seed=seed)
     lb = min(candidate_bound(cand), cost)
     gap = (cost - lb) / lb if lb > 0 else float("inf")
     if cost <= lb * (1 + 1e-9):
@@ -198,7 +198,7 @@ def solve(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
     if hasattr(cost, "neighbors") and hasattr(cost, "times"):  # CandidateTimes: a large part
-        return _solve_candidates(cost, method, time_limit, start, end, closed, forbidden, t0)
+        return _solve_candidates(cost, method, time_limit, start, end, closed, forbidden, t0, seed)
     C = np.asarray(cost, dtype=np.float64)
     if C.ndim != 2 or C.shape[0] != C.shape[1]:
         raise ValueError(f"cost must be a square matrix, got shape {C.shape}")

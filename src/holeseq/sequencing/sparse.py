@@ -8,8 +8,10 @@ with a compiled time oracle for the other pairs it asks about:
    hole is taken, the next untaken hole of a zig-zag order of the part);
 2. 2-opt and Or-opt (segments of 1-3 holes, either way round) on the open path, every move
    built from a candidate edge (the classic neighbour-list restriction), repeated until no
-   move improves or the time is up; edges on the path are cached, the one new edge a move
-   needs beyond its candidate edge comes from the oracle.
+   move improves; edges on the path are cached, the one new edge a move needs beyond its
+   candidate edge comes from the oracle;
+3. then, until the time is up, iterated local search: two nearby segments swapped (a local
+   double bridge), descent again, kept if better.
 
 The lower bound uses only exact candidate data: on an open path every hole has at most two
 and at least one incident edge, each no shorter than its nearest and second-nearest
@@ -26,6 +28,8 @@ from numba import njit
 from ..timing import kernels
 
 __all__ = ["candidate_bound", "sparse_search"]
+
+KICK_WINDOW = 30  # positions: how far apart the two swapped segments of a kick may reach
 
 
 @njit(cache=True)
@@ -81,12 +85,12 @@ def _reverse(o, pos, ec, a, b):
 
 
 @njit(cache=True)
-def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, K, cmod, pole,
-                  lim, opts):  # fmt: skip
+def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K, cmod,
+                  pole, lim, opts):  # fmt: skip
+    """Neighbour-list 2-opt from every hole of ``act``."""
     n = o.shape[0]
     gain_total = 0.0
-    for i in range(n):
-        a = o[i]
+    for a in act:
         for kk in range(neighbors.shape[1]):
             c = neighbors[a, kk]
             tac = ntimes[a, kk]
@@ -130,8 +134,8 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind,
 
 
 @njit(cache=True)
-def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, K, cmod, pole,
-                 lim, opts):  # fmt: skip
+def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K, cmod,
+                 pole, lim, opts):  # fmt: skip
     """Move a segment of 1-3 holes next to a candidate ``c`` of its first hole ``s0``: after
     ``c`` (``c -> s0 ... s1 -> d``) or, reversed, before it (``d -> s1 ... s0 -> c``)."""
     n = o.shape[0]
@@ -139,7 +143,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, 
     tmp = np.empty(n, dtype=np.int64)
     ec_new = np.empty(max(n - 1, 0))
     for L in (1, 2, 3):
-        for s0 in range(n):
+        for s0 in act:
             i = pos[s0]
             j = i + L - 1
             if j >= n or (i == 0 and fixed_start):
@@ -215,6 +219,34 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, code, kind, 
 
 
 @njit(cache=True)
+def _segment_swap(o, pos, ec, p1, p2, p3, p4, poses, code, kind, K, cmod, pole, lim, opts):
+    """``A B C D -> A C B D`` with ``B = o[p1+1..p2]``, ``C = o[p2+1..p3]``; edge costs kept
+    but for the three new ones."""
+    n = o.shape[0]
+    old = o.copy()
+    old_ec = ec.copy()
+    old_pos = pos.copy()
+    m = p1 + 1
+    for k in range(p2 + 1, p3 + 1):
+        o[m] = old[k]
+        m += 1
+    for k in range(p1 + 1, p2 + 1):
+        o[m] = old[k]
+        m += 1
+    for k in range(n):
+        pos[o[k]] = k
+    for k in range(max(p1, 0), min(p3 + 1, n - 1)):
+        a, b = o[k], o[k + 1]
+        pa = old_pos[a]
+        if pa < n - 1 and old[pa + 1] == b:
+            ec[k] = old_ec[pa]
+        elif pa > 0 and old[pa - 1] == b:
+            ec[k] = old_ec[pa - 1]
+        else:
+            ec[k] = _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+
+
+@njit(cache=True)
 def _edges(o, poses, code, kind, K, cmod, pole, lim, opts):
     ec = np.empty(max(o.shape[0] - 1, 0))
     for k in range(o.shape[0] - 1):
@@ -241,6 +273,7 @@ def sparse_search(
     strategy: str | None = None,
     path: str | None = None,
     initial: np.ndarray | None = None,
+    seed: int = 0,
 ) -> tuple[np.ndarray, float]:
     """Order (n,) and its cost [s] by the search of the module docstring, within
     ``time_limit`` [s].
@@ -284,11 +317,44 @@ def sparse_search(
     pos = np.empty(n, dtype=np.int64)
     pos[o] = np.arange(n)
     fixed = start is not None
-    while time.perf_counter() - t0 < time_limit:
-        g = _two_opt_pass(o, pos, ec, nb, nt, poses, fixed, *args)
-        if time.perf_counter() - t0 >= time_limit:
+
+    everyone = np.arange(n, dtype=np.int64)
+
+    def descend(act) -> bool:
+        """Passes from the holes ``act`` to a local optimum; False if the time ran out."""
+        while time.perf_counter() - t0 < time_limit:
+            g = _two_opt_pass(o, pos, ec, nb, nt, poses, fixed, act, *args)
+            if time.perf_counter() - t0 >= time_limit:
+                return False
+            g += _or_opt_pass(o, pos, ec, nb, nt, poses, fixed, act, *args)
+            if g <= 1e-9:
+                return True
+        return False
+
+    descend(everyone)
+    # iterated local search: a local double bridge (two nearby segments swapped), descent,
+    # kept if better; seeded, so a run is reproducible but for where the time cuts it
+    rng = np.random.default_rng(seed)
+    best_o, best_ec, best = o.copy(), ec.copy(), float(ec.sum())
+    lo = 1 if fixed else 0
+    kicks = 0
+    while n - lo > 8 and time.perf_counter() - t0 < time_limit:
+        w = int(min(KICK_WINDOW, (n - lo) // 4))
+        p1 = int(rng.integers(lo, n - 3 * w - 1))
+        p2 = p1 + 1 + int(rng.integers(0, w))
+        p3 = p2 + 1 + int(rng.integers(0, w))
+        p4 = p3 + 1 + int(rng.integers(0, w))
+        _segment_swap(o, pos, ec, p1, p2, p3, min(p4, n - 1), poses, *args)
+        # the holes around the kick, and their candidates, are where moves may now gain
+        near = o[max(p1 - 2, 0) : min(p3 + 3, n)]
+        done = descend(np.unique(np.concatenate([near, nb[near].ravel()])))
+        kicks += 1
+        c = float(ec.sum())
+        if c < best - 1e-12:
+            best_o[:], best_ec[:], best = o, ec, c
+        else:
+            o[:], ec[:] = best_o, best_ec
+            pos[o] = np.arange(n)
+        if not done:
             break
-        g += _or_opt_pass(o, pos, ec, nb, nt, poses, fixed, *args)
-        if g <= 1e-9:
-            break
-    return o, float(_edges(o, poses, *args).sum())
+    return best_o, float(_edges(best_o, poses, *args).sum())
