@@ -26,8 +26,12 @@ integral as a rectangle (``info["time_exact_s"]`` has the integral itself).
    0`` at both ends, so a jerk-limited start ``u ~ t^3`` is ``s ~ t``: ``w(0) > 0`` is free,
    velocity and acceleration start at zero by construction, the jerk at an end is a grid
    row like any other, and ``integral ds / sqrt(w)`` has no singularity (Gauss-Legendre
-   on every knot span, exact to rounding). ``g`` is the s3 law of the same move
-   (``reparam="s3"``, default) or ``6s^5 - 15s^4 + 10s^3`` (``"smoothstep"``).
+   on every knot span, exact to rounding). ``g`` is ``6s^5 - 15s^4 + 10s^3``
+   (``"smoothstep"``) or the s3 law of the same move (``"s3"``); ``"auto"`` (default) takes
+   the s3 law where it already meets the joint-space bound s1, else the smooth step, and
+   the s3 law again if that came out slower than s3. It also places the knots: uniform in
+   ``s`` they crowd the ends in ``u`` (with 32 control points the first 4 of 28 spans cover
+   the first 2.3 % of ``u``), where a short move spends its time.
 2. *Started from s3*: with ``g`` the s3 law, ``w = 1/T3^2`` is that law itself, feasible
    at every instant, and the first point of the sequence below; a 7-segment s-curve's
    jerk steps, which no smooth spline of w can follow, are in ``g`` already.
