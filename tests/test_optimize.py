@@ -212,8 +212,15 @@ def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
     """Above FULL_MATRIX_LIMIT holes a group is searched on candidate lists (no n x n
     matrix): the job stays the same, is never slower, and the bound stays below."""
     import holeseq.optimize as opt
+    from holeseq import candidate_times
+    from holeseq.sequencing.sparse import sparse_search
 
     monkeypatch.setattr(opt, "FULL_MATRIX_LIMIT", 60)
+    # compile the search's kernels first: a cold numba cache would spend the budget on it
+    warm = np.column_stack([np.arange(12.0), np.zeros((12, 2)), np.full(12, 20.0), np.zeros(12)])
+    for s_, p_ in (("s1", "joint"), ("s2", "tcp-great-circle")):
+        c = candidate_times(Machine.default(), warm, k=4, strategy="s1", path="joint", quiet=True)
+        sparse_search(c, 60.0, 0, strategy=s_, path=p_, initial=np.arange(12), max_kicks=2)
     f = tmp_path / "part.mpf"
     f.write_text(panel_program(PanelSpec(holes=300, seed=2), name="PART"))
     job = nc.read(f)

@@ -27,8 +27,11 @@ def path_cost(P, o, strategy="s1", path="joint"):
 def test_permutation_cost_and_fixed_start():
     P = poses(300)
     c = candidate_times(M, P, k=8, strategy="s1", path="joint", quiet=True)
-    o, cost = sparse_search(c, 1.0)
+    # a fixed amount of work (not the clock: a cold numba cache compiles inside the limit)
+    o, cost = sparse_search(c, 600.0, max_kicks=300)
     assert sorted(o.tolist()) == list(range(300))
+    again, _ = sparse_search(c, 600.0, max_kicks=300)
+    assert np.array_equal(o, again)  # seeded: reproducible
     assert cost == pytest.approx(path_cost(P, o), rel=1e-12)
     o2, _ = sparse_search(c, 1.0, start=17)
     assert o2[0] == 17 and sorted(o2.tolist()) == list(range(300))

@@ -274,6 +274,7 @@ def sparse_search(
     path: str | None = None,
     initial: np.ndarray | None = None,
     seed: int = 0,
+    max_kicks: int | None = None,
 ) -> tuple[np.ndarray, float]:
     """Order (n,) and its cost [s] by the search of the module docstring, within
     ``time_limit`` [s].
@@ -281,7 +282,8 @@ def sparse_search(
     The candidate lists give the moves tried; their costs, and every other pair's, are
     ``strategy`` on ``path`` (default: the candidates' own), so cheap exact candidates (s1)
     can steer a search on a closer estimate (s2). ``initial`` (a permutation; with ``start``
-    first) competes with the nearest-neighbour path as the starting point.
+    first) competes with the nearest-neighbour path as the starting point. The kicks are
+    seeded (``seed``); with ``max_kicks`` (and time enough) a run is reproducible.
     """
     from ..matrix import pair_times
     from ..timing import kernel_args
@@ -339,6 +341,8 @@ def sparse_search(
     lo = 1 if fixed else 0
     kicks = 0
     while n - lo > 8 and time.perf_counter() - t0 < time_limit:
+        if max_kicks is not None and kicks >= max_kicks:
+            break
         w = int(min(KICK_WINDOW, (n - lo) // 4))
         p1 = int(rng.integers(lo, n - 3 * w - 1))
         p2 = p1 + 1 + int(rng.integers(0, w))
