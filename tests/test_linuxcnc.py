@@ -183,3 +183,18 @@ def test_estimate_warns_about_overdriven_joints(tmp_path, capsys):
     w = d["joint_limit_warnings"]
     assert w["moves"] >= 1 and w["worst_ratio"] > 1.0
     assert "drive a joint beyond its [JOINT_*] limit" in out.err
+
+
+def test_optimize_bound_is_a_bound_for_linuxcnc(tmp_path):
+    """LinuxCNC ignores the joint limits, so a bound built on them is above its true times
+    (78 % of a panel's pairs): groups of it are timed exactly, and the bound stays below."""
+    from holeseq import nc
+    from holeseq.optimize import optimize
+    from holeseq.sample import PanelSpec, panel_program
+
+    m = Machine.from_linuxcnc_ini(INI)
+    job = nc.parse(panel_program(PanelSpec(holes=300, seed=4)), "p.mpf")
+    assert max(len(g) for g in job.groups) > 120  # above the always-exact size
+    s = optimize(job, m, controller="linuxcnc", time_limit=2, quiet=True).summary
+    assert s["strategy"] == "linuxcnc"
+    assert s["lower_bound_s"] < s["optimized_travel_s"] <= s["original_travel_s"]
