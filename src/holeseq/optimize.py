@@ -135,9 +135,9 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet):
     the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
     nearest, lower bounds elsewhere), and which entries are exact."""
     n = nodes.shape[0]
-    # closed-form timings are cheap enough to be exact everywhere; and the bound matrix keeps
-    # the axes' limits, which LinuxCNC does not (it would be no bound for it)
-    if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "linuxcnc"):
+    # cheap timings are exact everywhere; and the bound matrix keeps the axes' limits, which
+    # LinuxCNC does not and s2 need not (it would be no bound for them)
+    if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "s2", "linuxcnc"):
         H = time_matrix(machine, nodes, strategy, path, quiet=True)
         return H, H, np.ones((n, n), dtype=bool)
     B = bound_matrix(machine, nodes, path, quiet=True)
