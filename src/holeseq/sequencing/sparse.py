@@ -201,14 +201,8 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                         m += 1
             # edge costs: the old ones where the pair was an edge, the oracle for the new few
             for k in range(n - 1):
-                a, b = tmp[k], tmp[k + 1]
-                pa = pos[a]
-                if pa < n - 1 and o[pa + 1] == b:
-                    ec_new[k] = ec[pa]
-                elif pa > 0 and o[pa - 1] == b:
-                    ec_new[k] = ec[pa - 1]
-                else:
-                    ec_new[k] = _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+                ec_new[k] = _kept(o, pos, ec, tmp[k], tmp[k + 1], poses, code, kind, K, cmod,
+                                  pole, lim, opts)  # fmt: skip
             for k in range(n):
                 o[k] = tmp[k]
                 pos[o[k]] = k
@@ -219,7 +213,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
 
 
 @njit(cache=True)
-def _segment_swap(o, pos, ec, p1, p2, p3, p4, poses, code, kind, K, cmod, pole, lim, opts):
+def _segment_swap(o, pos, ec, p1, p2, p3, poses, code, kind, K, cmod, pole, lim, opts):
     """``A B C D -> A C B D`` with ``B = o[p1+1..p2]``, ``C = o[p2+1..p3]``; edge costs kept
     but for the three new ones."""
     n = o.shape[0]
@@ -236,14 +230,21 @@ def _segment_swap(o, pos, ec, p1, p2, p3, p4, poses, code, kind, K, cmod, pole, 
     for k in range(n):
         pos[o[k]] = k
     for k in range(max(p1, 0), min(p3 + 1, n - 1)):
-        a, b = o[k], o[k + 1]
-        pa = old_pos[a]
-        if pa < n - 1 and old[pa + 1] == b:
-            ec[k] = old_ec[pa]
-        elif pa > 0 and old[pa - 1] == b:
-            ec[k] = old_ec[pa - 1]
-        else:
-            ec[k] = _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+        ec[k] = _kept(old, old_pos, old_ec, o[k], o[k + 1], poses, code, kind, K, cmod, pole,
+                      lim, opts)  # fmt: skip
+
+
+@njit(cache=True)
+def _kept(o, pos, ec, a, b, poses, code, kind, K, cmod, pole, lim, opts):
+    """Cost of the move ``a -> b``: the path's own where it was an edge of ``o``, else the
+    oracle's."""
+    n = o.shape[0]
+    pa = pos[a]
+    if pa < n - 1 and o[pa + 1] == b:
+        return ec[pa]
+    if pa > 0 and o[pa - 1] == b:
+        return ec[pa - 1]
+    return _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
 
 
 @njit(cache=True)
@@ -344,11 +345,10 @@ def sparse_search(
         if max_kicks is not None and kicks >= max_kicks:
             break
         w = int(min(KICK_WINDOW, (n - lo) // 4))
-        p1 = int(rng.integers(lo, n - 3 * w - 1))
+        p1 = int(rng.integers(lo, n - 2 * w - 1))
         p2 = p1 + 1 + int(rng.integers(0, w))
         p3 = p2 + 1 + int(rng.integers(0, w))
-        p4 = p3 + 1 + int(rng.integers(0, w))
-        _segment_swap(o, pos, ec, p1, p2, p3, min(p4, n - 1), poses, *args)
+        _segment_swap(o, pos, ec, p1, p2, p3, poses, *args)
         # the holes around the kick, and their candidates, are where moves may now gain
         near = o[max(p1 - 2, 0) : min(p3 + 3, n)]
         done = descend(np.unique(np.concatenate([near, nb[near].ravel()])))
