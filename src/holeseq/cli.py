@@ -25,6 +25,15 @@ _machine_option = click.option(
 )
 
 
+_program_controller_option = click.option(
+    "--controller",
+    type=click.Choice(list(CONTROLLER_NAMES)),
+    default=None,
+    help="Controller model (default: from the program: TRAORI -> sinumerik-traori, "
+    "else sinumerik-rtliof).",
+)
+
+
 def _machine(path: str | None) -> Machine:
     if path is None:
         return Machine.default()
@@ -305,13 +314,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 @click.option("--seed", default=0, show_default=True, help="Seed of the randomised searches.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
 @click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
-@click.option(
-    "--controller",
-    type=click.Choice(list(CONTROLLER_NAMES)),
-    default=None,
-    help="Controller model (default: from the program: TRAORI -> sinumerik-traori, "
-    "else sinumerik-rtliof).",
-)
+@_program_controller_option
 @click.option(
     "--time-optimal",
     is_flag=True,
@@ -435,12 +438,7 @@ def _print_summary(s: dict) -> None:
     help="Timing law (default: auto; s4 = a time-optimal controller, ~20 ms a move).",
 )
 @click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
-@click.option(
-    "--controller",
-    type=click.Choice(list(CONTROLLER_NAMES)),
-    default=None,
-    help="Controller model (default: from the program).",
-)
+@_program_controller_option
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def estimate(program, machine_path, strategy, path_kind, controller, as_json) -> None:
     """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
