@@ -27,7 +27,7 @@ from scipy.optimize import least_squares
 from .controllers import CONTROLLERS, controller_model
 from .machine import AXES, Machine
 from .retime import move_times
-from .trace import Trace, split_moves
+from .trace import Trace, peaks, split_moves
 from .validate import Validation, validate
 
 __all__ = ["Calibration", "calibrate"]
@@ -70,14 +70,9 @@ def _world_peaks(machine: Machine, trace: Trace, moves) -> np.ndarray:
     w[:, 4] *= machine.offset_array[9]
     out = np.zeros((2, 5))
     for m in moves:
-        seg = slice(max(m.i0 - 2, 0), m.i1 + 3)
-        t = trace.t[seg]
-        if t.size < 3:
-            continue
-        v = np.gradient(w[seg], t, axis=0)
-        a = np.gradient(v, t, axis=0)
-        out[0] = np.maximum(out[0], np.abs(v).max(axis=0))
-        out[1] = np.maximum(out[1], np.abs(a).max(axis=0))
+        v, a = peaks(trace.t[m.samples], w[m.samples])
+        out[0] = np.maximum(out[0], v)
+        out[1] = np.maximum(out[1], a)
     return out
 
 

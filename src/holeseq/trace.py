@@ -71,6 +71,15 @@ class Move:
     def duration(self) -> float:
         return self.t1 - self.t0
 
+    @property
+    def samples(self) -> slice:
+        """The move's samples and two either side (what its peaks are measured on)."""
+        return motion_samples(self.i0, self.i1)
+
+
+def motion_samples(i0: int, i1: int) -> slice:
+    return slice(max(i0 - 2, 0), i1 + 3)
+
 
 def _open_text(path: Path) -> str:
     try:
@@ -286,13 +295,13 @@ def split_moves(
         # the midpoints are unbiased whatever the phase of the sampling
         t0 = float(t[i0] + 0.5 * (t[i0 + 1] - t[i0]))
         t1 = float(t[i1] - 0.5 * (t[i1] - t[i1 - 1]))
-        seg = slice(max(i0 - 2, 0), i1 + 3)
-        v, acc = _peaks(t[seg], q[seg])
+        seg = motion_samples(i0, i1)
+        v, acc = peaks(t[seg], q[seg])
         moves.append(Move(len(moves), i0, i1, t0, t1, q0, q1, v, acc, tol))
     return moves
 
 
-def _peaks(t, q) -> tuple[np.ndarray, np.ndarray]:
+def peaks(t, q) -> tuple[np.ndarray, np.ndarray]:
     """Peak |velocity| and |acceleration| per axis by central differences (5,), (5,)."""
     if t.size < 3:
         return np.zeros(5), np.zeros(5)
