@@ -492,11 +492,8 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
 
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
-    avail = default_models(machine, path_kind)
-    for b in ("G61", "G64"):
-        avail.setdefault(f"linuxcnc-{b}", {"strategy": "linuxcnc", "path": "tcp-axes-linear",
-                                           "blend": b})  # fmt: skip
-    chosen = {k: v for k, v in default_models(machine, path_kind).items()}
+    avail = default_models(machine, path_kind, linuxcnc=True)
+    chosen = default_models(machine, path_kind)
     if models:
         chosen = {}
         for name in (x.strip() for x in models.split(",")):

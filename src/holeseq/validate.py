@@ -109,11 +109,13 @@ class Validation:
         }
 
 
-def default_models(machine: Machine, path: str = "tcp-great-circle") -> dict[str, dict]:
-    """The models `validate` compares by default: s1-s4 on ``path`` (and LinuxCNC's G0,
-    G61 and G64, when the machine has LinuxCNC's world limits)."""
+def default_models(
+    machine: Machine, path: str = "tcp-great-circle", linuxcnc: bool | None = None
+) -> dict[str, dict]:
+    """The models `validate` compares by default: s1-s4 on ``path``, and LinuxCNC's G0 with
+    G61 and G64 (``linuxcnc``; default: when the machine has LinuxCNC's world limits)."""
     out = {s: {"strategy": s, "path": path} for s in ("s1", "s2", "s3", "s4")}
-    if "world" in machine.controller:
+    if linuxcnc or (linuxcnc is None and "world" in machine.controller):
         for b in ("G61", "G64"):
             out[f"linuxcnc-{b}"] = {"strategy": "linuxcnc", "path": "tcp-axes-linear", "blend": b}
     return out
