@@ -172,9 +172,10 @@ def build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P):
 
 
 @njit(cache=True)
-def _angles(P, u):
+def _angles(P, u, positions=True):
     """Tool angles [rad] and their u-derivatives at ``u``: (b, b1, b2, b3, c, c1, c2, c3,
-    cos b, sin b, cos c, sin c)."""
+    cos b, sin b, cos c, sin c); without ``positions`` b and c themselves are 0 on the great
+    circle (the derivatives need only their sines and cosines: two arc tangents saved)."""
     kind = int(P[0])
     if kind == KIND_AXES:
         b, c = P[12] + P[13] * u, P[14] + P[15] * u
@@ -198,7 +199,7 @@ def _angles(P, u):
     rho = math.sqrt(vx * vx + vy * vy)
     cb = vz
     sb = s * rho
-    b = math.atan2(sb, cb)
+    b = math.atan2(sb, cb) if positions else 0.0
     b1 = -vz1 / sb
     b2 = -(-th2 * vz + cb * b1 * b1) / sb
     b3 = -(-th2 * vz1 - sb * b1**3 + 3.0 * cb * b1 * b2) / sb
@@ -207,16 +208,18 @@ def _angles(P, u):
     l1 = complex(s * vx1, s * vy1) / z0
     l2 = -th2 - l1 * l1
     l3 = -th2 * l1 + 3.0 * th2 * l1 + 2.0 * l1 * l1 * l1
-    c = P[20] + _wrap(math.atan2(z0.imag, z0.real) - P[21])
+    c = P[20] + _wrap(math.atan2(z0.imag, z0.real) - P[21]) if positions else 0.0
     # cos c + i sin c = z0 / |z0| (c differs from arg z0 by whole turns)
     return b, b1, b2, b3, c, l1.imag, l2.imag, l3.imag, cb, sb, z0.real / rho, z0.imag / rho
 
 
 @njit(cache=True)
-def path_eval(P, u, out):
+def path_eval(P, u, out, positions=True):
     """Machine axes and their first three derivatives in ``u`` at ``u``.
 
-    ``out`` is (4, 5): rows q, q', q'', q'''; columns X Y Z [mm] and B C [deg].
+    ``out`` is (4, 5): rows q, q', q'', q'''; columns X Y Z [mm] and B C [deg]. Without
+    ``positions`` the B and C entries of row q are 0 (the timing laws need only the
+    derivatives: two arc tangents saved).
     """
     kind = int(P[0])
     if kind == KIND_JOINT:
@@ -226,7 +229,7 @@ def path_eval(P, u, out):
             out[2, i] = 0.0
             out[3, i] = 0.0
         return
-    b0, b1, b2, b3, c0, c1, c2, c3, cb, sb, cc, sc = _angles(P, u)
+    b0, b1, b2, b3, c0, c1, c2, c3, cb, sb, cc, sc = _angles(P, u, positions)
     wx = P[1] + P[4] * u + P[KOFF]
     wy = P[2] + P[5] * u + P[KOFF + 1]
     wz = P[3] + P[6] * u + P[KOFF + 2]

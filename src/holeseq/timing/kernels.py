@@ -24,14 +24,18 @@ s3
     * ``lam(f, g)`` is minimised (`s3_shape`) over candidates — the thesis' iteration done
       multiplicatively (push each u-limit until its own family of axis limits is met; the
       first iterate is the s2 shape) and a coarse grid — then by a pattern search in
-      ``(f, log10 g)``; the ratios are evaluated on a grid in u (path derivatives computed
-      once per move) plus the profile's segment boundaries, where the jerk jumps, from both
-      sides;
+      ``(f, log10 g)``; the ratios are evaluated on a grid in u (path derivatives and the
+      limits folded into one coefficient table per move, the profile's state computed once
+      for u and 1 - u) plus the profile's segment boundaries, where the jerk jumps, from both
+      sides; a shape is first tried on the few model points that ruled out recent ones, and
+      one of them reaching the best time so far rules it out without the whole model, so the
+      search takes the same steps as one evaluating every shape in full, at a fraction of
+      the cost;
     * the result is checked against the exact path at ``K`` instants of the final
       trajectory and, if a limit is exceeded there, stretched by the exact ratio.
 
-    Measured on the sample panel's moves (``bench/move.py``): within 1e-4 (mean) and 0.8 %
-    (worst) of a dense search's optimum; neighbouring holes' moves within 2e-5.
+    Measured on the sample panel's moves (``bench/move.py``, 200 moves): within 3e-4 (mean)
+    and 2.8 % (worst) of a dense search's optimum on the same model.
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ def path_grid(P, M, D):
     """q', q'', q''' on the uniform grid of M points in u: ``D`` (3, M, 5)."""
     tmp = np.empty((4, 5))
     for m in range(M):
-        path_eval(P, m / (M - 1.0), tmp)
+        path_eval(P, m / (M - 1.0), tmp, False)
         for k in range(3):
             for i in range(5):
                 D[k, m, i] = tmp[k + 1, i]
@@ -116,12 +120,13 @@ def _boundaries(tj, ta, J):
 
 
 @njit(cache=True)
-def _state_at(u, tj, ta, J):
-    """(u_dot, u_ddot, u_dddot) of the T = 1 profile where it passes ``u`` (0 <= u <= 1)."""
+def _state_at(u, tj, ta, J, bd):
+    """(u_dot, u_ddot, u_dddot) of the T = 1 profile where it passes ``u`` (0 <= u <= 1);
+    ``bd`` are its `_boundaries`."""
     mirror = u > 0.5
     if mirror:
         u = 1.0 - u
-    A, u1, v1, u2, v2, u3, _ = _boundaries(tj, ta, J)
+    A, u1, v1, u2, v2, u3, _ = bd
     if u <= u1:
         tau = (6.0 * u / J) ** (1.0 / 3.0)
         ud, udd, uddd = J * tau * tau / 2.0, J * tau, J
@@ -149,81 +154,221 @@ def _state_at(u, tj, ta, J):
 
 
 @njit(cache=True)
-def _ratio_point(d1, d2, d3, ilim, ud, udd, uddd, r):
-    for i in range(5):
-        v = abs(d1[i] * ud) * ilim[0, i]
-        a = abs(d1[i] * udd + d2[i] * ud * ud) * ilim[1, i]
-        j = abs(d1[i] * uddd + 3.0 * d2[i] * ud * udd + d3[i] * ud * ud * ud) * ilim[2, i]
-        if v > r[0]:
-            r[0] = v
-        if a > r[1]:
-            r[1] = a
-        if j > r[2]:
-            r[2] = j
+def _model(D, ilim):
+    """The grid model's coefficients ``W`` (M, 1 + 5 n) for the n axes that move: per grid
+    point the largest ``|q_i'| / V_i``, then per axis ``q_i' / A_i, q_i'' / A_i,
+    q_i' / J_i, 3 q_i'' / J_i, q_i''' / J_i`` (eq. 4.13 with the limits folded in)."""
+    M = D.shape[1]
+    moving = np.zeros(5, dtype=np.bool_)
+    for k in range(3):
+        for m in range(M):
+            for i in range(5):
+                if D[k, m, i] != 0.0:
+                    moving[i] = True
+    W = np.zeros((M, 1 + 5 * int(moving.sum())))
+    for m in range(M):
+        c = 1
+        for i in range(5):
+            W[m, 0] = max(W[m, 0], abs(D[0, m, i]) * ilim[0, i])
+            if moving[i]:
+                W[m, c] = D[0, m, i] * ilim[1, i]
+                W[m, c + 1] = D[1, m, i] * ilim[1, i]
+                W[m, c + 2] = D[0, m, i] * ilim[2, i]
+                W[m, c + 3] = 3.0 * D[1, m, i] * ilim[2, i]
+                W[m, c + 4] = D[2, m, i] * ilim[2, i]
+                c += 5
+    return W
 
 
 @njit(cache=True)
-def _hermite(D, u, k, out):
-    """Path derivative row ``k`` (0: q', 1: q'') at ``u`` by cubic Hermite interpolation on
-    the grid using row ``k + 1`` as slope; row 2 (q''') linearly."""
+def _grid_ratios(W, p, ud, udd, uddd):
+    """(v, a, j) ratios at grid point ``p`` for the profile state (u_dot, u_ddot, u_dddot)."""
+    ud2 = ud * ud
+    udu = ud * udd
+    ud3 = ud2 * ud
+    ra, rj = 0.0, 0.0
+    for c in range(1, W.shape[1], 5):
+        a = abs(W[p, c] * udd + W[p, c + 1] * ud2)
+        j = abs(W[p, c + 2] * uddd + W[p, c + 3] * udu + W[p, c + 4] * ud3)
+        ra = max(ra, a)
+        rj = max(rj, j)
+    return W[p, 0] * ud, ra, rj
+
+
+@njit(cache=True)
+def _boundary_state(k, bd, J):
+    """u, u_dot, u_ddot and the jerk before and after the k-th segment boundary (0 .. 5, the
+    ends of the jerk and acceleration phases in time order) of the T = 1 profile."""
+    A, u1, v1, u2, v2, u3, vp = bd
+    if k == 0:
+        return u1, v1, A, J, 0.0
+    if k == 1:
+        return u2, v2, A, 0.0, -J
+    if k == 2:
+        return u3, vp, 0.0, -J, 0.0
+    if k == 3:
+        return 1.0 - u3, vp, 0.0, 0.0, -J
+    if k == 4:
+        return 1.0 - u2, v2, -A, -J, 0.0
+    return 1.0 - u1, v1, -A, 0.0, J
+
+
+@njit(cache=True)
+def _boundary_ratios(D, ilim, u, ud, udd, j0, j1):
+    """(v, a, j) ratios at ``u`` off the grid, the path's derivatives by cubic Hermite
+    interpolation (q' with q'' as slope, q'' with q''', q''' linearly), the jerk the larger
+    of the one-sided values ``j0``, ``j1``."""
     M = D.shape[1]
     x = u * (M - 1.0)
     m = min(int(x), M - 2)
     s = x - m
     h = 1.0 / (M - 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = (s3 - 2.0 * s2 + s) * h
+    h01 = 3.0 * s2 - 2.0 * s3
+    h11 = (s3 - s2) * h
+    ud2 = ud * ud
+    udu3 = 3.0 * ud * udd
+    ud3 = ud2 * ud
+    rv, ra, rj = 0.0, 0.0, 0.0
     for i in range(5):
-        if k == 2:
-            out[i] = D[2, m, i] * (1.0 - s) + D[2, m + 1, i] * s
-        else:
-            y0, y1 = D[k, m, i], D[k, m + 1, i]
-            m0, m1 = D[k + 1, m, i] * h, D[k + 1, m + 1, i] * h
-            s2, s3 = s * s, s * s * s
-            out[i] = (
-                (2 * s3 - 3 * s2 + 1) * y0
-                + (s3 - 2 * s2 + s) * m0
-                + (-2 * s3 + 3 * s2) * y1
-                + (s3 - s2) * m1
-            )
+        d1 = h00 * D[0, m, i] + h10 * D[1, m, i] + h01 * D[0, m + 1, i] + h11 * D[1, m + 1, i]
+        d2 = h00 * D[1, m, i] + h10 * D[2, m, i] + h01 * D[1, m + 1, i] + h11 * D[2, m + 1, i]
+        d3 = D[2, m, i] * (1.0 - s) + D[2, m + 1, i] * s
+        rv = max(rv, abs(d1) * ud * ilim[0, i])
+        ra = max(ra, abs(d1 * udd + d2 * ud2) * ilim[1, i])
+        jb = d2 * udu3 + d3 * ud3
+        rj = max(rj, max(abs(d1 * j0 + jb), abs(d1 * j1 + jb)) * ilim[2, i])
+    return rv, ra, rj
+
+
+@njit(cache=True)
+def _axes_ratios(d1, d2, d3, ilim, ud, udd, j0, j1):
+    """Largest velocity, acceleration and jerk ratio over the axes at one point of the exact
+    path (rows ``d1, d2, d3``: q' to q'''), the jerk the larger for u_dddot ``j0``, ``j1``."""
+    rv, ra, rj = 0.0, 0.0, 0.0
+    ud2 = ud * ud
+    udu3 = 3.0 * ud * udd
+    ud3 = ud2 * ud
+    for i in range(5):
+        rv = max(rv, abs(d1[i]) * ud * ilim[0, i])
+        ra = max(ra, abs(d1[i] * udd + d2[i] * ud2) * ilim[1, i])
+        jb = d2[i] * udu3 + d3[i] * ud3
+        rj = max(rj, max(abs(d1[i] * j0 + jb), abs(d1[i] * j1 + jb)) * ilim[2, i])
+    return rv, ra, rj
+
+
+@njit(cache=True)
+def _point_ratios(D, W, ilim, p, tj, ta, J, bd):
+    """(v, a, j) ratios of the T = 1 profile at model point ``p``: the grid points
+    ``0 .. M - 1`` (the state computed on the first half: the profile is symmetric, u_ddot
+    changing sign), then the six segment boundaries."""
+    M = W.shape[0]
+    if p < M:
+        h = min(p, M - 1 - p)
+        ud, udd, uddd = _state_at(h / (M - 1.0), tj, ta, J, bd)
+        return _grid_ratios(W, p, ud, udd if p == h else -udd, uddd)
+    u, ud, udd, j0, j1 = _boundary_state(p - M, bd, J)
+    return _boundary_ratios(D, ilim, u, ud, udd, j0, j1)
+
+
+@njit(cache=True)
+def _model_ratios(D, W, ilim, f, g):
+    """Peak/limit ratios (v, a, j) of the T = 1 profile of shape (f, g) over every model
+    point (the same arithmetic as `_point_ratios`), and the point where each peaks."""
+    tj, ta, _, J = _shape(f, g)
+    bd = _boundaries(tj, ta, J)
+    M = W.shape[0]
+    rv, ra, rj = 0.0, 0.0, 0.0
+    pv, pa, pj = 0, 0, 0
+    for h in range((M + 1) // 2):
+        ud, udd, uddd = _state_at(h / (M - 1.0), tj, ta, J, bd)
+        for side in range(1 if 2 * h == M - 1 else 2):
+            p = h if side == 0 else M - 1 - h
+            v, a, j = _grid_ratios(W, p, ud, udd if side == 0 else -udd, uddd)
+            if v > rv:
+                rv, pv = v, p
+            if a > ra:
+                ra, pa = a, p
+            if j > rj:
+                rj, pj = j, p
+    for k in range(6):
+        u, ud, udd, j0, j1 = _boundary_state(k, bd, J)
+        v, a, j = _boundary_ratios(D, ilim, u, ud, udd, j0, j1)
+        if v > rv:
+            rv, pv = v, M + k
+        if a > ra:
+            ra, pa = a, M + k
+        if j > rj:
+            rj, pj = j, M + k
+    return rv, ra, rj, pv, pa, pj
 
 
 @njit(cache=True)
 def shape_ratios(D, ilim, f, g, work):
     """Peak/limit ratios (v, a, j) of the T = 1 profile of shape (f, g) on the path whose
-    derivatives are ``D``, into ``work[0, :3]``; ``work`` (4, 5) is scratch the caller owns
-    (no allocation in the search's inner loop); ``ilim`` holds the inverse limits (3, 5)."""
-    tj, ta, _, J = _shape(f, g)
-    r = work[0]
-    r[0] = 0.0
-    r[1] = 0.0
-    r[2] = 0.0
-    M = D.shape[1]
-    for m in range(M):
-        u = m / (M - 1.0)
-        ud, udd, uddd = _state_at(u, tj, ta, J)
-        _ratio_point(D[0, m], D[1, m], D[2, m], ilim, ud, udd, uddd, r)
-    # the segment boundaries, where the jerk jumps: both one-sided jerks
-    A, u1, v1, u2, v2, u3, vp = _boundaries(tj, ta, J)
-    d1 = work[1]
-    d2 = work[2]
-    d3 = work[3]
-    bu = (u1, u2, u3, 1.0 - u3, 1.0 - u2, 1.0 - u1)
-    bv = (v1, v2, vp, vp, v2, v1)
-    ba = (A, A, 0.0, 0.0, -A, -A)
-    bj0 = (J, 0.0, -J, 0.0, -J, 0.0)
-    bj1 = (0.0, -J, 0.0, -J, 0.0, J)
-    for k in range(6):
-        u = bu[k]
-        _hermite(D, u, 0, d1)
-        _hermite(D, u, 1, d2)
-        _hermite(D, u, 2, d3)
-        _ratio_point(d1, d2, d3, ilim, bv[k], ba[k], bj0[k], r)
-        _ratio_point(d1, d2, d3, ilim, bv[k], ba[k], bj1[k], r)
+    derivatives are ``D`` (on the grid and at the segment boundaries, where the jerk jumps,
+    from both sides), into ``work[0, :3]`` (``work`` (1+, 3+)); ``ilim`` holds the inverse
+    limits (3, 5)."""
+    rv, ra, rj, _, _, _ = _model_ratios(D, _model(D, ilim), ilim, f, g)
+    work[0, 0] = rv
+    work[0, 1] = ra
+    work[0, 2] = rj
 
 
 @njit(cache=True)
-def _lam(D, ilim, f, g, work):
-    shape_ratios(D, ilim, f, g, work)
-    return max(work[0, 0], math.sqrt(work[0, 1]), work[0, 2] ** (1.0 / 3.0))
+def _scale(rv, ra, rj):
+    return max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+
+
+# model points that ruled out recent shapes, tried first on the next (`_lam_below`)
+WITNESSES = 6
+
+
+@njit(cache=True)
+def _remember(pts, p):
+    """Move point ``p`` to the front of the witness list ``pts`` (-1: empty slot)."""
+    k = 0
+    while k < pts.shape[0] - 1 and pts[k] != p:
+        k += 1
+    while k > 0:
+        pts[k] = pts[k - 1]
+        k -= 1
+    pts[0] = p
+
+
+@njit(cache=True)
+def _lam_below(D, W, ilim, f, g, best, pts):
+    """The time scale of shape (f, g) if it is below ``best``, else a value >= ``best``.
+
+    The witness points ``pts`` are tried first: one whose own ratio already reaches
+    ``best`` rules the shape out without the whole model (the margin keeps the rounding of
+    the roots on the safe side), so the search takes exactly the steps a full evaluation of
+    every shape would; else the whole model is evaluated and its deciding point remembered.
+    """
+    tj, ta, _, J = _shape(f, g)
+    bd = _boundaries(tj, ta, J)
+    b2 = best * best * (1.0 + 1e-12)
+    b3 = best * best * best * (1.0 + 1e-12)
+    for k in range(pts.shape[0]):
+        p = pts[k]
+        if p < 0:
+            break
+        v, a, j = _point_ratios(D, W, ilim, p, tj, ta, J, bd)
+        if v >= best or a >= b2 or j >= b3:
+            _remember(pts, p)
+            return np.inf
+    rv, ra, rj, pv, pa, pj = _model_ratios(D, W, ilim, f, g)
+    lam = _scale(rv, ra, rj)
+    if lam == rv:
+        _remember(pts, pv)
+    elif lam == math.sqrt(ra):
+        _remember(pts, pa)
+    else:
+        _remember(pts, pj)
+    return lam
 
 
 @njit(cache=True)
@@ -242,19 +387,20 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
     the step from ``step0`` to ``tol`` [decades of g; a quarter of that in f]. ``g >= gmin``.
     """
     ilim = 1.0 / lim
-    r = np.empty((4, 5))
     vu, au, ju = s2_limits(D, lim)
     if not np.isfinite(vu):
         return 1.0, 0.5, 0.0
+    W = _model(D, ilim)
+    pts = np.full(WITNESSES, -1, dtype=np.int64)
     best, bf, bg = np.inf, 1.0, 0.5
     for _ in range(fp_iters):
         tj, ta, tv = scurve_segments(1.0, vu, au, ju)
         T = 4.0 * tj + 2.0 * ta + tv
         f = _clip_shape((4.0 * tj + 2.0 * ta) / T)
         g = max(_clip_shape(4.0 * tj / (4.0 * tj + 2.0 * ta)), gmin)
-        shape_ratios(D, ilim, f, g, r)
-        rv, ra, rj = r[0, 0] / T, r[0, 1] / (T * T), r[0, 2] / (T * T * T)
-        lam = T * max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+        r0v, r0a, r0j, _, _, _ = _model_ratios(D, W, ilim, f, g)
+        rv, ra, rj = r0v / T, r0a / (T * T), r0j / (T * T * T)
+        lam = T * _scale(rv, ra, rj)
         if lam < best:
             best, bf, bg = lam, f, g
         vu = min(vu / rv, 1e12)
@@ -264,7 +410,7 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
     for fi in (0.25, 0.5, 0.75, 1.0):
         for li in (lgmin * 0.75, lgmin * 0.5, lgmin * 0.25, 0.0):
             gi = 10.0**li
-            lam = _lam(D, ilim, fi, gi, r)
+            lam = _lam_below(D, W, ilim, fi, gi, best, pts)
             if lam < best:
                 best, bf, bg = lam, fi, gi
     bl = math.log10(bg)
@@ -278,7 +424,7 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
             lg = min(max(bl + step * dirs[k][1], lgmin), 0.0)
             if f == bf and lg == bl:
                 continue
-            lam = _lam(D, ilim, f, 10.0**lg, r)
+            lam = _lam_below(D, W, ilim, f, 10.0**lg, best, pts)
             if lam < best:
                 best, bf, bl = lam, f, lg
                 moved = True
@@ -289,14 +435,14 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
 
 
 @njit(cache=True)
-def profile_u(f, g, lam, t):
-    """u, u_dot, u_ddot, u_dddot at time ``t`` of the shape-(f, g) profile stretched to ``lam``."""
-    tj, ta, _, J = _shape(f, g)
+def _profile_at(tj, ta, J, bd, lam, t):
+    """u, u_dot, u_ddot, u_dddot at time ``t`` of the T = 1 profile ``(tj, ta, J)`` (its
+    `_boundaries` ``bd``) stretched to ``lam``."""
     s = min(max(t / lam, 0.0), 1.0)
     mirror = s > 0.5
     if mirror:
         s = 1.0 - s
-    A, u1, v1, u2, v2, u3, vp = _boundaries(tj, ta, J)
+    A, u1, v1, u2, v2, u3, vp = bd
     if s <= tj:
         tau = s
         u, ud, udd, uddd = J * tau**3 / 6.0, J * tau * tau / 2.0, J * tau, J
@@ -317,51 +463,77 @@ def profile_u(f, g, lam, t):
 
 
 @njit(cache=True)
-def _stretch_at(P, ilim, f, g, lam, t, side, q, r):
-    """Time stretch needed at instant ``t`` (exact path); ``side`` picks a one-sided jerk."""
-    u, ud, udd, uddd = profile_u(f, g, lam, t)
-    if side != 0.0:
-        uddd = profile_u(f, g, lam, t + side * 1e-12 * lam)[3]
-    path_eval(P, u, q)
-    r[0] = 0.0
-    r[1] = 0.0
-    r[2] = 0.0
-    _ratio_point(q[1], q[2], q[3], ilim, ud, udd, uddd, r)
-    return max(r[0], math.sqrt(r[1]), r[2] ** (1.0 / 3.0))
+def profile_u(f, g, lam, t):
+    """u, u_dot, u_ddot, u_dddot at time ``t`` of the shape-(f, g) profile stretched to ``lam``."""
+    tj, ta, _, J = _shape(f, g)
+    return _profile_at(tj, ta, J, _boundaries(tj, ta, J), lam, t)
 
 
 @njit(cache=True)
-def _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, iters):
+def _jerk_at(tj, ta, J, s):
+    """The T = 1 profile's jerk at ``s`` (0 < s < 1, off the segment boundaries)."""
+    if s > 0.5:
+        s = 1.0 - s
+    if s < tj:
+        return J
+    if s < tj + ta:
+        return 0.0
+    if s < 2.0 * tj + ta:
+        return -J
+    return 0.0
+
+
+@njit(cache=True)
+def _stretch_at(P, ilim, tj, ta, J, bd, lam, t, q):
+    """Time stretch the exact path needs at instant ``t`` [s]; where the jerk jumps (the
+    segment boundaries), the larger of its one-sided values."""
+    u, ud, udd, _ = _profile_at(tj, ta, J, bd, lam, t)
+    s = t / lam
+    j3 = lam * lam * lam
+    jl = _jerk_at(tj, ta, J, max(s - 1e-12, 1e-300)) / j3
+    jr = _jerk_at(tj, ta, J, min(s + 1e-12, 1.0 - 1e-16)) / j3
+    path_eval(P, u, q, False)
+    return _scale(*_axes_ratios(q[1], q[2], q[3], ilim, ud, udd, jl, jr))
+
+
+@njit(cache=True)
+def _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, hi, q, iters):
     """Largest stretch in [lo, hi] by golden-section search (one peak assumed)."""
     gr = 0.6180339887498949
     x1 = hi - gr * (hi - lo)
     x2 = lo + gr * (hi - lo)
-    f1 = _stretch_at(P, ilim, f, g, lam, x1, 0.0, q, r)
-    f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
+    f1 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x1, q)
+    f2 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x2, q)
     for _ in range(iters):
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - gr * (hi - lo)
-            f1 = _stretch_at(P, ilim, f, g, lam, x1, 0.0, q, r)
+            f1 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x1, q)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + gr * (hi - lo)
-            f2 = _stretch_at(P, ilim, f, g, lam, x2, 0.0, q, r)
+            f2 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x2, q)
     return max(f1, f2)
+
+
+# golden-section steps refining a local maximum of the sampled stretch, and the stretch
+# around the ends of the acceleration phases (`exact_ratio`)
+PEAK_STEPS = 4
+EDGE_STEPS = 4
 
 
 @njit(cache=True)
 def exact_ratio(P, lim, f, g, lam, K):
     """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
 
-    Evaluated at K instants and at the segment boundaries (one-sided jerks); each of the
-    four highest local maxima of those is then refined by golden-section search between its
-    neighbours (narrow peaks: the pass by the pole), and so is the stretch around the ends of
-    the acceleration phases."""
+    Evaluated at K instants and at the segment boundaries (both one-sided jerks); each of
+    the four highest local maxima of those is then refined by golden-section search between
+    its neighbours (narrow peaks: the pass by the pole), and so is the stretch around the
+    ends of the acceleration phases."""
     ilim = 1.0 / lim
-    r = np.zeros(3)
     q = np.empty((4, 5))
-    tj, ta, _, _ = _shape(f, g)
+    tj, ta, _, J = _shape(f, g)
+    bd = _boundaries(tj, ta, J)
     bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
     # instants in time order: uniform samples merged with the boundaries
     n = K + 8
@@ -374,13 +546,8 @@ def exact_ratio(P, lim, f, g, lam, K):
     vals = np.empty(n)
     worst = 0.0
     for k in range(n):
-        vals[k] = _stretch_at(P, ilim, f, g, lam, ts[k], 0.0, q, r)
+        vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, lam, ts[k], q)
         worst = max(worst, vals[k])
-    for k in range(8):  # the jerk jumps at the boundaries: both one-sided values
-        for side in (-1.0, 1.0):
-            t = lam * bnds[k]
-            if 0.0 <= t + side * 1e-12 * lam <= lam:
-                worst = max(worst, _stretch_at(P, ilim, f, g, lam, t, side, q, r))
     for _ in range(4):
         kb = -1
         vb = -1.0
@@ -393,15 +560,16 @@ def exact_ratio(P, lim, f, g, lam, K):
             break
         lo = ts[kb - 1] if kb > 0 else 0.0
         hi = ts[kb + 1] if kb + 1 < n else lam
-        worst = max(worst, _golden_peak(P, ilim, f, g, lam, lo, hi, q, r, 10))
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, hi, q, PEAK_STEPS))
         vals[kb] = -2.0  # done; the next highest local maximum next
     # velocity peaks just before the end of an acceleration phase (and after the start of a
     # deceleration), where |q'| still grows while u_dot stops growing: narrow, so refined
     h = lam / K
     for kk in (3, 4):
         tb = lam * bnds[kk]
-        worst = max(worst, _golden_peak(P, ilim, f, g, lam, max(0.0, tb - 2 * h), tb, q, r, 10))
-        worst = max(worst, _golden_peak(P, ilim, f, g, lam, tb, min(lam, tb + 2 * h), q, r, 10))
+        lo, hi = max(0.0, tb - 2 * h), min(lam, tb + 2 * h)
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, tb, q, EDGE_STEPS))
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, tb, hi, q, EDGE_STEPS))
     return worst
 
 
@@ -410,13 +578,13 @@ def s3_dense(D, lim, n):
     """Reference search (tests, benchmarks): an n x (n + 1) grid of shapes with the small-g
     edge, then the default search polished to 1e-6 from the best of both."""
     ilim = 1.0 / lim
-    r = np.empty((4, 5))
+    W = _model(D, ilim)
     best, bf, bg = np.inf, 1.0, 1.0
     for a in range(n):
         f = (a + 1.0) / n
         for b in range(n + 1):
             g = 10.0 ** (-4.0 * (1.0 - b / n))
-            lam = _lam(D, ilim, f, g, r)
+            lam = _scale(*_model_ratios(D, W, ilim, f, g)[:3])
             if lam < best:
                 best, bf, bg = lam, f, g
     f2, g2, lam2 = s3_shape(D, lim, 8, 0.5, 1e-6, 1e-4)
