@@ -86,6 +86,20 @@ def test_candidates_are_the_exact_k_nearest(poses, k):
     assert c.evaluated < len(poses) * (len(poses) - 1)  # pruning pruned
 
 
+def test_candidates_best_first_near_the_pole():
+    """On a panel whose tilt passes the pole, neighbouring holes can be a half turn of C
+    apart (seconds away); the k-th time of the nearest holes alone would open a box of
+    thousands. Best-first timing in rounds keeps the exact work near k per hole (the
+    box-only search timed 86 per hole here), and the lists stay exact (sampled rows)."""
+    p = nc.parse(panel_program(PanelSpec(holes=2000)), "p.mpf").poses(M)
+    c = candidate_times(M, p, k=10, quiet=True)
+    assert c.evaluated < 25 * len(p)
+    for i in (0, 700, 1999):
+        j = np.delete(np.arange(len(p)), i)
+        t = pair_times(M, p, np.full(j.size, i), j, "s3")
+        np.testing.assert_array_equal(c.times[i], np.sort(t)[:10])
+
+
 def test_candidates_cached_evaluator(poses):
     c = candidate_times(M, poses, k=4, quiet=True)
     t = c.time(3, 40)

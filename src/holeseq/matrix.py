@@ -9,6 +9,7 @@ only.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 import sys
 import time
@@ -389,6 +390,52 @@ class CandidateTimes:
         return out
 
 
+@njit(parallel=True, cache=True)
+def _reach_rows(tk, lim, out):
+    """Per row of ``tk`` (R,) [s] the distance each axis covers in that time (R, 5)."""
+    for r in prange(tk.shape[0]):
+        for a in range(5):
+            out[r, a] = _axis_reach(tk[r], lim[0, a], lim[1, a], lim[2, a])
+
+
+@njit(parallel=True, cache=True)
+def _best_first(poses, rows, ptr, cand, lb, strategy, kind, offsets, c_mod, pole, lim, opts,
+                nb, tm, count):  # fmt: skip
+    """Best-first exact timing: row ``r`` (hole ``rows[r]``) times its candidates
+    ``cand[ptr[r]:ptr[r + 1]]`` in increasing order of their lower bounds ``lb`` until the
+    next bound exceeds its k-th best time so far, keeping the k best ``(time, index)`` in
+    ``tm``, ``nb`` (R, k) (ascending; inf / -1 where empty) and counting in ``count``."""
+    k = nb.shape[1]
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        seg = lb[ptr[r] : ptr[r + 1]]
+        for e in np.argsort(seg, kind="mergesort"):
+            if seg[e] > tm[r, k - 1] * (1.0 + 1e-12):
+                break
+            j = cand[ptr[r] + e]
+            if j == i:
+                continue
+            t = kernels.move_time(strategy, kind, poses[i], poses[j], offsets, c_mod, pole, lim,
+                                  opts)  # fmt: skip
+            count[r] += 1
+            if t > tm[r, k - 1] or (t == tm[r, k - 1] and j >= nb[r, k - 1] >= 0):
+                continue
+            p = k - 1
+            while p > 0 and (tm[r, p - 1] > t or (tm[r, p - 1] == t and nb[r, p - 1] > j)):
+                tm[r, p] = tm[r, p - 1]
+                nb[r, p] = nb[r, p - 1]
+                p -= 1
+            tm[r, p] = t
+            nb[r, p] = j
+
+
+# candidate search (`candidate_times`): holes per batch; nearest holes in the first round, and
+# how much larger each further round's query is; rounds at most
+_BATCH = 2048
+_GROW = 4
+_ROUNDS = 4
+
+
 def candidate_times(
     machine: Machine,
     poses,
@@ -403,12 +450,15 @@ def candidate_times(
     Pruning: the joint-space time s1 bounds every strategy from below (a move cannot be faster
     than its slowest axis alone), and s1 <= t needs every axis' travel within what that axis
     covers in t. A second, tighter bound follows the path: no move along it beats every axis'
-    velocity limit everywhere (`kernels.path_time_bound`). So among a hole's nearest holes in
-    a k-d tree of scaled machine positions, the most promising by that bound are timed
-    exactly; their k-th time t_k bounds the rest: every hole whose axis travels fit in t_k is
-    a box query in the tree (C periodic on a modulo axis), and those whose bounds are below t_k
-    are timed exactly. No hole left out could have been in the top k (up to the bound's 5 %
-    quadrature margin).
+    velocity limit everywhere (`kernels.path_time_bound`), and for s2 / s3 no single s-curve
+    on u beats the path's end and middle (`kernels.scurve_family_bound`). Every hole's
+    candidates are timed best first, in increasing order of that bound, until the next bound
+    exceeds its k-th best time so far: first its nearest holes in a k-d tree of scaled
+    machine positions (more of them, in rounds, while what the k-th time leaves open is large:
+    near the pole, holes next to each other may be a half turn of C apart), then every hole
+    whose axis travels fit in the k-th time (a box query; C periodic on a modulo axis). No
+    hole left out could have been in the top k (up to the path bound's 5 % quadrature margin),
+    and ties go to the lower index.
     """
     from scipy.spatial import cKDTree
 
@@ -434,77 +484,75 @@ def candidate_times(
         boxsize[4] = 360.0 / scale[4]
         pts[:, 4] = np.mod(q[:, 4], 360.0) / scale[4]
     tree = cKDTree(pts, boxsize=boxsize)
+    bpath = "joint" if strategy == "s1" else path
     scurve = strategy in ("s2", "s3")  # one s-curve on u: the tighter bound holds
-    nb = np.empty((n, k), dtype=np.int64)
-    tm = np.empty((n, k))
-    evaluated = 0
+    args = _kernel_args(machine, strategy, path)
+    nb = np.full((n, k), -1, dtype=np.int64)
+    tm = np.full((n, k), np.inf)
+    count = np.zeros(n, dtype=np.int64)
     bar = _Progress(n, f"{strategy} candidates", quiet)
-    batch = 256
-    m0 = min(n - 1, k + max(4, k // 2))
-    m1 = min(n - 1, 4 * k)
+
+    def time_best_first(rows, ii, jj):
+        """Bounds of the pairs (ii, jj) (grouped by row, in the order of ``rows``), then the
+        best-first timing of each row's group."""
+        if not ii.size:
+            return
+        lb = pair_bounds(machine, p, ii, jj, bpath, scurve)
+        ptr = np.r_[0, np.cumsum(np.bincount(np.searchsorted(rows, ii), minlength=rows.size))]
+        sub_nb, sub_tm, sub_c = nb[rows], tm[rows], count[rows]
+        _best_first(p, rows, ptr, jj, lb, *args, sub_nb, sub_tm, sub_c)
+        nb[rows], tm[rows], count[rows] = sub_nb, sub_tm, sub_c
+
+    def reach_box(rows):
+        """Per row the axes' reach in its k-th time so far (R, 5) and the Chebyshev radius
+        of that box in the tree's scaled space."""
+        reach = np.empty((rows.size, 5))
+        _reach_rows(np.where(np.isfinite(tm[rows, -1]), tm[rows, -1], 1e6), lim, reach)
+        return reach, np.max(reach / scale, axis=1) * (1 + 1e-9)
+
     try:
-        for s in range(0, n, batch):
-            rows = np.arange(s, min(n, s + batch))
-            # first pass: of the holes nearest in the scaled machine space, the most
-            # promising by the path bound are timed exactly; their k-th time bounds the rest
-            _, first = tree.query(pts[rows], k=m1 + 1, p=np.inf)
-            first = np.atleast_2d(first)
-            cand_i = np.repeat(rows, m1 + 1)
-            cand_j = first.ravel()
-            bpath = "joint" if strategy == "s1" else path
-            lb_first = pair_bounds(machine, p, cand_i, cand_j, bpath, scurve).reshape(-1, m1 + 1)
-            sel_i, sel_j = [], []
-            for r_i, i in enumerate(rows):
-                js = first[r_i]
-                lbs = lb_first[r_i]
-                ok = js != i
-                js, lbs = js[ok], lbs[ok]
-                js = js[np.argsort(lbs, kind="stable")[:m0]]
-                sel_i.append(np.full(js.size, i))
-                sel_j.append(js)
-            si, sj = np.concatenate(sel_i), np.concatenate(sel_j)
-            t_first = pair_times(machine, p, si, sj, strategy, path)
-            evaluated += int(si.size)
-            per_row = {}
-            pos = 0
-            for r_i, i in enumerate(rows):
-                cnt = sel_j[r_i].size
-                per_row[int(i)] = (sj[pos : pos + cnt], t_first[pos : pos + cnt])
-                pos += cnt
-            # second pass: every hole that an axis-reach box around t_k contains
-            more_i, more_j = [], []
-            for i, (js, ts) in per_row.items():
-                tk = np.sort(ts)[k - 1]
-                reach = np.array([_axis_reach(tk, *lim[:, a]) for a in range(5)])
-                radius = float(np.max(reach / scale)) * (1 + 1e-9)
-                box = np.array(tree.query_ball_point(pts[i], radius, p=np.inf), dtype=np.int64)
-                box = box[(box != i) & ~np.isin(box, js)]
-                if box.size:
-                    d = np.abs(q[box] - q[i])
-                    if machine.c_modulo:
-                        d[:, 4] = np.abs((d[:, 4] + 180.0) % 360.0 - 180.0)
-                    inside = np.all(d <= reach * (1 + 1e-9), axis=1)
-                    box = box[inside]
-                if box.size:
-                    bpath = "joint" if strategy == "s1" else path
-                    lb = pair_bounds(machine, p, np.full(box.size, i), box, bpath, scurve)
-                    box = box[lb <= tk * (1 + 1e-12)]
-                more_i.append(np.full(box.size, i))
-                more_j.append(box)
-            mi = np.concatenate(more_i) if more_i else np.empty(0, np.int64)
-            mj = np.concatenate(more_j) if more_j else np.empty(0, np.int64)
-            t_more = pair_times(machine, p, mi, mj, strategy, path) if mi.size else np.empty(0)
-            evaluated += int(mi.size)
-            for i, (js, ts) in per_row.items():
-                sel = mi == i
-                all_j = np.concatenate([js, mj[sel]])
-                all_t = np.concatenate([ts, t_more[sel]])
-                o = np.lexsort((all_j, all_t))[:k]
-                nb[i], tm[i] = all_j[o], all_t[o]
-            bar.advance(len(rows))
+        for s in range(0, n, _BATCH):
+            rows = np.arange(s, min(n, s + _BATCH))
+            seen = np.empty(0, dtype=np.int64)  # keys i * n + j already offered to best-first
+            m = min(n, 4 * k + 1)
+            active = rows
+            for rnd in range(_ROUNDS):
+                # the nearest m holes in the tree, less those of the last round
+                _, near = tree.query(pts[active], k=m, p=np.inf)
+                near = np.atleast_2d(near)
+                ii = np.repeat(active, near.shape[1])
+                jj = near.ravel()
+                keep = (jj < n) & ~np.isin(ii * n + jj, seen)  # (jj == n: fewer than m holes)
+                time_best_first(active, ii[keep], jj[keep])
+                seen = np.union1d(seen, ii[keep] * n + jj[keep])
+                if m >= n or rnd == _ROUNDS - 1:
+                    break
+                # another, larger round where the box around the k-th time holds many more
+                # holes than this round offered
+                _, radius = reach_box(active)
+                sizes = tree.query_ball_point(pts[active], radius, p=np.inf, return_length=True)
+                active = active[sizes > _GROW * m]
+                if not active.size:
+                    break
+                m = min(n, _GROW * m)
+            # the box: every hole whose axis travels fit in the k-th time
+            reach, radius = reach_box(rows)
+            box = tree.query_ball_point(pts[rows], radius, p=np.inf, return_sorted=False)
+            sizes = np.fromiter(map(len, box), dtype=np.int64, count=rows.size)
+            jj = np.fromiter(itertools.chain.from_iterable(box), dtype=np.int64,
+                             count=int(sizes.sum()))  # fmt: skip
+            ii = np.repeat(rows, sizes)
+            d = np.abs(q[jj] - q[ii])
+            if machine.c_modulo:
+                d[:, 4] = np.abs((d[:, 4] + 180.0) % 360.0 - 180.0)
+            inside = np.all(d <= np.repeat(reach, sizes, axis=0) * (1 + 1e-9), axis=1)
+            inside &= ~np.isin(ii * n + jj, seen)
+            order = np.argsort(ii[inside], kind="stable")
+            time_best_first(rows, ii[inside][order], jj[inside][order])
+            bar.advance(rows.size)
     finally:
         bar.close()
-    return CandidateTimes(machine, p, strategy, path, nb, tm, evaluated)
+    return CandidateTimes(machine, p, strategy, path, nb, tm, int(count.sum()))
 
 
 def threads() -> int:
