@@ -320,7 +320,11 @@ def shape_ratios(D, ilim, f, g, work):
 
 @njit(cache=True)
 def _scale(rv, ra, rj):
-    return max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+    """The time scale that brings ratios (v, a, j) to 1: ``max(v, a^(1/2), j^(1/3))``."""
+    m = max(rv, math.sqrt(ra))
+    if rj <= m * m * m:  # the cube root (the dearest part) cannot decide
+        return m
+    return max(m, rj ** (1.0 / 3.0))
 
 
 # model points that ruled out recent shapes, tried first on the next (`_lam_below`)
@@ -435,10 +439,10 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
 
 
 @njit(cache=True)
-def _profile_at(tj, ta, J, bd, lam, t):
-    """u, u_dot, u_ddot, u_dddot at time ``t`` of the T = 1 profile ``(tj, ta, J)`` (its
-    `_boundaries` ``bd``) stretched to ``lam``."""
-    s = min(max(t / lam, 0.0), 1.0)
+def _profile_t1(tj, ta, J, bd, s):
+    """u, u_dot, u_ddot, u_dddot at time ``s`` of the T = 1 profile ``(tj, ta, J)`` (its
+    `_boundaries` ``bd``)."""
+    s = min(max(s, 0.0), 1.0)
     mirror = s > 0.5
     if mirror:
         s = 1.0 - s
@@ -459,14 +463,15 @@ def _profile_at(tj, ta, J, bd, lam, t):
     if mirror:
         u = 1.0 - u
         udd = -udd
-    return u, ud / lam, udd / lam**2, uddd / lam**3
+    return u, ud, udd, uddd
 
 
 @njit(cache=True)
 def profile_u(f, g, lam, t):
     """u, u_dot, u_ddot, u_dddot at time ``t`` of the shape-(f, g) profile stretched to ``lam``."""
     tj, ta, _, J = _shape(f, g)
-    return _profile_at(tj, ta, J, _boundaries(tj, ta, J), lam, t)
+    u, ud, udd, uddd = _profile_t1(tj, ta, J, _boundaries(tj, ta, J), t / lam)
+    return u, ud / lam, udd / lam**2, uddd / lam**3
 
 
 @njit(cache=True)
@@ -484,35 +489,34 @@ def _jerk_at(tj, ta, J, s):
 
 
 @njit(cache=True)
-def _stretch_at(P, ilim, tj, ta, J, bd, lam, t, q):
-    """Time stretch the exact path needs at instant ``t`` [s]; where the jerk jumps (the
-    segment boundaries), the larger of its one-sided values."""
-    u, ud, udd, _ = _profile_at(tj, ta, J, bd, lam, t)
-    s = t / lam
-    j3 = lam * lam * lam
-    jl = _jerk_at(tj, ta, J, max(s - 1e-12, 1e-300)) / j3
-    jr = _jerk_at(tj, ta, J, min(s + 1e-12, 1.0 - 1e-16)) / j3
+def _stretch_at(P, ilim, tj, ta, J, bd, s, q):
+    """Time scale [s] the exact path needs at the T = 1 profile's instant ``s`` (the
+    stretch of a move of duration lam is this over lam); where the jerk jumps (the segment
+    boundaries), the larger of its one-sided values."""
+    u, ud, udd, _ = _profile_t1(tj, ta, J, bd, s)
+    jl = _jerk_at(tj, ta, J, max(s - 1e-12, 1e-300))
+    jr = _jerk_at(tj, ta, J, min(s + 1e-12, 1.0 - 1e-16))
     path_eval(P, u, q, False)
     return _scale(*_axes_ratios(q[1], q[2], q[3], ilim, ud, udd, jl, jr))
 
 
 @njit(cache=True)
-def _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, hi, q, iters):
+def _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, iters):
     """Largest stretch in [lo, hi] by golden-section search (one peak assumed)."""
     gr = 0.6180339887498949
     x1 = hi - gr * (hi - lo)
     x2 = lo + gr * (hi - lo)
-    f1 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x1, q)
-    f2 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x2, q)
+    f1 = _stretch_at(P, ilim, tj, ta, J, bd, x1, q)
+    f2 = _stretch_at(P, ilim, tj, ta, J, bd, x2, q)
     for _ in range(iters):
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - gr * (hi - lo)
-            f1 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x1, q)
+            f1 = _stretch_at(P, ilim, tj, ta, J, bd, x1, q)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + gr * (hi - lo)
-            f2 = _stretch_at(P, ilim, tj, ta, J, bd, lam, x2, q)
+            f2 = _stretch_at(P, ilim, tj, ta, J, bd, x2, q)
     return max(f1, f2)
 
 
@@ -535,18 +539,19 @@ def exact_ratio(P, lim, f, g, lam, K):
     tj, ta, _, J = _shape(f, g)
     bd = _boundaries(tj, ta, J)
     bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
-    # instants in time order: uniform samples merged with the boundaries
+    # instants (on the T = 1 profile) in time order: uniform samples merged with the
+    # boundaries
     n = K + 8
     ts = np.empty(n)
     for k in range(K):
-        ts[k] = lam * (k + 0.5) / K
+        ts[k] = (k + 0.5) / K
     for k in range(8):
-        ts[K + k] = lam * bnds[k]
+        ts[K + k] = bnds[k]
     ts.sort()
     vals = np.empty(n)
     worst = 0.0
     for k in range(n):
-        vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, lam, ts[k], q)
+        vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, ts[k], q)
         worst = max(worst, vals[k])
     for _ in range(4):
         kb = -1
@@ -559,18 +564,18 @@ def exact_ratio(P, lim, f, g, lam, K):
         if kb < 0:
             break
         lo = ts[kb - 1] if kb > 0 else 0.0
-        hi = ts[kb + 1] if kb + 1 < n else lam
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, hi, q, PEAK_STEPS))
+        hi = ts[kb + 1] if kb + 1 < n else 1.0
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, PEAK_STEPS))
         vals[kb] = -2.0  # done; the next highest local maximum next
     # velocity peaks just before the end of an acceleration phase (and after the start of a
     # deceleration), where |q'| still grows while u_dot stops growing: narrow, so refined
-    h = lam / K
+    h = 1.0 / K
     for kk in (3, 4):
-        tb = lam * bnds[kk]
-        lo, hi = max(0.0, tb - 2 * h), min(lam, tb + 2 * h)
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, lo, tb, q, EDGE_STEPS))
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lam, tb, hi, q, EDGE_STEPS))
-    return worst
+        tb = bnds[kk]
+        lo, hi = max(0.0, tb - 2 * h), min(1.0, tb + 2 * h)
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lo, tb, q, EDGE_STEPS))
+        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, tb, hi, q, EDGE_STEPS))
+    return worst / lam
 
 
 @njit(cache=True)
