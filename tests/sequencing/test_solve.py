@@ -206,6 +206,19 @@ def test_tsplib_bound_below_optimum_and_best_close(name):
     assert r.cost <= 1.01 * OPTIMA[name]
 
 
+@pytest.mark.parametrize("name", ["pr136", "pr226"])
+def test_patient_ascent_on_small_instances(name):
+    """Below 300 nodes the subgradient steps are halved only after 100 without progress:
+    the bound then reaches within 1 % of the optimum here (an impatient ascent stopped at
+    1.38 % and 1.79 %), and never above it."""
+    from holeseq.sequencing import held_karp_bound
+    from holeseq.sequencing.core import Problem
+
+    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
+    lb = held_karp_bound(Problem(C=euc2d_matrix(xy), closed=True), OPTIMA[name], 5.0)
+    assert 0.99 * OPTIMA[name] <= lb <= OPTIMA[name]
+
+
 def test_ctrl_c_returns_best_so_far(monkeypatch):
     import holeseq.sequencing as seq
 

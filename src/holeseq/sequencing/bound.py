@@ -19,6 +19,8 @@ from .core import Problem
 
 __all__ = ["held_karp_bound"]
 
+PATIENT_BELOW = 300  # nodes
+
 
 @njit(cache=True)
 def _one_tree(C, F, has_f, big, pi, closed, s, e, deg):
@@ -107,8 +109,9 @@ def _one_tree(C, F, has_f, big, pi, closed, s, e, deg):
 
 
 @njit(cache=True)
-def _subgradient(C, F, has_f, big, pi, closed, s, e, ub, iters, mu, state):
-    """``iters`` subgradient steps; ``state`` = [best, mu, stall]. Returns the best bound."""
+def _subgradient(C, F, has_f, big, pi, closed, s, e, ub, iters, mu, state, patience):
+    """``iters`` subgradient steps; ``state`` = [best, mu, stall]; the step size is halved
+    after ``patience`` steps without a better bound. Returns the best bound."""
     n = C.shape[0]
     deg = np.empty(n, dtype=np.int64)
     best = state[0]
@@ -120,7 +123,7 @@ def _subgradient(C, F, has_f, big, pi, closed, s, e, ub, iters, mu, state):
             stall = 0.0
         else:
             stall += 1.0
-            if stall >= 20.0:
+            if stall >= patience:
                 mu *= 0.5
                 stall = 0.0
         norm = 0.0
@@ -164,9 +167,15 @@ def held_karp_bound(problem: Problem, upper: float, time_limit: float = 2.0) -> 
     t0 = time.perf_counter()
     batch = max(1, int(2e6 / max(n * n, 1)))
     total_iters = 0
-    max_iters = max(100, min(1000, 20 * n))
+    # small problems afford a patient ascent (measured on TSPLIB: pr226 1.79 % -> 0.34 %
+    # below the optimum, pr136 1.38 % -> 0.87 %, in under 2 s); large ones would spend
+    # their time limit before it converged
+    small = n < PATIENT_BELOW
+    patience = 100.0 if small else 20.0
+    max_iters = 50 * n + 2000 if small else max(100, min(1000, 20 * n))
     while True:
-        _subgradient(C, F, has_f, big, pi, problem.closed, s, e, upper, batch, state[1], state)
+        _subgradient(C, F, has_f, big, pi, problem.closed, s, e, upper, batch, state[1], state,
+                     patience)  # fmt: skip
         total_iters += batch
         if state[1] < 1e-6 or total_iters >= max_iters:
             break
