@@ -417,26 +417,25 @@ def s3_shape(D, lim, fp_iters, step0, tol, gmin):
             lam = _lam_below(D, W, ilim, fi, gi, best, pts)
             if lam < best:
                 best, bf, bg = lam, fi, gi
+    bl = math.log10(bg)
     step = step0
     dirs = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0),
             (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))  # fmt: skip
     while step > tol:
-        up = 10.0**step  # a step in log10 g as a factor
         moved = False
         for k in range(8):
             f = _clip_shape(bf + 0.25 * step * dirs[k][0])
-            dg = dirs[k][1]
-            g = bg if dg == 0.0 else min(max(bg * up if dg > 0.0 else bg / up, gmin), 1.0)
-            if f == bf and g == bg:
+            lg = min(max(bl + step * dirs[k][1], lgmin), 0.0)
+            if f == bf and lg == bl:
                 continue
-            lam = _lam_below(D, W, ilim, f, g, best, pts)
+            lam = _lam_below(D, W, ilim, f, 10.0**lg, best, pts)
             if lam < best:
-                best, bf, bg = lam, f, g
+                best, bf, bl = lam, f, lg
                 moved = True
                 break
         if not moved:
             step *= 0.5
-    return bf, bg, best
+    return bf, 10.0**bl, best
 
 
 @njit(cache=True)
