@@ -29,6 +29,8 @@ from .core import Problem, symmetric
 from .exact import exact
 from .heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
 from .industry import nn_distance, weighted_distance_matrix, zigzag, zigzag_order
+from .lpbound import MAX_NODES as LP_MAX_NODES
+from .lpbound import lp_bound
 
 __all__ = [
     "METHODS",
@@ -36,6 +38,7 @@ __all__ = [
     "SequenceResult",
     "Status",
     "held_karp_bound",
+    "lp_bound",
     "solve",
     "weighted_distance_matrix",
     "zigzag_order",
@@ -122,6 +125,25 @@ def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t
     elapsed = time.perf_counter() - t0
     name = f"{method} (candidate lists)"
     return SequenceResult(np.asarray(order), float(cost), float(lb), gap, status, name, elapsed)
+
+
+def _lower_bound(problem: Problem, inc: Incumbent, time_limit: float) -> float:
+    """The cutting-plane LP bound (`lp_bound`) where it fits, else (or if it fails) the
+    subgradient Held–Karp bound, in ``time_limit`` [s]."""
+    t0 = time.perf_counter()
+    lb = -np.inf
+    if problem.N <= LP_MAX_NODES:
+        feasible = not problem.violations(inc.order)
+        lb = lp_bound(
+            problem,
+            tour=problem.order_to_tour(inc.order),
+            upper=problem.order_cost(inc.order) if feasible else None,
+            time_limit=time_limit,
+        )
+    left = time_limit - (time.perf_counter() - t0)
+    if lb == -np.inf:
+        lb = held_karp_bound(problem, inc.cost, time_limit=max(0.05, left))
+    return lb
 
 
 def _forbidden(forbidden, n: int) -> np.ndarray | None:
@@ -246,7 +268,7 @@ def solve(
         # after the search: its cost is the target the subgradient steps aim at
         left = max(0.05, time_limit - (time.perf_counter() - t0))
         try:
-            lb = held_karp_bound(problem, inc.cost, time_limit=left)
+            lb = _lower_bound(problem, inc, left)
         except KeyboardInterrupt:
             interrupted = True
     order = inc.order

@@ -52,8 +52,6 @@ their shape) on sparse matrices built directly, no modelling layer.
 
 from __future__ import annotations
 
-import os
-import sys
 import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -63,6 +61,7 @@ import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline
 
+from ..highs import silent_highs
 from ..machine import Machine
 from ..paths import Path
 
@@ -288,21 +287,10 @@ _LOCAL = threading.local()
 
 
 def _highs() -> highspy.Highs:
-    """This thread's HiGHS instance, made silent (its constructor prints a banner on the
-    process' stdout, which would corrupt ``--json`` output)."""
+    """This thread's HiGHS instance, made silent."""
     h = getattr(_LOCAL, "highs", None)
     if h is None:
-        sys.stdout.flush()
-        saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-        try:
-            os.dup2(null, 1)
-            h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-            os.close(null)
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("presolve", "off")
+        h = silent_highs()
         _LOCAL.highs = h
     return h
 

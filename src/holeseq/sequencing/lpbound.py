@@ -1,0 +1,675 @@
+"""Cutting-plane lower bound: the subtour LP strengthened by blossom inequalities.
+
+The closed symmetric form of the problem (an open path through the dummy node ``d = n``,
+whose edges cost 0) is relaxed to the linear programme
+
+    min  sum c_e x_e   s.t.  x(delta(v)) = 2 for every node,
+                             x(E(S)) <= |S| - 1 for the subtour sets S found so far,
+                             x(E(H)) + sum_i x(t_i) <= |H| + (k - 1) / 2 for the blossoms
+                             (handle H, k odd disjoint teeth t_i) found so far,
+                             lo_e <= x_e <= hi_e,
+
+solved by HiGHS' dual simplex on a sparse edge set that grows by pricing. The bound it
+returns does not rely on the LP's own optimality or on the edge set: for the row duals
+``y`` (degree rows) and ``z <= 0`` (cut rows) of the last solve,
+
+    L = 2 sum y + sum z_k r_k + sum_e min(rc_e lo_e, rc_e hi_e),   rc_e = c_e - (A^T (y, z))_e,
+
+summed over *every* edge of the complete graph, is below every tour's cost (weak duality of
+the Lagrangian relaxation with 0 <= x <= 1), whatever the LP solver did. The Held–Karp value is
+the subtour LP's optimum; the blossoms close part of the rest (pr76: 2.8 % -> see the README).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from .core import Problem
+from .heuristics import Incumbent, nn
+
+__all__ = ["lp_bound"]
+
+EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
+MAX_NODES = 3000  # a dense N x N pricing array (72 MB at 3000)
+BRANCH_NODES = 400  # branch and bound only below this
+
+
+@njit(cache=True)
+def _find(parent, a):
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
+
+
+@njit(cache=True)
+def _components(N, eu, ev, x, lo_thr, hi_thr):
+    """Labels (0..c-1) of the components of the edges with lo_thr < x <= hi_thr."""
+    parent = np.arange(N)
+    for k in range(eu.size):
+        if x[k] > lo_thr and x[k] <= hi_thr:
+            a, b = _find(parent, eu[k]), _find(parent, ev[k])
+            if a != b:
+                parent[a] = b
+    lab = -np.ones(N, dtype=np.int64)
+    c = 0
+    for v in range(N):
+        r = _find(parent, v)
+        if lab[r] < 0:
+            lab[r] = c
+            c += 1
+        lab[v] = lab[r]
+    return lab, c
+
+
+@njit(cache=True)
+def _adjacency(N, eu, ev, x):
+    """CSR adjacency of the support (x > EPS): start (N+1,), nbr, w."""
+    deg = np.zeros(N + 1, dtype=np.int64)
+    for k in range(eu.size):
+        if x[k] > EPS:
+            deg[eu[k] + 1] += 1
+            deg[ev[k] + 1] += 1
+    start = np.cumsum(deg)
+    fill = start[:-1].copy()
+    m = start[-1]
+    nbr = np.empty(m, dtype=np.int64)
+    w = np.empty(m)
+    for k in range(eu.size):
+        if x[k] > EPS:
+            a, b = eu[k], ev[k]
+            nbr[fill[a]] = b
+            w[fill[a]] = x[k]
+            fill[a] += 1
+            nbr[fill[b]] = a
+            w[fill[b]] = x[k]
+            fill[b] += 1
+    return start, nbr, w
+
+
+@njit(cache=True)
+def _segment_cuts(N, start, nbr, w, tour, max_cuts):
+    """Tour intervals whose cut value is below 2: (first position, length) of the most
+    violated interval starting at each position, the worst ``max_cuts`` of them."""
+    pos = np.empty(N, dtype=np.int64)
+    for i in range(N):
+        pos[tour[i]] = i
+    inS = np.zeros(N, dtype=np.bool_)
+    best_len = np.zeros(N, dtype=np.int64)
+    best_val = np.full(N, np.inf)
+    half = N // 2
+    for i in range(N):
+        cut = 0.0
+        for L in range(1, half + 1):
+            v = tour[(i + L - 1) % N]
+            inner = 0.0
+            for a in range(start[v], start[v + 1]):
+                if inS[nbr[a]]:
+                    inner += w[a]
+            cut += 2.0 - 2.0 * inner
+            inS[v] = True
+            if L >= 2 and cut < best_val[i]:
+                best_val[i] = cut
+                best_len[i] = L
+        for L in range(half):
+            inS[tour[(i + L) % N]] = False
+    order = np.argsort(best_val)
+    k = 0
+    out = np.empty((max_cuts, 2), dtype=np.int64)
+    for t in range(N):
+        i = order[t]
+        if best_val[i] >= 2.0 - 1e-6 or k >= max_cuts:
+            break
+        out[k, 0] = i
+        out[k, 1] = best_len[i]
+        k += 1
+    return out[:k]
+
+
+@njit(cache=True)
+def _min_cuts(N, eu, ev, x, max_cuts):
+    """Violated subtour sets from a Stoer–Wagner pass over the support graph with the
+    x = 1 edges contracted (a violated set separating an x = 1 edge's ends stays violated
+    with both on one side). Returns membership rows (k, N) of the phases' cuts below 2."""
+    lab, m = _components(N, eu, ev, x, 1.0 - EPS, 2.0)
+    W = np.zeros((m, m))
+    for k in range(eu.size):
+        if x[k] > EPS:
+            a, b = lab[eu[k]], lab[ev[k]]
+            if a != b:
+                W[a, b] += x[k]
+                W[b, a] += x[k]
+    # group[g] = supernode holding shrunk node g; members tracked through a linked list
+    nxt = -np.ones(m, dtype=np.int64)
+    tail = np.arange(m)
+    alive = np.ones(m, dtype=np.bool_)
+    out = np.zeros((max_cuts, N), dtype=np.bool_)
+    vals = np.empty(max_cuts)
+    k = 0
+    a_w = np.empty(m)
+    added = np.zeros(m, dtype=np.bool_)
+    for phase in range(m - 1):
+        for g in range(m):
+            a_w[g] = 0.0
+            added[g] = not alive[g]
+        prev = -1
+        last = -1
+        for _ in range(m - phase):
+            sel = -1
+            bw = -1.0
+            for g in range(m):
+                if not added[g] and a_w[g] > bw:
+                    bw, sel = a_w[g], g
+            added[sel] = True
+            prev, last = last, sel
+            for g in range(m):
+                if not added[g]:
+                    a_w[g] += W[sel, g]
+        cut = a_w[last]  # the cut of the phase: `last` against all the others
+        if cut < 2.0 - 1e-6:
+            # members of supernode `last`, mapped back to nodes
+            inset = np.zeros(m, dtype=np.bool_)
+            g = last
+            while g >= 0:
+                inset[g] = True
+                g = nxt[g]
+            if k < max_cuts:
+                for v in range(N):
+                    out[k, v] = inset[lab[v]]
+                vals[k] = cut
+                k += 1
+        # merge last into prev
+        for g in range(m):
+            W[prev, g] += W[last, g]
+            W[g, prev] = W[prev, g]
+        W[prev, prev] = 0.0
+        alive[last] = False
+        nxt[tail[prev]] = last
+        tail[prev] = tail[last]
+    return out[:k], vals[:k]
+
+
+@njit(cache=True)
+def _best_teeth(N, eu, ev, x, H, teeth_out):
+    """For handle H, the odd tooth set T of delta(H) edges that minimises
+    x(delta(H) minus T) + sum_T (1 - x_e) (the edges above 1/2, one flipped for parity).
+    Fills teeth_out (edge indices, -1 padded); returns (that value, |T|, x(E(H)), x(T))."""
+    val = 0.0
+    t = 0
+    flip = -1
+    flip_cost = np.inf
+    inner = 0.0
+    xt = 0.0
+    for k in range(eu.size):
+        if x[k] <= EPS:
+            continue
+        a, b = H[eu[k]], H[ev[k]]
+        if a and b:
+            inner += x[k]
+        elif a != b:
+            if x[k] > 0.5:
+                teeth_out[t] = k
+                t += 1
+                val += 1.0 - x[k]
+                xt += x[k]
+            else:
+                val += x[k]
+            d = abs(2.0 * x[k] - 1.0)  # what moving it in or out of T costs
+            if d < flip_cost:
+                flip_cost, flip = d, k
+    if t % 2 == 0:
+        if flip < 0:
+            return np.inf, 0, inner, xt
+        val += flip_cost
+        pos = -1
+        for q in range(t):
+            if teeth_out[q] == flip:
+                pos = q
+        if pos >= 0:  # out of T
+            teeth_out[pos] = teeth_out[t - 1]
+            t -= 1
+            xt -= x[flip]
+        else:
+            teeth_out[t] = flip
+            t += 1
+            xt += x[flip]
+    teeth_out[t:] = -1
+    return val, t, inner, xt
+
+
+@njit(cache=True)
+def _blossoms(N, eu, ev, x, max_cuts):
+    """Violated blossoms x(E(H)) + x(T) <= |H| + (|T| - 1) / 2 (valid for any odd T in
+    delta(H)): handles are the components of the fractional edges, each also with the outer
+    nodes two of its x = 1 edges reach; teeth by `_best_teeth`. Returns membership rows
+    (k, N), the teeth as edge indices (k, N) (-1 padded) and the right-hand sides."""
+    lab, c = _components(N, eu, ev, x, EPS, 1.0 - EPS)
+    size = np.zeros(c, dtype=np.int64)
+    for v in range(N):
+        size[lab[v]] += 1
+    out = np.zeros((max_cuts, N), dtype=np.bool_)
+    teeth = -np.ones((max_cuts, N), dtype=np.int64)
+    rhs = np.empty(max_cuts)
+    k = 0
+    hits = np.zeros(N, dtype=np.int64)
+    tb = np.empty(N, dtype=np.int64)
+    for h in range(c):
+        if size[h] < 2 or k >= max_cuts:
+            continue
+        H = lab == h
+        for grow in range(2):
+            if grow:
+                for v in range(N):
+                    hits[v] = 0
+                for e in range(eu.size):
+                    if x[e] >= 1.0 - EPS:
+                        a, b = eu[e], ev[e]
+                        if H[a] and not H[b]:
+                            hits[b] += 1
+                        elif H[b] and not H[a]:
+                            hits[a] += 1
+                more = False
+                for v in range(N):
+                    if hits[v] >= 2:
+                        H[v] = True
+                        more = True
+                if not more:
+                    break
+            nh = 0
+            for v in range(N):
+                if H[v]:
+                    nh += 1
+            if nh > N - 2 or k >= max_cuts:
+                break
+            val, t, inner, xt = _best_teeth(N, eu, ev, x, H, tb)
+            if val < 1.0 - 1e-6 and t >= 1:
+                r = nh + (t - 1) // 2
+                if inner + xt > r + 1e-6:
+                    out[k] = H
+                    teeth[k] = tb
+                    rhs[k] = r
+                    k += 1
+    return out[:k], teeth[:k], rhs[:k]
+
+
+@njit(cache=True)
+def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
+    """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
+    edges not in the LP (``inlp``).
+
+    sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
+    row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
+    Returns (L, edges (m, 2), reduced costs (m,))."""
+    Z = np.zeros((N, N))
+    idx = np.empty(N, dtype=np.int64)
+    for k in range(sets.shape[0]):
+        zk = set_z[k]
+        if zk == 0.0:
+            continue
+        m = 0
+        for v in range(N):
+            if sets[k, v]:
+                idx[m] = v
+                m += 1
+        for a in range(m):
+            for b in range(a + 1, m):
+                Z[idx[a], idx[b]] += zk
+    L = 2.0 * y.sum() + zr
+    full = rc_out.shape[0] == N
+    cand_u = np.empty(limit, dtype=np.int64)
+    cand_v = np.empty(limit, dtype=np.int64)
+    cand_r = np.empty(limit)
+    m = 0
+    worst = 0  # index of the largest reduced cost among the kept ones
+    for a in range(N):
+        for b in range(a + 1, N):
+            if b >= n:  # the dummy's edges
+                cab = 0.0
+                lo = 1.0 if (a == s or a == e) else 0.0
+                hi = 0.0 if (s >= 0 and e >= 0 and lo == 0.0) else 1.0
+            else:
+                if has_f and F[a, b]:
+                    if full:
+                        rc_out[a, b] = np.inf
+                    continue
+                cab = C[a, b]
+                lo, hi = 0.0, 1.0
+            rc = cab - y[a] - y[b] - Z[a, b]
+            if full:
+                rc_out[a, b] = rc if hi > 0.0 else np.inf
+            L += rc * lo if rc >= 0.0 else rc * hi
+            if rc < -1e-9 * max(1.0, abs(cab)) and hi > 0.0 and not inlp[a, b] and limit > 0:
+                if m < limit:
+                    cand_u[m], cand_v[m], cand_r[m] = a, b, rc
+                    if m == 0 or rc > cand_r[worst]:
+                        worst = m
+                    m += 1
+                elif rc < cand_r[worst]:
+                    cand_u[worst], cand_v[worst], cand_r[worst] = a, b, rc
+                    worst = 0
+                    for q in range(limit):
+                        if cand_r[q] > cand_r[worst]:
+                            worst = q
+    edges = np.empty((m, 2), dtype=np.int64)
+    edges[:, 0] = cand_u[:m]
+    edges[:, 1] = cand_v[:m]
+    return L, edges, cand_r[:m].copy()
+
+
+@njit(cache=True)
+def _nearest_edges(C, n, F, has_f, k):
+    """Each real node's k cheapest admissible edges to real nodes, as (a < b) pairs."""
+    out = np.empty((n * k, 2), dtype=np.int64)
+    m = 0
+    for a in range(n):
+        row = C[a].copy()
+        row[a] = np.inf
+        if has_f:
+            for b in range(n):
+                if F[a, b]:
+                    row[b] = np.inf
+        order = np.argsort(row)
+        for q in range(min(k, n - 1)):
+            b = order[q]
+            if not np.isfinite(row[b]):
+                break
+            out[m, 0] = min(a, b)
+            out[m, 1] = max(a, b)
+            m += 1
+    return out[:m]
+
+
+class _Model:
+    """Degree rows, cut rows and edge columns of the problem's closed form, in one HiGHS
+    instance. A cut row is ``sum_S x(E(S)) <= rhs`` over its node sets S (a subtour row has
+    one set, a blossom its handle and one two-node set per tooth)."""
+
+    def __init__(self, problem: Problem, presolve: bool = False):
+        from ..highs import silent_highs
+
+        C, _, F, has_f, _big = problem.arrays()
+        self.problem = problem
+        self.C, self.F, self.has_f = C, F, has_f
+        self.n, self.N = problem.n, problem.N
+        self.s = -1 if problem.start is None or problem.closed else int(problem.start)
+        self.e = -1 if problem.end is None or problem.closed else int(problem.end)
+        self.h = silent_highs(presolve)
+        self.eu = np.empty(0, dtype=np.int64)
+        self.ev = np.empty(0, dtype=np.int64)
+        self.inlp = np.zeros((self.N, self.N), dtype=np.bool_)
+        self.sets = np.zeros((0, self.N), dtype=np.bool_)
+        self.set_row = np.empty(0, dtype=np.int64)  # cut row of each set (0-based)
+        self.rhs = np.empty(0)
+        self.age = np.empty(0, dtype=np.int64)
+        N = self.N
+        self.h.addRows(N, np.full(N, 2.0), np.full(N, 2.0), 0, np.zeros(N, dtype=np.int32),
+                       np.empty(0, dtype=np.int32), np.empty(0))  # fmt: skip
+        self.y = np.zeros(N)
+        self.z = np.empty(0)
+
+    def bounds(self, a: np.ndarray, b: np.ndarray):
+        """Cost, lower and upper bound of edges (a < b)."""
+        dummy = b >= self.n
+        cost = np.where(dummy, 0.0, self.C[a, np.minimum(b, self.n - 1)])
+        lo = (dummy & ((a == self.s) | (a == self.e))).astype(float)
+        hi = np.ones(a.size)
+        if self.s >= 0 and self.e >= 0:
+            hi[dummy & (lo == 0.0)] = 0.0
+        return cost, lo, hi
+
+    def add_edges(self, edges: np.ndarray) -> int:
+        """Add the edges (pairs, any order) not yet in; returns how many were new."""
+        a = np.minimum(edges[:, 0], edges[:, 1]).astype(np.int64)
+        b = np.maximum(edges[:, 0], edges[:, 1]).astype(np.int64)
+        keep = a != b
+        if self.has_f:  # forbidden pairs are no edges at all
+            real = b < self.n
+            keep[real] &= ~self.F[a[real], b[real]].astype(bool)
+        a, b = a[keep], b[keep]
+        key = np.unique(a * self.N + b)
+        a, b = key // self.N, key % self.N
+        new = ~self.inlp[a, b]
+        a, b = a[new], b[new]
+        if a.size == 0:
+            return 0
+        cost, lo, hi = self.bounds(a, b)
+        inside = self.sets[:, a] & self.sets[:, b]  # (M, q)
+        starts, rows, vals = [], [], []
+        for q in range(a.size):
+            starts.append(len(rows))
+            rows += [int(a[q]), int(b[q])]
+            vals += [1.0, 1.0]
+            if inside.shape[0]:
+                r, cnt = np.unique(self.set_row[inside[:, q]], return_counts=True)
+                rows += (self.N + r).tolist()
+                vals += cnt.astype(float).tolist()
+        self.h.addCols(a.size, cost, lo, hi, len(rows), np.array(starts, dtype=np.int32),
+                       np.array(rows, dtype=np.int32), np.array(vals))  # fmt: skip
+        self.inlp[a, b] = True
+        self.eu = np.concatenate([self.eu, a])
+        self.ev = np.concatenate([self.ev, b])
+        return int(a.size)
+
+    def add_cuts(self, cuts: list[tuple[list[np.ndarray], float]]) -> None:
+        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs)."""
+        if not cuts:
+            return
+        R0 = self.rhs.size
+        starts, cols, vals, sets, owner = [], [], [], [], []
+        for q, (S_list, _r) in enumerate(cuts):
+            coef = np.zeros(self.eu.size)
+            for S in S_list:
+                coef += S[self.eu] & S[self.ev]
+                sets.append(S)
+                owner.append(R0 + q)
+            nz = np.flatnonzero(coef)
+            starts.append(len(cols))
+            cols += nz.tolist()
+            vals += coef[nz].tolist()
+        rhs = np.array([r for _S, r in cuts], dtype=float)
+        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, len(cols),
+                       np.array(starts, dtype=np.int32), np.array(cols, dtype=np.int32),
+                       np.array(vals))  # fmt: skip
+        self.sets = np.vstack([self.sets, np.array(sets)])
+        self.set_row = np.concatenate([self.set_row, np.array(owner, dtype=np.int64)])
+        self.rhs = np.concatenate([self.rhs, rhs])
+        self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
+
+    def purge(self, rounds: int = 2) -> None:
+        """Delete the cut rows slack in the last ``rounds`` solves (the LP stays small; a cut
+        needed again is found again)."""
+        if self.rhs.size == 0:
+            return
+        act = np.asarray(self.h.getSolution().row_value)[self.N :]
+        slack = self.rhs[: act.size] - act
+        self.age[: act.size] = np.where(slack > 1e-3, self.age[: act.size] + 1, 0)
+        drop = np.flatnonzero(self.age >= rounds)
+        if drop.size == 0:
+            return
+        self.h.deleteRows(drop.size, (self.N + drop).astype(np.int32))
+        keep = np.ones(self.rhs.size, dtype=np.bool_)
+        keep[drop] = False
+        new_index = np.cumsum(keep) - 1
+        ks = keep[self.set_row]
+        self.sets = self.sets[ks]
+        self.set_row = new_index[self.set_row[ks]]
+        self.rhs = self.rhs[keep]
+        self.age = self.age[keep]
+        self.z = self.z[keep[: self.z.size]]
+
+    def solve(self, time_limit: float = np.inf) -> bool:
+        import highspy
+
+        self.h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
+        self.h.run()
+        status = self.h.getModelStatus()
+        self.infeasible = status == highspy.HighsModelStatus.kInfeasible
+        if status != highspy.HighsModelStatus.kOptimal:
+            return False
+        sol = self.h.getSolution()
+        self.x = np.asarray(sol.col_value)
+        dual = np.asarray(sol.row_dual)
+        self.y = dual[: self.N].copy()
+        self.z = np.minimum(dual[self.N :], 0.0)  # the sign a <= row's dual can take
+        return True
+
+    def price(self, limit: int, rc_out: np.ndarray | None = None):
+        """(L, edges to add, their reduced costs) for the last solve's duals."""
+        z = np.zeros(self.rhs.size)  # rows added since the last solve: 0 is a valid dual
+        z[: self.z.size] = self.z
+        set_z = z[self.set_row] if self.set_row.size else np.empty(0)
+        out = np.zeros((1, 1)) if rc_out is None else rc_out
+        return _price(self.C, self.n, self.N, self.F, self.has_f, self.s, self.e, self.y,
+                      self.sets, set_z, float(z @ self.rhs), self.inlp, limit, out)  # fmt: skip
+
+
+def _set_of(N: int, nodes) -> np.ndarray:
+    S = np.zeros(N, dtype=np.bool_)
+    S[nodes] = True
+    if S.sum() > N // 2:  # the smaller side: fewer LP entries, the same cut
+        S = ~S
+    return S
+
+
+def _subtour_cuts(lp: _Model, tour: np.ndarray | None) -> list:
+    N = lp.N
+    lab, c = _components(N, lp.eu, lp.ev, lp.x, EPS, 2.0)
+    if c > 1:
+        sets = [_set_of(N, lab == k) for k in range(c)]
+    else:
+        sets = []
+        start, nbr, w = _adjacency(N, lp.eu, lp.ev, lp.x)
+        if tour is not None:
+            for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
+                sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
+        if len(sets) < 10:  # the exact search costs O(m^3) on the shrunk graph
+            mc, _vals = _min_cuts(N, lp.eu, lp.ev, lp.x, max(10, N // 10))
+            sets += [_set_of(N, np.flatnonzero(S)) for S in mc]
+    if not sets:
+        return []
+    S = np.unique(np.array(sets), axis=0)
+    return [([row], float(row.sum()) - 1.0) for row in S]
+
+
+def _blossom_cuts(lp: _Model) -> list:
+    H, teeth, rhs = _blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10))
+    cuts = []
+    for q in range(H.shape[0]):
+        S_list = [H[q]]
+        for t in teeth[q]:
+            if t < 0:
+                break
+            T = np.zeros(lp.N, dtype=np.bool_)
+            T[[lp.eu[t], lp.ev[t]]] = True
+            S_list.append(T)
+        cuts.append((S_list, float(rhs[q])))
+    return cuts
+
+
+def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_limit: float):
+    """HiGHS branch and bound on the LP's rows over the edges a tour no dearer than
+    ``upper`` can use (reduced cost fixing: a tour with edge e costs at least L + rc_e),
+    subtour rows added lazily. Returns a lower bound (the optimum when it finishes)."""
+    import highspy
+
+    t0 = time.perf_counter()
+    N = lp.N
+    a, b = np.nonzero(np.triu(rc <= (upper - L) + 1e-9 * abs(upper), 1))
+    m = _Model(lp.problem, presolve=True)
+    m.add_edges(np.column_stack([a, b]))
+    fixed = [v for v in (lp.s, lp.e) if v >= 0]  # edges every tour has (x >= 1)
+    m.add_edges(np.array([[v, lp.n] for v in fixed], dtype=np.int64).reshape(-1, 2))
+    m.add_cuts([(list(lp.sets[lp.set_row == r]), float(lp.rhs[r])) for r in range(lp.rhs.size)])
+    m.h.changeColsIntegrality(m.eu.size, np.arange(m.eu.size, dtype=np.int32),
+                              np.full(m.eu.size, highspy.HighsVarType.kInteger))  # fmt: skip
+    m.h.setOptionValue("mip_rel_gap", 0.0)  # its dual bound is what we take
+    m.h.setOptionValue("mip_abs_gap", 0.0)
+    done = (highspy.HighsModelStatus.kOptimal, highspy.HighsModelStatus.kTimeLimit)
+    best = -np.inf
+    while (left := time_limit - (time.perf_counter() - t0)) > 0.05:
+        m.h.setOptionValue("time_limit", float(left))
+        m.h.run()
+        status = m.h.getModelStatus()
+        if status not in done:
+            break
+        best = max(best, float(m.h.getInfo().mip_dual_bound))
+        if status != highspy.HighsModelStatus.kOptimal:
+            break
+        lab, c = _components(N, m.eu, m.ev, np.asarray(m.h.getSolution().col_value), 0.5, 2.0)
+        if c == 1:  # a tour: optimal
+            break
+        m.add_cuts([([S], float(S.sum()) - 1.0) for S in (_set_of(N, lab == k) for k in range(c))])
+    return min(best, upper)
+
+
+def lp_bound(
+    problem: Problem,
+    tour: np.ndarray | None = None,
+    upper: float | None = None,
+    time_limit: float = 2.0,
+    blossoms: bool = True,
+    branch: bool = True,
+    neighbours: int = 8,
+) -> float:
+    """A lower bound on the optimal cost of ``problem`` [same unit as its costs] from the
+    subtour LP with blossom cuts, valid over all edges (see the module docstring).
+
+    Parameters
+    ----------
+    tour : ndarray, shape (N,), optional
+        A good closed tour of the problem's closed form (its edges seed the LP, its intervals
+        are tried as subtour sets); a nearest-neighbour tour if not given.
+    upper : float, optional
+        The cost of a feasible order; with it and ``branch``, the time left after the LP
+        goes to branch and bound on the edges a cheaper tour could use (small problems).
+    time_limit : float
+        [s]; the bound of the last dual solution is returned when it runs out.
+    """
+    t0 = time.perf_counter()
+    n, N = problem.n, problem.N
+    C, _, F, has_f, _big = problem.arrays()
+    if N > MAX_NODES or N < 4:
+        return -np.inf
+    lp = _Model(problem)
+    edges = [_nearest_edges(C, n, F, has_f, min(neighbours, n - 1))]
+    if not problem.closed:
+        edges.append(np.column_stack([np.arange(n), np.full(n, n)]))
+    if tour is None:  # a nearest-neighbour tour: a feasible edge set, intervals to try
+        inc = Incumbent()
+        nn(problem, 1.0, 0, inc)
+        tour = problem.order_to_tour(inc.order)
+    tour = np.asarray(tour, dtype=np.int64)
+    edges.append(np.column_stack([tour, np.roll(tour, -1)]))
+    lp.add_edges(np.concatenate(edges))
+    best = -np.inf
+    converged = False
+    k = neighbours
+    while (left := time_limit - (time.perf_counter() - t0)) > 0.0:
+        if not lp.solve(left):
+            if lp.infeasible and k < n - 1:  # the edge set holds no tour: widen it
+                k = min(2 * k, n - 1)
+                lp.add_edges(_nearest_edges(C, n, F, has_f, k))
+                continue
+            break
+        lp.purge()
+        cuts = _subtour_cuts(lp, tour)
+        if blossoms:
+            cuts += _blossom_cuts(lp)
+        # every dual solution gives a valid bound: the LP need not be optimal over all edges
+        L, add, _rc = lp.price(4 * N)
+        best = max(best, L)
+        added = lp.add_edges(add) if add.shape[0] else 0
+        if cuts:
+            lp.add_cuts(cuts)
+        elif added == 0:  # optimal over every edge, no cut found
+            converged = True
+            break
+    left = time_limit - (time.perf_counter() - t0)
+    if converged and branch and upper is not None and N <= BRANCH_NODES and left > 0.1:
+        rc = np.full((N, N), np.inf)
+        L, _add, _rc = lp.price(0, rc)
+        best = max(best, L, _branch_and_bound(lp, L, rc, upper, left))
+    return best - 1e-9 * abs(best)

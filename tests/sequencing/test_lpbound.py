@@ -1,0 +1,123 @@
+"""The cutting-plane LP bound: never above the optimum (tours, open paths, fixed ends, forbidden
+pairs), whatever duals it prices; strong where the Held–Karp bound is weak."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from holeseq.sequencing import Status, held_karp_bound, lp_bound, solve
+from holeseq.sequencing.core import Problem
+from holeseq.sequencing.exact import _dp
+from holeseq.sequencing.lpbound import _Model, _nearest_edges
+from holeseq.tsplib import euc2d_matrix, read_tsplib
+
+TSPLIB = Path(__file__).parents[3] / "shared" / "data" / "tsplib"
+OPTIMA = {r["name"]: int(r["optimal_length"]) for r in csv.DictReader(open(TSPLIB / "optimal.csv"))}
+
+
+def tsplib_problem(name: str) -> tuple[Problem, float]:
+    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
+    return Problem(C=euc2d_matrix(xy), closed=True), float(OPTIMA[name])
+
+
+def optimum(problem: Problem) -> float:
+    """Dynamic programming; inf when the forbidden pairs leave no order."""
+    C, _, F, has_f, big = problem.arrays()
+    s = -1 if problem.start is None else int(problem.start)
+    e = -1 if problem.end is None or problem.closed else int(problem.end)
+    _, v = _dp(C, F, has_f, big, problem.closed, s, e)
+    return float(v) if v < big / 2 else np.inf
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(5, 11),
+    mode=st.sampled_from(["closed", "open", "start", "end", "both"]),
+    metric=st.booleans(),
+    n_forbidden=st.integers(0, 6),
+)
+def test_bound_never_above_the_optimum_and_exact_on_tiny_parts(seed, n, mode, metric, n_forbidden):
+    rng = np.random.default_rng(seed)
+    if metric:
+        P = rng.uniform(0, 100, (n, 3))
+        C = np.linalg.norm(P[:, None] - P[None], axis=2)
+    else:  # any symmetric costs: the LP does not rely on the triangle inequality
+        C = rng.uniform(1, 100, (n, n))
+        C = np.triu(C, 1) + np.triu(C, 1).T
+    F = np.zeros((n, n), dtype=bool)
+    for _ in range(n_forbidden):
+        i, j = rng.choice(n, 2, replace=False)
+        F[i, j] = F[j, i] = True
+    start = 0 if mode in ("start", "both") else None
+    end = n - 1 if mode in ("end", "both") else None
+    problem = Problem(C=C, closed=mode == "closed", start=start, end=end,
+                      forbidden=F if F.any() else None)  # fmt: skip
+    opt = optimum(problem)
+    lb = lp_bound(problem, time_limit=5.0, branch=False)
+    if not np.isfinite(opt):
+        assert lb == -np.inf or lb <= C.sum()  # no order: nothing to certify
+        return
+    assert lb <= opt * (1 + 1e-9) + 1e-9
+    # with the optimum as the upper cost, branch and bound closes the gap
+    lb_bb = lp_bound(problem, upper=opt, time_limit=5.0)
+    assert opt * (1 - 1e-6) - 1e-6 <= lb_bb <= opt * (1 + 1e-9) + 1e-9
+
+
+def test_any_duals_give_a_valid_bound():
+    """The returned bound is the Lagrangian of the duals over every edge: perturbed duals
+    (and an LP on a deliberately poor edge set) stay below the optimum."""
+    problem, opt = tsplib_problem("pr76")
+    C, _, F, has_f, _ = problem.arrays()
+    lp = _Model(problem)
+    lp.add_edges(_nearest_edges(C, problem.n, F, has_f, 2))
+    lp.add_edges(np.column_stack([np.arange(76), np.roll(np.arange(76), -1)]))
+    assert lp.solve()
+    S = np.zeros(76, dtype=bool)
+    S[:10] = True
+    T = np.zeros(76, dtype=bool)
+    T[[9, 10]] = True
+    lp.add_cuts([([S], 9.0), ([S, T], 10.0)])  # a subtour row and a one-tooth blossom row
+    assert lp.solve()
+    rng = np.random.default_rng(1)
+    y0, z0 = lp.y.copy(), lp.z.copy()
+    for _ in range(20):
+        lp.y = y0 + rng.normal(0, 200, y0.size)
+        lp.z = np.minimum(z0 + rng.normal(0, 200, z0.size), 0.0)
+        L, _e, _r = lp.price(10)
+        assert L <= opt
+    lp.y, lp.z = y0, z0
+    L, edges, rc = lp.price(10)
+    assert L <= opt and np.all(rc < 0) and edges.shape[0] <= 10
+
+
+def test_blossoms_close_most_of_pr76s_held_karp_gap():
+    """pr76's Held–Karp (subtour LP) bound is 2.81 % below the optimum; the blossom rows
+    and branch and bound bring it within 1.5 % in a few seconds."""
+    problem, opt = tsplib_problem("pr76")
+    hk = held_karp_bound(problem, opt, 5.0)
+    assert hk <= 0.975 * opt
+    assert lp_bound(problem, branch=False, blossoms=False, time_limit=5.0) == pytest.approx(
+        105120.0, rel=1e-6
+    )  # the subtour LP's optimum: the Held–Karp value
+    lb = lp_bound(problem, upper=opt, time_limit=3.0)
+    assert 0.985 * opt <= lb <= opt
+
+
+def test_large_instance_within_target():
+    """d1291: the subgradient ascent stops 1.78 % below the optimum in 5 s; the LP bound is
+    within 1.5 % (0.83–0.93 % measured in 2–3 s)."""
+    problem, opt = tsplib_problem("d1291")
+    lb = lp_bound(problem, time_limit=6.0)
+    assert 0.985 * opt <= lb <= opt
+
+
+def test_solve_proves_kroa100_optimal():
+    _, xy = read_tsplib(TSPLIB / "kroA100.tsp")
+    r = solve(euc2d_matrix(xy), "best", time_limit=6.0, closed=True)
+    assert r.cost == OPTIMA["kroA100"]
+    assert r.status == Status.OPTIMAL and r.gap < 1e-8  # the bound keeps a 1e-9 margin
