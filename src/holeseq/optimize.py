@@ -9,8 +9,9 @@ nearest holes (`candidate_times`): one to search on, with the s2 estimate elsewh
 bound, with lower bounds elsewhere (the larger of the joint-space time s1 and the
 velocity-limited time along the path, `matrix.bound_matrix`). The sequencer works on the first;
 every move of the order it returns is then timed exactly, written into both, and the order
-polished again, until every move it uses is exact. The Held–Karp bound of the second is a valid
-lower bound of the true problem (no entry exceeds the true time), and the reported travel time
+polished again, until every move it uses is exact. The lower bound of the second
+(`sequencing.lower_bound`) is a valid lower bound of the true problem (no entry exceeds the
+true time), and the reported travel time
 is the exact time of the written order.
 """
 
@@ -225,11 +226,12 @@ def _sequence_group(
     lb = r.lower_bound
     status = r.status
     if separate and bound and not r.interrupted:
-        from .sequencing import held_karp_bound
+        from .sequencing import lower_bound
 
-        cost = Problem(C=B, start=start, end=end).order_cost(order)
+        pb = Problem(C=B, start=start, end=end)
+        cost = pb.order_cost(order)
         left = max(0.1, time_limit - (time.perf_counter() - t0))
-        lb = min(held_karp_bound(Problem(C=B, start=start, end=end), cost, left), cost)
+        lb = min(lower_bound(pb, order, left), cost)
         status = Status.OPTIMAL if cost <= lb * (1 + 1e-9) else status
     return order, lb, status, rounds, r.interrupted
 

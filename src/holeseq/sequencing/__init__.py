@@ -31,6 +31,7 @@ from .heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
 from .industry import nn_distance, weighted_distance_matrix, zigzag, zigzag_order
 from .lpbound import MAX_NODES as LP_MAX_NODES
 from .lpbound import lp_bound
+from .lpbound import warm_up as lp_warm_up
 
 __all__ = [
     "METHODS",
@@ -38,6 +39,7 @@ __all__ = [
     "SequenceResult",
     "Status",
     "held_karp_bound",
+    "lower_bound",
     "lp_bound",
     "solve",
     "weighted_distance_matrix",
@@ -127,22 +129,27 @@ def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t
     return SequenceResult(np.asarray(order), float(cost), float(lb), gap, status, name, elapsed)
 
 
-def _lower_bound(problem: Problem, inc: Incumbent, time_limit: float) -> float:
-    """The cutting-plane LP bound (`lp_bound`) where it fits, else (or if it fails) the
-    subgradient Held–Karp bound, in ``time_limit`` [s]."""
+def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float:
+    """A lower bound on ``problem``'s optimal cost in ``time_limit`` [s]: the cutting-plane
+    LP (`lp_bound`) up to `LP_MAX_NODES` nodes, else (or if it fails) the subgradient
+    Held–Karp bound. ``order`` is a good order (its tour seeds the LP; its cost, if it is
+    feasible, is the branch-and-bound target and the subgradient's)."""
+    if problem.N <= LP_MAX_NODES:
+        lp_warm_up()  # a cold numba cache would spend the time limit compiling
     t0 = time.perf_counter()
     lb = -np.inf
+    feasible = not problem.violations(order)
+    upper = problem.order_cost(order)
     if problem.N <= LP_MAX_NODES:
-        feasible = not problem.violations(inc.order)
         lb = lp_bound(
             problem,
-            tour=problem.order_to_tour(inc.order),
-            upper=problem.order_cost(inc.order) if feasible else None,
+            tour=problem.order_to_tour(order),
+            upper=upper if feasible else None,
             time_limit=time_limit,
         )
     left = time_limit - (time.perf_counter() - t0)
     if lb == -np.inf:
-        lb = held_karp_bound(problem, inc.cost, time_limit=max(0.05, left))
+        lb = held_karp_bound(problem, upper, time_limit=max(0.05, left))
     return lb
 
 
@@ -197,7 +204,9 @@ def solve(
     method : str
         A key of `METHODS`.
     time_limit : float
-        [s], for the whole call (search and bound); honoured within 5 % + 0.2 s.
+        [s], for the whole call (search and bound); honoured within 5 % + 0.2 s. The first
+        bound of a process on a cold numba cache (just after installation) compiles the LP
+        bound's kernels first, about 8 s, outside that budget.
     seed : int
         Seed of the randomised methods (``chained-2opt``); those of holeseq's own are
         deterministic for a seed when they end by convergence or ``max_kicks``. ``best``'s
@@ -268,7 +277,7 @@ def solve(
         # after the search: its cost is the target the subgradient steps aim at
         left = max(0.05, time_limit - (time.perf_counter() - t0))
         try:
-            lb = _lower_bound(problem, inc, left)
+            lb = lower_bound(problem, inc.order, left)
         except KeyboardInterrupt:
             interrupted = True
     order = inc.order

@@ -605,6 +605,24 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
     return min(best, upper)
 
 
+_WARM = False
+
+
+def warm_up() -> None:
+    """Compile this module's kernels (seconds on a cold numba cache, milliseconds after)
+    on a tiny problem, so that a bound's time limit goes to the bound; once per process."""
+    global _WARM
+    if _WARM:
+        return
+    rng = np.random.default_rng(0)
+    P = rng.uniform(0.0, 1.0, (12, 2))
+    C = np.sqrt(((P[:, None] - P[None]) ** 2).sum(axis=2))
+    for closed in (True, False):
+        problem = Problem(C=C, closed=closed, start=None if closed else 0)
+        lp_bound(problem, upper=float(C.sum()), time_limit=60.0)
+    _WARM = True
+
+
 def lp_bound(
     problem: Problem,
     tour: np.ndarray | None = None,
