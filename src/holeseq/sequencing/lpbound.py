@@ -35,6 +35,7 @@ __all__ = ["lp_bound"]
 EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
 MAX_NODES = 3000  # a dense N x N pricing array (72 MB at 3000)
 BRANCH_NODES = 400  # branch and bound only below this
+MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size
 
 
 @njit(cache=True)
@@ -130,11 +131,14 @@ def _segment_cuts(N, start, nbr, w, tour, max_cuts):
 
 
 @njit(cache=True)
-def _min_cuts(N, eu, ev, x, max_cuts):
+def _min_cuts(N, eu, ev, x, max_cuts, max_nodes):
     """Violated subtour sets from a Stoer–Wagner pass over the support graph with the
     x = 1 edges contracted (a violated set separating an x = 1 edge's ends stays violated
-    with both on one side). Returns membership rows (k, N) of the phases' cuts below 2."""
+    with both on one side). Returns membership rows (k, N) of the phases' cuts below 2;
+    none if more than ``max_nodes`` remain after contraction (the pass is O(m^3))."""
     lab, m = _components(N, eu, ev, x, 1.0 - EPS, 2.0)
+    if m > max_nodes:
+        return np.zeros((0, N), dtype=np.bool_), np.empty(0)
     W = np.zeros((m, m))
     for k in range(eu.size):
         if x[k] > EPS:
@@ -503,7 +507,8 @@ class _Model:
     def solve(self, time_limit: float = np.inf) -> bool:
         import highspy
 
-        self.h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
+        # HiGHS' time limit counts its run time since it was made, over every run
+        self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit, 0.01)))
         self.h.run()
         status = self.h.getModelStatus()
         self.infeasible = status == highspy.HighsModelStatus.kInfeasible
@@ -537,17 +542,13 @@ def _set_of(N: int, nodes) -> np.ndarray:
 def _subtour_cuts(lp: _Model, tour: np.ndarray | None) -> list:
     N = lp.N
     lab, c = _components(N, lp.eu, lp.ev, lp.x, EPS, 2.0)
-    if c > 1:
-        sets = [_set_of(N, lab == k) for k in range(c)]
-    else:
-        sets = []
-        start, nbr, w = _adjacency(N, lp.eu, lp.ev, lp.x)
-        if tour is not None:
-            for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
-                sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
-        if len(sets) < 10:  # the exact search costs O(m^3) on the shrunk graph
-            mc, _vals = _min_cuts(N, lp.eu, lp.ev, lp.x, max(10, N // 10))
-            sets += [_set_of(N, np.flatnonzero(S)) for S in mc]
+    sets = [_set_of(N, lab == k) for k in range(c)] if c > 1 else []
+    start, nbr, w = _adjacency(N, lp.eu, lp.ev, lp.x)
+    if tour is not None:
+        for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
+            sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
+    mc, _vals = _min_cuts(N, lp.eu, lp.ev, lp.x, max(10, N // 10), MIN_CUT_NODES)
+    sets += [_set_of(N, np.flatnonzero(S)) for S in mc]
     if not sets:
         return []
     S = np.unique(np.array(sets), axis=0)
@@ -587,10 +588,18 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
                               np.full(m.eu.size, highspy.HighsVarType.kInteger))  # fmt: skip
     m.h.setOptionValue("mip_rel_gap", 0.0)  # its dual bound is what we take
     m.h.setOptionValue("mip_abs_gap", 0.0)
-    done = (highspy.HighsModelStatus.kOptimal, highspy.HighsModelStatus.kTimeLimit)
+    S_ = highspy.HighsModelStatus
+    done = (S_.kOptimal, S_.kTimeLimit, S_.kInterrupt)
+    deadline = t0 + 0.9 * time_limit  # HiGHS takes a while to stop
+
+    def stop(event) -> None:  # HiGHS' own MIP time limit is checked too seldom
+        if time.perf_counter() > deadline:
+            event.interrupt()
+
+    m.h.cbMipInterrupt += stop
     best = -np.inf
     while (left := time_limit - (time.perf_counter() - t0)) > 0.05:
-        m.h.setOptionValue("time_limit", float(left))
+        m.h.setOptionValue("time_limit", m.h.getRunTime() + float(left))
         m.h.run()
         status = m.h.getModelStatus()
         if status not in done:
