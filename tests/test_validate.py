@@ -61,6 +61,15 @@ def test_linuxcnc_traces_within_2_ms(mode):
     assert np.abs(v.error[f"linuxcnc-{other}"]).mean() > 0.05  # the blend mode matters
 
 
+def test_linuxcnc_maturity_on_world_limits():
+    """LinuxCNC's G0 keeps the world (workpiece x y z b c) limits, and its joints run past
+    their own: every G61 move of the trace reaches a world limit, so none matured early
+    (measured on the joints against the world limits, moves 11 and 12 seemed to)."""
+    m = Machine.from_linuxcnc_ini(INI)
+    v = validate(m, read_trace(DATA / "trace-G61.csv.gz"), {"s1": {"strategy": "s1"}})
+    assert not v.matured.any()
+
+
 def test_calibrate_recovers_the_limits():
     P = poses(40)
     tr = simulate_trace(M, P, "s3", period=0.004, noise=1e-4, seed=1)

@@ -20,6 +20,7 @@ import numpy as np
 
 from .machine import Machine
 from .trace import Move, Trace, split_moves
+from .trace import peaks as trace_peaks
 
 __all__ = ["MATURED", "Validation", "default_models", "validate"]
 
@@ -142,9 +143,16 @@ def validate(
     peaks = np.array([np.maximum(m.peak_velocity / lim[0], m.peak_acceleration / lim[1]).max()
                       for m in mv]) if n else np.zeros(0)  # fmt: skip
     if "world" in machine.controller and n:
+        # LinuxCNC's planner keeps the limits of the programmed (world) coordinates: the
+        # workpiece x y z b c of the trace, not its joints
         w = np.asarray(machine.controller["world"])
-        wp = np.array([max((m.peak_velocity / w[0]).max(), (m.peak_acceleration / w[1]).max())
-                       for m in mv])  # fmt: skip
+        wp = np.empty(n)
+        for i, m in enumerate(mv):
+            s = m.samples
+            p = machine.to_workpiece(trace.q[s])
+            p[:, 3:] = np.rad2deg(np.unwrap(np.deg2rad(p[:, 3:]), axis=0))
+            pv, pa = trace_peaks(trace.t[s], p)
+            wp[i] = max((pv / w[0]).max(), (pa / w[1]).max())
         peaks = np.maximum(peaks, wp)
     matured = peaks < MATURED
     scale = np.maximum(np.ptp(trace.q, axis=0), 1.0)
