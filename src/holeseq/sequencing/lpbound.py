@@ -300,6 +300,46 @@ def _blossoms(N, eu, ev, x, max_cuts):
 
 
 @njit(cache=True)
+def _entries(sets, set_row, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S x(E(S)) <= r whose
+    node sets are ``sets`` (M, N), set m in row ``first_row + set_row[m]`` (non-decreasing):
+    per edge, the two degree rows (when ``N`` > 0) and every cut row holding both ends, with
+    the number of its sets that do. Returns CSR-like (starts (q+1,), rows, values)."""
+    q = a.size
+    M = sets.shape[0]
+    cap = q * 2 + 16
+    rows = np.empty(cap, dtype=np.int32)
+    vals = np.empty(cap)
+    starts = np.empty(q + 1, dtype=np.int32)
+    k = 0
+    for e in range(q):
+        starts[e] = k
+        if k + 2 + M > cap:
+            cap = 2 * (k + 2 + M)
+            r2 = np.empty(cap, dtype=np.int32)
+            v2 = np.empty(cap)
+            r2[:k] = rows[:k]
+            v2[:k] = vals[:k]
+            rows, vals = r2, v2
+        if N > 0:
+            rows[k], vals[k] = a[e], 1.0
+            rows[k + 1], vals[k + 1] = b[e], 1.0
+            k += 2
+        last = -1
+        for m in range(M):
+            if sets[m, a[e]] and sets[m, b[e]]:
+                r = first_row + set_row[m]
+                if r == last:
+                    vals[k - 1] += 1.0
+                else:
+                    rows[k], vals[k] = r, 1.0
+                    k += 1
+                    last = r
+    starts[q] = k
+    return starts, rows[:k].copy(), vals[:k].copy()
+
+
+@njit(cache=True)
 def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
     edges not in the LP (``inlp``).
@@ -440,18 +480,8 @@ class _Model:
         if a.size == 0:
             return 0
         cost, lo, hi = self.bounds(a, b)
-        inside = self.sets[:, a] & self.sets[:, b]  # (M, q)
-        starts, rows, vals = [], [], []
-        for q in range(a.size):
-            starts.append(len(rows))
-            rows += [int(a[q]), int(b[q])]
-            vals += [1.0, 1.0]
-            if inside.shape[0]:
-                r, cnt = np.unique(self.set_row[inside[:, q]], return_counts=True)
-                rows += (self.N + r).tolist()
-                vals += cnt.astype(float).tolist()
-        self.h.addCols(a.size, cost, lo, hi, len(rows), np.array(starts, dtype=np.int32),
-                       np.array(rows, dtype=np.int32), np.array(vals))  # fmt: skip
+        starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
+        self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
         self.inlp[a, b] = True
         self.eu = np.concatenate([self.eu, a])
         self.ev = np.concatenate([self.ev, b])
@@ -462,23 +492,19 @@ class _Model:
         if not cuts:
             return
         R0 = self.rhs.size
-        starts, cols, vals, sets, owner = [], [], [], [], []
-        for q, (S_list, _r) in enumerate(cuts):
-            coef = np.zeros(self.eu.size)
-            for S in S_list:
-                coef += S[self.eu] & S[self.ev]
-                sets.append(S)
-                owner.append(R0 + q)
-            nz = np.flatnonzero(coef)
-            starts.append(len(cols))
-            cols += nz.tolist()
-            vals += coef[nz].tolist()
+        sets = np.array([S for S_list, _r in cuts for S in S_list])
+        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _r in cuts])
+        # the new rows' entries, column by column, then transposed to rows
+        starts, rows, vals = _entries(sets, owner, 0, self.eu, self.ev, 0)
+        cols = np.repeat(np.arange(self.eu.size, dtype=np.int32), np.diff(starts))
+        order = np.lexsort((cols, rows))
+        rows, cols, vals = rows[order], cols[order], vals[order]
+        rstart = np.searchsorted(rows, np.arange(len(cuts))).astype(np.int32)
         rhs = np.array([r for _S, r in cuts], dtype=float)
-        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, len(cols),
-                       np.array(starts, dtype=np.int32), np.array(cols, dtype=np.int32),
-                       np.array(vals))  # fmt: skip
-        self.sets = np.vstack([self.sets, np.array(sets)])
-        self.set_row = np.concatenate([self.set_row, np.array(owner, dtype=np.int64)])
+        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, cols.size, rstart, cols,
+                       vals)  # fmt: skip
+        self.sets = np.vstack([self.sets, sets])
+        self.set_row = np.concatenate([self.set_row, R0 + owner])
         self.rhs = np.concatenate([self.rhs, rhs])
         self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
 
@@ -551,8 +577,10 @@ def _subtour_cuts(lp: _Model, tour: np.ndarray | None) -> list:
     sets += [_set_of(N, np.flatnonzero(S)) for S in mc]
     if not sets:
         return []
-    S = np.unique(np.array(sets), axis=0)
-    return [([row], float(row.sum()) - 1.0) for row in S]
+    S = np.array(sets)
+    packed = np.ascontiguousarray(np.packbits(S, axis=1))  # rows as bytes: a cheap unique
+    _, first = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_index=True)
+    return [([row], float(row.sum()) - 1.0) for row in S[np.sort(first)]]
 
 
 def _blossom_cuts(lp: _Model) -> list:
