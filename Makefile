@@ -41,6 +41,7 @@ format: $(STAMP)
 bench: $(STAMP) numba-cache
 	$(BIN)/python bench/move.py
 	$(BIN)/python bench/matrix.py --sizes 500 1500 --candidates 20000
+	$(BIN)/python bench/bound.py --budgets 3
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache
