@@ -1,6 +1,6 @@
 """Reproduce the thesis' section 5.3 (Table 5.4): TSPLIB instances made 5-axis parts, timed with
 s3 under the Table 5.3 limits, sequenced by zig-zag, nearest neighbour, chained 2-opt and
-`best`, against the Held–Karp bound."""
+`best`, against the lower bound of `holeseq.sequencing.lower_bound`."""
 
 from __future__ import annotations
 
@@ -128,7 +128,7 @@ def format_table(rows: list[dict]) -> str:
         "  orientation changes between neighbours; how badly they do depends on the spread of",
         "  B, C and on alpha, beta, which the thesis does not give (here alpha = 1, beta = the",
         "  squared ratio of the mean linear to the mean rotary velocity limit).",
-        "- 'bound' is a Held-Karp lower bound (the optimum is at or above it), not Concorde's",
+        "- 'bound' is holeseq's lower bound (the optimum is at or above it), not Concorde's",
         "  optimum: 'vs bnd' is an upper limit of the distance to the optimum.",
         "- 'best' (fast-tsp + polish) is the method holeseq writes; 'proposed' is the thesis'",
         "  chained 2-opt at the same time budget; 'vs best' is how much faster best's order is.",

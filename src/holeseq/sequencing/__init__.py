@@ -2,7 +2,7 @@
 
 Every method has one signature and is found by name in `METHODS`:
 ``method(problem, time_limit, seed, incumbent, **options) -> status``; `solve` wraps them with
-validation, a Held–Karp lower bound, the cost recomputed in float, and Ctrl-C handling.
+validation, a lower bound (`lower_bound`), the cost recomputed in float, and Ctrl-C handling.
 
 ========================  ==============================================================
 ``zigzag``                the planners' rows (section 5.2.1), from hole coordinates
@@ -78,7 +78,7 @@ class SequenceResult:
     cost : float
         Recomputed in float from the cost matrix (the closing edge included for a tour).
     lower_bound : float
-        No order is cheaper (Held–Karp 1-tree bound, or the cost itself when proven optimal).
+        No order is cheaper (`lower_bound`, or the cost itself when proven optimal).
     gap : float
         ``(cost - lower_bound) / lower_bound``: the order is at most this far from optimal.
     status : Status
@@ -220,7 +220,7 @@ def solve(
     poses, machine :
         Hole poses (n, 5) and the machine, for ``zigzag`` and ``nn-distance``.
     bound : bool
-        Compute the Held–Karp lower bound (a share of the time limit).
+        Compute the lower bound (`lower_bound`; a share of the time limit).
     **options :
         Passed to the method (``max_kicks`` for ``chained-2opt``; ``tolerance`` for
         ``zigzag``; ``alpha``, ``beta`` for ``nn-distance``).
