@@ -232,7 +232,7 @@ def _sequence_group(
         cost = pb.order_cost(order)
         left = max(0.1, time_limit - (time.perf_counter() - t0))
         lb = min(lower_bound(pb, order, left), cost)
-        status = Status.OPTIMAL if cost <= lb * (1 + 1e-9) else status
+        status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
     return order, lb, status, rounds, r.interrupted
 
 

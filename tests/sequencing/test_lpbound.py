@@ -121,3 +121,11 @@ def test_solve_proves_kroa100_optimal():
     r = solve(euc2d_matrix(xy), "best", time_limit=6.0, closed=True)
     assert r.cost == OPTIMA["kroA100"]
     assert r.status == Status.OPTIMAL and r.gap < 1e-8  # the bound keeps a 1e-9 margin
+
+
+def test_exact_proves_kroa100_optimal():
+    """`exact` beyond dynamic programming: the LP with branch and bound proves the optimum
+    (the plain subtour MILP took 7.4 s here)."""
+    _, xy = read_tsplib(TSPLIB / "kroA100.tsp")
+    r = solve(euc2d_matrix(xy), "exact", time_limit=20.0, closed=True)
+    assert r.status == Status.OPTIMAL and r.cost == OPTIMA["kroA100"]

@@ -11,7 +11,7 @@ validation, a lower bound (`lower_bound`), the cost recomputed in float, and Ctr
 ``two-opt``               nearest neighbour + 2-opt to a local optimum
 ``chained-2opt``          the thesis' Table 5.2 (double-bridge kicks, until the time limit)
 ``best``                  fast-tsp (Lin–Kernighan, both cores) + 2-opt/Or-opt on float costs
-``exact``                 dynamic programming (<= 15 holes) or HiGHS MILP with subtour cuts
+``exact``                 dynamic programming (<= 15 holes) or LP bound + branch and bound
 ========================  ==============================================================
 """
 
@@ -118,7 +118,7 @@ def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t
     order, cost = sparse_search(cand, max(0.05, 0.95 * time_limit), start, seed=seed)
     lb = min(candidate_bound(cand), cost)
     gap = (cost - lb) / lb if lb > 0 else float("inf")
-    if cost <= lb * (1 + 1e-9):
+    if cost <= lb * (1 + 2e-9):
         status = Status.OPTIMAL
     elif time.perf_counter() - t0 >= 0.95 * time_limit:
         status = Status.TIME_LIMIT
@@ -291,7 +291,7 @@ def solve(
         status = Status.INFEASIBLE
     if status == Status.OPTIMAL:
         lb = max(lb, c)
-    elif lb > -np.inf and c <= lb * (1 + 1e-9) and not problems:
+    elif lb > -np.inf and c <= lb * (1 + 2e-9) and not problems:
         status = Status.OPTIMAL
     lb = float(min(lb, c)) if lb > -np.inf else float("nan")
     gap = (c - lb) / lb if lb and lb > 0 else (0.0 if c == lb else float("nan"))

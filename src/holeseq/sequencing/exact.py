@@ -1,5 +1,7 @@
 """Provably optimal orders for small parts: dynamic programming (Held–Karp, up to
-`DP_LIMIT` holes) and HiGHS MILP with lazily added subtour cuts (larger, where it finishes)."""
+`DP_LIMIT` holes); beyond, the cutting-plane LP with HiGHS branch and bound (`lpbound`), where
+it finishes; the plain MILP with lazily added subtour cuts (`_milp`) when the best order found
+breaks a constraint (no upper cost to fix edges against)."""
 
 from __future__ import annotations
 
@@ -11,6 +13,9 @@ from numba import njit
 from .core import Problem
 from .heuristics import Incumbent
 from .heuristics import best as best_heuristic
+from .lpbound import MAX_NODES as LP_MAX_NODES
+from .lpbound import solve_lp
+from .lpbound import warm_up as lp_warm_up
 
 DP_LIMIT = 15
 
@@ -159,13 +164,28 @@ def _milp(problem: Problem, time_limit: float, inc: Incumbent) -> bool:
 
 
 def exact(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
-    """Optimal: DP up to 15 holes, else MILP (HiGHS) with subtour cuts started from the best
-    heuristic order; "time-limit" if the MILP did not finish."""
+    """Optimal: DP up to 15 holes; else the best heuristic order, then the cutting-plane LP
+    (`lpbound.solve_lp`: subtour and blossom rows, reduced-cost fixing against that order,
+    HiGHS branch and bound) until its bound meets the order's cost; "time-limit" if it did
+    not in time."""
     if problem.n <= DP_LIMIT:
         inc.offer(problem, dynamic_programming(problem))
         return "optimal"
+    if problem.N <= LP_MAX_NODES:
+        lp_warm_up()  # compiled before the clock starts (seconds on a cold numba cache)
     t0 = time.perf_counter()
     best_heuristic(problem, min(2.0, 0.2 * time_limit), seed, inc)
+    feasible = not problem.violations(inc.order)
+    if problem.N <= LP_MAX_NODES and feasible:
+        upper = problem.order_cost(inc.order)
+        bound, tour = solve_lp(problem, problem.order_to_tour(inc.order), upper,
+                               time_limit - (time.perf_counter() - t0),
+                               branch_nodes=LP_MAX_NODES)  # fmt: skip
+        if tour is not None:
+            inc.offer(problem, problem.tour_to_order(tour))
+        cost = problem.order_cost(inc.order)
+        # the bound keeps a 1e-9 margin below its value
+        return "optimal" if cost <= bound * (1 + 2e-9) + 1e-12 else "time-limit"
     if _milp(problem, time_limit - (time.perf_counter() - t0), inc):
         return "optimal"
     return "time-limit"

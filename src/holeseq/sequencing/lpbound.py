@@ -601,7 +601,8 @@ def _blossom_cuts(lp: _Model) -> list:
 def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_limit: float):
     """HiGHS branch and bound on the LP's rows over the edges a tour no dearer than
     ``upper`` can use (reduced cost fixing: a tour with edge e costs at least L + rc_e),
-    subtour rows added lazily. Returns a lower bound (the optimum when it finishes)."""
+    subtour rows added lazily. Returns (a lower bound, the optimal tour (N,) when it
+    finished, else None)."""
     import highspy
 
     t0 = time.perf_counter()
@@ -626,6 +627,7 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
 
     m.h.cbMipInterrupt += stop
     best = -np.inf
+    tour = None
     while (left := time_limit - (time.perf_counter() - t0)) > 0.05:
         m.h.setOptionValue("time_limit", m.h.getRunTime() + float(left))
         m.h.run()
@@ -635,11 +637,28 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
         best = max(best, float(m.h.getInfo().mip_dual_bound))
         if status != highspy.HighsModelStatus.kOptimal:
             break
-        lab, c = _components(N, m.eu, m.ev, np.asarray(m.h.getSolution().col_value), 0.5, 2.0)
+        x = np.asarray(m.h.getSolution().col_value)
+        lab, c = _components(N, m.eu, m.ev, x, 0.5, 2.0)
         if c == 1:  # a tour: optimal
+            tour = _walk(N, m.eu[x > 0.5], m.ev[x > 0.5])
             break
         m.add_cuts([([S], float(S.sum()) - 1.0) for S in (_set_of(N, lab == k) for k in range(c))])
-    return min(best, upper)
+    return min(best, upper), tour
+
+
+def _walk(N: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The closed tour through N nodes whose N edges are (a, b)."""
+    nb = [[] for _ in range(N)]
+    for u, v in zip(a.tolist(), b.tolist(), strict=True):
+        nb[u].append(v)
+        nb[v].append(u)
+    tour = [0]
+    prev = -1
+    while len(tour) < N:
+        nxt = nb[tour[-1]][0] if nb[tour[-1]][0] != prev else nb[tour[-1]][1]
+        prev = tour[-1]
+        tour.append(nxt)
+    return np.array(tour, dtype=np.int64)
 
 
 _WARM = False
@@ -683,11 +702,26 @@ def lp_bound(
     time_limit : float
         [s]; the bound of the last dual solution is returned when it runs out.
     """
+    return solve_lp(problem, tour, upper, time_limit, blossoms, branch, neighbours)[0]
+
+
+def solve_lp(
+    problem: Problem,
+    tour: np.ndarray | None = None,
+    upper: float | None = None,
+    time_limit: float = 2.0,
+    blossoms: bool = True,
+    branch: bool = True,
+    neighbours: int = 8,
+    branch_nodes: int = BRANCH_NODES,
+) -> tuple[float, np.ndarray | None]:
+    """`lp_bound` and, when branch and bound (up to ``branch_nodes`` nodes) finished, the
+    optimal closed tour (N,) it found (else None)."""
     t0 = time.perf_counter()
     n, N = problem.n, problem.N
     C, _, F, has_f, _big = problem.arrays()
     if N > MAX_NODES or N < 4:
-        return -np.inf
+        return -np.inf, None
     lp = _Model(problem)
     edges = [_nearest_edges(C, n, F, has_f, min(neighbours, n - 1))]
     if not problem.closed:
@@ -723,8 +757,10 @@ def lp_bound(
             converged = True
             break
     left = time_limit - (time.perf_counter() - t0)
-    if converged and branch and upper is not None and N <= BRANCH_NODES and left > 0.1:
+    found = None
+    if converged and branch and upper is not None and N <= branch_nodes and left > 0.1:
         rc = np.full((N, N), np.inf)
         L, _add, _rc = lp.price(0, rc)
-        best = max(best, L, _branch_and_bound(lp, L, rc, upper, left))
-    return best - 1e-9 * abs(best)
+        bb, found = _branch_and_bound(lp, L, rc, upper, left)
+        best = max(best, L, bb)
+    return best - 1e-9 * abs(best), found
