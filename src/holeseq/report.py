@@ -246,7 +246,7 @@ velocity, acceleration and jerk limit; moves between groups run from one group's
 the next one's first (the retract between them is not timed).</li>
 <li>Cycle = travel + firing, where firing is the sum of the programmed dwells (G4 F).</li>
 <li>The lower bound is a cutting-plane LP bound (subtour and blossom inequalities; the Held–Karp
-1-tree bound above 3000 holes) of each group's problem from where the previous group ends; no
+1-tree bound above 6000 holes) of each group's problem from where the previous group ends; no
 order of the holes within their groups is faster.</li>
 <li>Holes are re-ordered only within their groups; header, separators and footer stay.</li>
 <li>"Time-optimal trajectory" (when asked for) re-times the written order's moves along the

@@ -180,7 +180,7 @@ def exact(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -
         upper = problem.order_cost(inc.order)
         bound, tour = solve_lp(problem, problem.order_to_tour(inc.order), upper,
                                time_limit - (time.perf_counter() - t0),
-                               branch_nodes=LP_MAX_NODES)  # fmt: skip
+                               branch_nodes=2000)  # fmt: skip
         if tour is not None:
             inc.offer(problem, problem.tour_to_order(tour))
         cost = problem.order_cost(inc.order)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .core import Problem
 from .heuristics import Incumbent, nn
@@ -33,7 +33,7 @@ from .heuristics import Incumbent, nn
 __all__ = ["lp_bound"]
 
 EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
-MAX_NODES = 3000  # a dense N x N pricing array (72 MB at 3000)
+MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
 BRANCH_NODES = 400  # branch and bound only below this
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size
 
@@ -347,20 +347,36 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
     row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
     Returns (L, edges (m, 2), reduced costs (m,))."""
-    Z = np.zeros((N, N))
-    idx = np.empty(N, dtype=np.int64)
-    for k in range(sets.shape[0]):
-        zk = set_z[k]
-        if zk == 0.0:
-            continue
-        m = 0
-        for v in range(N):
-            if sets[k, v]:
-                idx[m] = v
-                m += 1
-        for a in range(m):
-            for b in range(a + 1, m):
-                Z[idx[a], idx[b]] += zk
+    # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
+    # members of every set with a nonzero dual, and the sets of every node
+    M = sets.shape[0]
+    cnt = np.zeros(N + 1, dtype=np.int64)
+    for k in range(M):
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    cnt[v + 1] += 1
+    node_start = np.cumsum(cnt)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    msize = np.zeros(M + 1, dtype=np.int64)
+    for k in range(M):
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    node_sets[fill[v]] = k
+                    fill[v] += 1
+                    msize[k + 1] += 1
+    mstart = np.cumsum(msize)
+    members = np.empty(mstart[-1], dtype=np.int64)
+    mfill = mstart[:-1].copy()
+    for k in range(M):
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    members[mfill[k]] = v
+                    mfill[k] += 1
+    Zrow = np.zeros(N)
     L = 2.0 * y.sum() + zr
     full = rc_out.shape[0] == N
     cand_u = np.empty(limit, dtype=np.int64)
@@ -369,6 +385,10 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     m = 0
     worst = 0  # index of the largest reduced cost among the kept ones
     for a in range(N):
+        for q in range(node_start[a], node_start[a + 1]):
+            k = node_sets[q]
+            for r in range(mstart[k], mstart[k + 1]):
+                Zrow[members[r]] += set_z[k]
         for b in range(a + 1, N):
             if b >= n:  # the dummy's edges
                 cab = 0.0
@@ -381,7 +401,7 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
                     continue
                 cab = C[a, b]
                 lo, hi = 0.0, 1.0
-            rc = cab - y[a] - y[b] - Z[a, b]
+            rc = cab - y[a] - y[b] - Zrow[b]
             if full:
                 rc_out[a, b] = rc if hi > 0.0 else np.inf
             L += rc * lo if rc >= 0.0 else rc * hi
@@ -397,33 +417,43 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
                     for q in range(limit):
                         if cand_r[q] > cand_r[worst]:
                             worst = q
+        for q in range(node_start[a], node_start[a + 1]):
+            k = node_sets[q]
+            for r in range(mstart[k], mstart[k + 1]):
+                Zrow[members[r]] = 0.0
     edges = np.empty((m, 2), dtype=np.int64)
     edges[:, 0] = cand_u[:m]
     edges[:, 1] = cand_v[:m]
     return L, edges, cand_r[:m].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _nearest_edges(C, n, F, has_f, k):
-    """Each real node's k cheapest admissible edges to real nodes, as (a < b) pairs."""
-    out = np.empty((n * k, 2), dtype=np.int64)
-    m = 0
-    for a in range(n):
-        row = C[a].copy()
-        row[a] = np.inf
-        if has_f:
-            for b in range(n):
-                if F[a, b]:
-                    row[b] = np.inf
-        order = np.argsort(row)
-        for q in range(min(k, n - 1)):
-            b = order[q]
-            if not np.isfinite(row[b]):
-                break
-            out[m, 0] = min(a, b)
-            out[m, 1] = max(a, b)
-            m += 1
-    return out[:m]
+    """Each real node's k cheapest admissible edges to real nodes, as (a < b) pairs
+    (-1 rows where a node has fewer)."""
+    k = min(k, n - 1)
+    out = -np.ones((n * k, 2), dtype=np.int64)
+    for a in prange(n):
+        # the k smallest by insertion into a sorted buffer: one comparison for most b
+        bv = np.full(k, np.inf)
+        bi = -np.ones(k, dtype=np.int64)
+        for b in range(n):
+            if b == a or (has_f and F[a, b]):
+                continue
+            c = C[a, b]
+            if c < bv[k - 1]:
+                j = k - 1
+                while j > 0 and bv[j - 1] > c:
+                    bv[j] = bv[j - 1]
+                    bi[j] = bi[j - 1]
+                    j -= 1
+                bv[j] = c
+                bi[j] = b
+        for q in range(k):
+            if bi[q] >= 0:
+                out[a * k + q, 0] = min(a, bi[q])
+                out[a * k + q, 1] = max(a, bi[q])
+    return out
 
 
 class _Model:
@@ -468,7 +498,7 @@ class _Model:
         """Add the edges (pairs, any order) not yet in; returns how many were new."""
         a = np.minimum(edges[:, 0], edges[:, 1]).astype(np.int64)
         b = np.maximum(edges[:, 0], edges[:, 1]).astype(np.int64)
-        keep = a != b
+        keep = (a != b) & (a >= 0)
         if self.has_f:  # forbidden pairs are no edges at all
             real = b < self.n
             keep[real] &= ~self.F[a[real], b[real]].astype(bool)
@@ -743,13 +773,15 @@ def solve_lp(
                 lp.add_edges(_nearest_edges(C, n, F, has_f, k))
                 continue
             break
+        # every dual solution gives a valid bound: the LP need not be optimal over all edges
+        L, add, _rc = lp.price(4 * N)
+        best = max(best, L)
+        if time.perf_counter() - t0 > time_limit:
+            break
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
         if blossoms:
             cuts += _blossom_cuts(lp)
-        # every dual solution gives a valid bound: the LP need not be optimal over all edges
-        L, add, _rc = lp.price(4 * N)
-        best = max(best, L)
         added = lp.add_edges(add) if add.shape[0] else 0
         if cuts:
             lp.add_cuts(cuts)
