@@ -120,6 +120,18 @@ def test_same_seed_same_order():
     assert c.cost != a.cost or not np.array_equal(a.order, c.order)
 
 
+@pytest.mark.parametrize("closed", [False, True])
+def test_best_repeats_its_order_where_it_finds_the_same_tour(closed):
+    """fast-tsp has no seed, and returns the optimal tour from any node in either direction;
+    the order comes back in one orientation, so proven-optimal runs repeat exactly."""
+    C, _ = random_costs(60, 5)
+    runs = [solve(C, "best", time_limit=2, closed=closed) for _ in range(3)]
+    assert all(r.status == Status.OPTIMAL for r in runs)
+    assert all(np.array_equal(runs[0].order, r.order) for r in runs[1:])
+    o = runs[0].order
+    assert (o[1] < o[-1]) if closed else (o[0] < o[-1])
+
+
 @pytest.mark.parametrize("method", ["chained-2opt", "best"])
 def test_time_limit_honoured(method):
     C, _ = random_costs(400, 2)

@@ -129,6 +129,20 @@ def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t
     return SequenceResult(np.asarray(order), float(cost), float(lb), gap, status, name, elapsed)
 
 
+def _canonical(problem: Problem, order: np.ndarray) -> np.ndarray:
+    """The same tour or path in one orientation (costs are symmetric): a free path runs from
+    its smaller end, a tour towards its smaller neighbour of the first hole. Searches that
+    find the same tour then return the same order."""
+    o = np.asarray(order, dtype=np.int64)
+    if len(o) < 3:
+        return o
+    if problem.closed:
+        return o if o[1] < o[-1] else np.concatenate([o[:1], o[:0:-1]])
+    if problem.start is None and problem.end is None and o[0] > o[-1]:
+        return o[::-1].copy()
+    return o
+
+
 def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float:
     """A lower bound on ``problem``'s optimal cost in ``time_limit`` [s]: the cutting-plane
     LP (`lp_bound`) up to `LP_MAX_NODES` nodes, else (or if it fails) the subgradient
@@ -210,7 +224,9 @@ def solve(
     seed : int
         Seed of the randomised methods (``chained-2opt``); those of holeseq's own are
         deterministic for a seed when they end by convergence or ``max_kicks``. ``best``'s
-        fast-tsp search has no seed: its orders are equally good run to run, not identical.
+        fast-tsp search has no seed: where it finds the same tour (the optimum, on most parts
+        up to a few hundred holes) the order is the same, as every order is returned in one
+        orientation; elsewhere its orders are equally good run to run, not identical.
     start, end : int, optional
         Fixed first / last hole of the open path.
     closed : bool
@@ -285,6 +301,7 @@ def solve(
         # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised
         # costs takes it out where any order can
         order = polish(problem, order)
+    order = _canonical(problem, order)
     c = problem.order_cost(order)
     problems = problem.violations(order)
     if problems:
