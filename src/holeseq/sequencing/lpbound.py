@@ -25,9 +25,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .core import Problem
+from .core import Problem, neighbour_lists
 from .heuristics import Incumbent, nn
 
 __all__ = ["lp_bound"]
@@ -427,33 +427,11 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     return L, edges, cand_r[:m].copy()
 
 
-@njit(cache=True, parallel=True)
-def _nearest_edges(C, n, F, has_f, k):
-    """Each real node's k cheapest admissible edges to real nodes, as (a < b) pairs
-    (-1 rows where a node has fewer)."""
-    k = min(k, n - 1)
-    out = -np.ones((n * k, 2), dtype=np.int64)
-    for a in prange(n):
-        # the k smallest by insertion into a sorted buffer: one comparison for most b
-        bv = np.full(k, np.inf)
-        bi = -np.ones(k, dtype=np.int64)
-        for b in range(n):
-            if b == a or (has_f and F[a, b]):
-                continue
-            c = C[a, b]
-            if c < bv[k - 1]:
-                j = k - 1
-                while j > 0 and bv[j - 1] > c:
-                    bv[j] = bv[j - 1]
-                    bi[j] = bi[j - 1]
-                    j -= 1
-                bv[j] = c
-                bi[j] = b
-        for q in range(k):
-            if bi[q] >= 0:
-                out[a * k + q, 0] = min(a, bi[q])
-                out[a * k + q, 1] = max(a, bi[q])
-    return out
+def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
+    """Each real node's k cheapest edges to real nodes (k, 2); forbidden ones rank last
+    (cost + ``big``) and are dropped by `_Model.add_edges`."""
+    nb = neighbour_lists(C, n, np.zeros(n), F, has_f, big, n, k)
+    return np.column_stack([np.repeat(np.arange(n), nb.shape[1]), nb.ravel()])
 
 
 class _Model:
@@ -714,9 +692,7 @@ def lp_bound(
     tour: np.ndarray | None = None,
     upper: float | None = None,
     time_limit: float = 2.0,
-    blossoms: bool = True,
-    branch: bool = True,
-    neighbours: int = 8,
+    **options,
 ) -> float:
     """A lower bound on the optimal cost of ``problem`` [same unit as its costs] from the
     subtour LP with blossom cuts, valid over all edges (see the module docstring).
@@ -731,8 +707,11 @@ def lp_bound(
         goes to branch and bound on the edges a cheaper tour could use (small problems).
     time_limit : float
         [s]; the bound of the last dual solution is returned when it runs out.
+    **options :
+        Of `solve_lp`: ``blossoms`` (rows beyond the subtour LP, default True), ``branch``
+        (default True), ``neighbours`` (each node's cheapest edges the LP starts from, 8).
     """
-    return solve_lp(problem, tour, upper, time_limit, blossoms, branch, neighbours)[0]
+    return solve_lp(problem, tour, upper, time_limit, **options)[0]
 
 
 def solve_lp(
@@ -749,11 +728,11 @@ def solve_lp(
     optimal closed tour (N,) it found (else None)."""
     t0 = time.perf_counter()
     n, N = problem.n, problem.N
-    C, _, F, has_f, _big = problem.arrays()
+    C, _, F, has_f, big = problem.arrays()
     if N > MAX_NODES or N < 4:
         return -np.inf, None
     lp = _Model(problem)
-    edges = [_nearest_edges(C, n, F, has_f, min(neighbours, n - 1))]
+    edges = [_nearest_edges(C, n, F, has_f, min(neighbours, n - 1), big)]
     if not problem.closed:
         edges.append(np.column_stack([np.arange(n), np.full(n, n)]))
     if tour is None:  # a nearest-neighbour tour: a feasible edge set, intervals to try
@@ -770,7 +749,7 @@ def solve_lp(
         if not lp.solve(left):
             if lp.infeasible and k < n - 1:  # the edge set holds no tour: widen it
                 k = min(2 * k, n - 1)
-                lp.add_edges(_nearest_edges(C, n, F, has_f, k))
+                lp.add_edges(_nearest_edges(C, n, F, has_f, k, big))
                 continue
             break
         # every dual solution gives a valid bound: the LP need not be optimal over all edges
