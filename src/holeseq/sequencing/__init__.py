@@ -145,16 +145,20 @@ def _canonical(problem: Problem, order: np.ndarray) -> np.ndarray:
 
 def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float:
     """A lower bound on ``problem``'s optimal cost in ``time_limit`` [s]: the cutting-plane
-    LP (`lp_bound`) up to `LP_MAX_NODES` nodes, else (or if it fails) the subgradient
-    Held–Karp bound. ``order`` is a good order (its tour seeds the LP; its cost, if it is
-    feasible, is the branch-and-bound target and the subgradient's)."""
-    if problem.N <= LP_MAX_NODES:
+    LP (`lp_bound`) up to `LP_MAX_NODES` nodes where the time allows a few of its rounds,
+    else (or if it fails) the subgradient Held–Karp bound. ``order`` is a good order (its
+    tour seeds the LP; its cost, if it is feasible, is the branch-and-bound target and the
+    subgradient's)."""
+    # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
+    # 0.8 s); in less time the LP has no bound yet
+    use_lp = problem.N <= LP_MAX_NODES and time_limit >= 3e-8 * problem.N**2
+    if use_lp:
         lp_warm_up()  # a cold numba cache would spend the time limit compiling
     t0 = time.perf_counter()
     lb = -np.inf
     feasible = not problem.violations(order)
     upper = problem.order_cost(order)
-    if problem.N <= LP_MAX_NODES:
+    if use_lp:
         lb = lp_bound(
             problem,
             tour=problem.order_to_tour(order),
