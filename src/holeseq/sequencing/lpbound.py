@@ -35,6 +35,7 @@ __all__ = ["lp_bound"]
 EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
 MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
 BRANCH_NODES = 400  # branch and bound only below this
+THRESHOLDS = (EPS, 0.1, 0.3)
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size
 
 
@@ -245,12 +246,12 @@ def _best_teeth(N, eu, ev, x, H, teeth_out):
 
 
 @njit(cache=True)
-def _blossoms(N, eu, ev, x, max_cuts):
+def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
     """Violated blossoms x(E(H)) + x(T) <= |H| + (|T| - 1) / 2 (valid for any odd T in
     delta(H)): handles are the components of the fractional edges, each also with the outer
     nodes two of its x = 1 edges reach; teeth by `_best_teeth`. Returns membership rows
     (k, N), the teeth as edge indices (k, N) (-1 padded) and the right-hand sides."""
-    lab, c = _components(N, eu, ev, x, EPS, 1.0 - EPS)
+    lab, c = _components(N, eu, ev, x, lo_thr, 1.0 - EPS)
     size = np.zeros(c, dtype=np.int64)
     for v in range(N):
         size[lab[v]] += 1
@@ -592,7 +593,15 @@ def _subtour_cuts(lp: _Model, tour: np.ndarray | None) -> list:
 
 
 def _blossom_cuts(lp: _Model) -> list:
-    H, teeth, rhs = _blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10))
+    found = [_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10), thr) for thr in THRESHOLDS]
+    H = np.vstack([f[0] for f in found])
+    teeth = np.vstack([f[1] for f in found])
+    rhs = np.concatenate([f[2] for f in found])
+    if H.shape[0]:  # a handle found at two thresholds once
+        packed = np.ascontiguousarray(np.packbits(H, axis=1))
+        _, first = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_index=True)
+        keep = np.sort(first)
+        H, teeth, rhs = H[keep], teeth[keep], rhs[keep]
     cuts = []
     for q in range(H.shape[0]):
         S_list = [H[q]]
