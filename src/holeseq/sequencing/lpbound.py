@@ -6,7 +6,7 @@ whose edges cost 0) is relaxed to the linear programme
     min  sum c_e x_e   s.t.  x(delta(v)) = 2 for every node,
                              x(E(S)) <= |S| - 1 for the subtour sets S found so far,
                              x(E(H)) + sum_i x(t_i) <= |H| + (k - 1) / 2 for the blossoms
-                             (handle H, k odd disjoint teeth t_i) found so far,
+                             (handle H, an odd number k of teeth t_i in delta(H)) found,
                              lo_e <= x_e <= hi_e,
 
 solved by HiGHS' dual simplex on a sparse edge set that grows by pricing. The bound it
@@ -17,7 +17,9 @@ returns does not rely on the LP's own optimality or on the edge set: for the row
 
 summed over *every* edge of the complete graph, is below every tour's cost (weak duality of
 the Lagrangian relaxation with 0 <= x <= 1), whatever the LP solver did. The Held–Karp value is
-the subtour LP's optimum; the blossoms close part of the rest (pr76: 2.8 % -> see the README).
+the subtour LP's optimum; the blossoms close part of the rest (pr76: 2.81 % below the optimum
+-> 1.6 %), and below `BRANCH_NODES` nodes HiGHS branch and bound on the edges that reduced-cost
+fixing leaves closes more (pr76: 0.7 % in 3 s, optimal in 13 s).
 """
 
 from __future__ import annotations
@@ -30,12 +32,12 @@ from numba import njit
 from .core import Problem, neighbour_lists
 from .heuristics import Incumbent, nn
 
-__all__ = ["lp_bound"]
+__all__ = ["lp_bound", "solve_lp", "warm_up"]
 
 EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
 MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
 BRANCH_NODES = 400  # branch and bound only below this
-THRESHOLDS = (EPS, 0.1, 0.3)
+THRESHOLDS = (EPS, 0.1, 0.3)  # blossom handles: components of the edges above these
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size
 
 
@@ -147,7 +149,7 @@ def _min_cuts(N, eu, ev, x, max_cuts, max_nodes):
             if a != b:
                 W[a, b] += x[k]
                 W[b, a] += x[k]
-    # group[g] = supernode holding shrunk node g; members tracked through a linked list
+    # the shrunk nodes merged into each supernode, as linked lists (nxt, tail)
     nxt = -np.ones(m, dtype=np.int64)
     tail = np.arange(m)
     alive = np.ones(m, dtype=np.bool_)
