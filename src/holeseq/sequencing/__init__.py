@@ -281,9 +281,9 @@ def solve(
         return SequenceResult(order, 0.0, 0.0, 0.0, Status.OPTIMAL, method, 0.0)
     interrupted = False
     status = Status.CONVERGED
-    lb = -np.inf
-    share = 0.25 if method in ("best", "chained-2opt", "exact") else 0.5
-    if n > 2000:  # few subgradient steps fit anyway; leave the time to the search
+    # the bound's share of the time; `exact` proves its own bound
+    share = {"best": 0.25, "chained-2opt": 0.25, "exact": 0.0}.get(method, 0.5)
+    if n > 2000:  # the bound converges slowly there anyway; leave the time to the search
         share *= 0.5
     try:
         budget = time_limit * (1.0 - share) if bound else time_limit
@@ -293,8 +293,10 @@ def solve(
         status = Status.TIME_LIMIT
         if inc.order is None:
             raise
-    if bound and not interrupted and status != Status.OPTIMAL:
-        # after the search: its cost is the target the subgradient steps aim at
+    lb = inc.bound
+    if bound and not interrupted and status != Status.OPTIMAL and lb == -np.inf:
+        # after the search: its order seeds the LP, its cost is the target of branch and
+        # bound (and of the subgradient steps); not again where the method proved one
         left = max(0.05, time_limit - (time.perf_counter() - t0))
         try:
             lb = lower_bound(problem, inc.order, left)

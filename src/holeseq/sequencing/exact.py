@@ -183,6 +183,7 @@ def exact(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -
                                branch_nodes=2000)  # fmt: skip
         if tour is not None:
             inc.offer(problem, problem.tour_to_order(tour))
+        inc.bound = max(inc.bound, bound)
         cost = problem.order_cost(inc.order)
         # the bound keeps a 1e-9 margin below its value
         return "optimal" if cost <= bound * (1 + 2e-9) + 1e-12 else "time-limit"

@@ -53,6 +53,7 @@ class Incumbent:
     def __init__(self) -> None:
         self.order: np.ndarray | None = None
         self.cost = np.inf
+        self.bound = -np.inf  # a lower bound a method proved on its way (exact's LP)
 
     def offer(self, problem: Problem, order: np.ndarray) -> None:
         order = np.asarray(order, dtype=np.int64)
