@@ -129,3 +129,28 @@ def test_exact_proves_kroa100_optimal():
     _, xy = read_tsplib(TSPLIB / "kroA100.tsp")
     r = solve(euc2d_matrix(xy), "exact", time_limit=20.0, closed=True)
     assert r.status == Status.OPTIMAL and r.cost == OPTIMA["kroA100"]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_agrees_with_the_plain_milp_beyond_dynamic_programming(seed):
+    """An open path with both ends fixed and forbidden pairs, 26 holes: the subtour MILP on
+    every edge (an independent formulation) gives the optimum; the LP bound's branch and
+    bound meets it, and stays below it without branching."""
+    from holeseq.sequencing.exact import _milp
+    from holeseq.sequencing.heuristics import Incumbent
+
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(0, 100, (26, 2))
+    C = np.linalg.norm(P[:, None] - P[None], axis=2)
+    F = np.zeros((26, 26), dtype=bool)
+    for i, j in rng.choice(26, (12, 2)):
+        if i != j:
+            F[i, j] = F[j, i] = True
+    problem = Problem(C=C, start=3, end=17, forbidden=F)
+    inc = Incumbent()
+    assert _milp(problem, 60.0, inc)
+    assert not problem.violations(inc.order)
+    opt = problem.order_cost(inc.order)
+    assert lp_bound(problem, branch=False, time_limit=10.0) <= opt * (1 + 1e-9)
+    lb = lp_bound(problem, upper=opt, time_limit=20.0)
+    assert opt * (1 - 1e-6) <= lb <= opt * (1 + 1e-9)
