@@ -249,6 +249,19 @@ def test_ctrl_c_returns_best_so_far(monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setitem(seq.METHODS, "best", early)
-    monkeypatch.setattr(seq, "held_karp_bound", lambda *a, **k: 0.0)
     with pytest.raises(KeyboardInterrupt):
         seq.solve(C, "best", time_limit=5, bound=False)
+
+
+def test_ctrl_c_during_the_bound(monkeypatch):
+    import holeseq.sequencing as seq
+
+    C, _ = random_costs(40, 9)
+
+    def pressed(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(seq, "lower_bound", pressed)
+    r = seq.solve(C, "two-opt", time_limit=5)
+    assert r.interrupted and r.status == Status.TIME_LIMIT
+    assert sorted(r.order.tolist()) == list(range(40)) and np.isnan(r.lower_bound)

@@ -300,8 +300,9 @@ def solve(
         left = max(0.05, time_limit - (time.perf_counter() - t0))
         try:
             lb = lower_bound(problem, inc.order, left)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # the order stands; the bound is what was proved before
             interrupted = True
+            status = Status.TIME_LIMIT
     order = inc.order
     if problem.violations(order):
         # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised
