@@ -29,6 +29,7 @@ import time
 import numpy as np
 from numba import njit
 
+from ..highs import silent_highs
 from .core import Problem, neighbour_lists
 from .heuristics import Incumbent, nn
 
@@ -443,8 +444,6 @@ class _Model:
     one set, a blossom its handle and one two-node set per tooth)."""
 
     def __init__(self, problem: Problem, presolve: bool = False):
-        from ..highs import silent_highs
-
         C, _, F, has_f, _big = problem.arrays()
         self.problem = problem
         self.C, self.F, self.has_f = C, F, has_f
@@ -576,33 +575,38 @@ def _set_of(N: int, nodes) -> np.ndarray:
     return S
 
 
-def _subtour_cuts(lp: _Model, tour: np.ndarray | None) -> list:
+def _unique_rows(S: np.ndarray) -> np.ndarray:
+    """Indices of the first of each distinct row of the boolean matrix S, in order."""
+    packed = np.ascontiguousarray(np.packbits(S, axis=1))  # rows as bytes: a cheap unique
+    _, first = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_index=True)
+    return np.sort(first)
+
+
+def _subtour_cuts(lp: _Model, tour: np.ndarray) -> list:
+    """Violated subtour rows: the support's components, the tour's intervals, the
+    Stoer–Wagner phase cuts (each set on its smaller side, each once)."""
     N = lp.N
     lab, c = _components(N, lp.eu, lp.ev, lp.x, EPS, 2.0)
     sets = [_set_of(N, lab == k) for k in range(c)] if c > 1 else []
     start, nbr, w = _adjacency(N, lp.eu, lp.ev, lp.x)
-    if tour is not None:
-        for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
-            sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
+    for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
+        sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
     mc, _vals = _min_cuts(N, lp.eu, lp.ev, lp.x, max(10, N // 10), MIN_CUT_NODES)
     sets += [_set_of(N, np.flatnonzero(S)) for S in mc]
     if not sets:
         return []
     S = np.array(sets)
-    packed = np.ascontiguousarray(np.packbits(S, axis=1))  # rows as bytes: a cheap unique
-    _, first = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_index=True)
-    return [([row], float(row.sum()) - 1.0) for row in S[np.sort(first)]]
+    return [([row], float(row.sum()) - 1.0) for row in S[_unique_rows(S)]]
 
 
 def _blossom_cuts(lp: _Model) -> list:
+    """Violated blossom rows: handle H and one two-node set per tooth (see `_blossoms`)."""
     found = [_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10), thr) for thr in THRESHOLDS]
     H = np.vstack([f[0] for f in found])
     teeth = np.vstack([f[1] for f in found])
     rhs = np.concatenate([f[2] for f in found])
     if H.shape[0]:  # a handle found at two thresholds once
-        packed = np.ascontiguousarray(np.packbits(H, axis=1))
-        _, first = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_index=True)
-        keep = np.sort(first)
+        keep = _unique_rows(H)
         H, teeth, rhs = H[keep], teeth[keep], rhs[keep]
     cuts = []
     for q in range(H.shape[0]):
