@@ -738,6 +738,7 @@ def solve_lp(
     branch: bool = True,
     neighbours: int = 8,
     branch_nodes: int = BRANCH_NODES,
+    lp_share: float = 0.5,
 ) -> tuple[float, np.ndarray | None]:
     """`lp_bound` and, when branch and bound (up to ``branch_nodes`` nodes) finished, the
     optimal closed tour (N,) it found (else None)."""
@@ -758,9 +759,11 @@ def solve_lp(
     edges.append(np.column_stack([tour, np.roll(tour, -1)]))
     lp.add_edges(np.concatenate(edges))
     best = -np.inf
-    converged = False
     k = neighbours
-    while (left := time_limit - (time.perf_counter() - t0)) > 0.0:
+    bb = branch and upper is not None and N <= branch_nodes
+    # where branch and bound follows, the cutting planes stop at half the time at the latest
+    lp_limit = lp_share * time_limit if bb else time_limit
+    while (left := lp_limit - (time.perf_counter() - t0)) > 0.0:
         if not lp.solve(left):
             if lp.infeasible and k < n - 1:  # the edge set holds no tour: widen it
                 k = min(2 * k, n - 1)
@@ -770,7 +773,7 @@ def solve_lp(
         # every dual solution gives a valid bound: the LP need not be optimal over all edges
         L, add, _rc = lp.price(4 * N)
         best = max(best, L)
-        if time.perf_counter() - t0 > time_limit:
+        if time.perf_counter() - t0 > lp_limit:
             break
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
@@ -780,11 +783,10 @@ def solve_lp(
         if cuts:
             lp.add_cuts(cuts)
         elif added == 0:  # optimal over every edge, no cut found
-            converged = True
             break
     left = time_limit - (time.perf_counter() - t0)
     found = None
-    if converged and branch and upper is not None and N <= branch_nodes and left > 0.1:
+    if bb and np.isfinite(best) and left > 0.1:
         rc = np.full((N, N), np.inf)
         L, _add, _rc = lp.price(0, rc)
         bb, found = _branch_and_bound(lp, L, rc, upper, left)
