@@ -355,29 +355,25 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     # members of every set with a nonzero dual, and the sets of every node
     M = sets.shape[0]
     cnt = np.zeros(N + 1, dtype=np.int64)
+    msize = np.zeros(M + 1, dtype=np.int64)
     for k in range(M):
         if set_z[k] != 0.0:
             for v in range(N):
                 if sets[k, v]:
                     cnt[v + 1] += 1
+                    msize[k + 1] += 1
     node_start = np.cumsum(cnt)
+    mstart = np.cumsum(msize)
     node_sets = np.empty(node_start[-1], dtype=np.int64)
+    members = np.empty(mstart[-1], dtype=np.int64)
     fill = node_start[:-1].copy()
-    msize = np.zeros(M + 1, dtype=np.int64)
+    mfill = mstart[:-1].copy()
     for k in range(M):
         if set_z[k] != 0.0:
             for v in range(N):
                 if sets[k, v]:
                     node_sets[fill[v]] = k
                     fill[v] += 1
-                    msize[k + 1] += 1
-    mstart = np.cumsum(msize)
-    members = np.empty(mstart[-1], dtype=np.int64)
-    mfill = mstart[:-1].copy()
-    for k in range(M):
-        if set_z[k] != 0.0:
-            for v in range(N):
-                if sets[k, v]:
                     members[mfill[k]] = v
                     mfill[k] += 1
     Zrow = np.zeros(N)
