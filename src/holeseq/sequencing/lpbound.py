@@ -19,7 +19,7 @@ summed over *every* edge of the complete graph, is below every tour's cost (weak
 the Lagrangian relaxation with 0 <= x <= 1), whatever the LP solver did. The Held–Karp value is
 the subtour LP's optimum; the blossoms close part of the rest (pr76: 2.81 % below the optimum
 -> 1.6 %), and below `BRANCH_NODES` nodes HiGHS branch and bound on the edges that reduced-cost
-fixing leaves closes more (pr76: 0.7 % in 3 s, optimal in 13 s).
+fixing leaves closes more (pr76: 0.4 % in 3 s).
 """
 
 from __future__ import annotations
@@ -300,6 +300,138 @@ def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
                     teeth[k] = tb
                     rhs[k] = r
                     k += 1
+    return out[:k], teeth[:k], rhs[:k]
+
+
+@njit(cache=True)
+def _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side):
+    """Dinic's max flow s -> t on the symmetric arc lists (``cap`` per arc, ``rev`` its
+    reverse); fills ``side`` with the nodes reachable from s in the residual graph. ``flow``
+    is scratch (arcs,)."""
+    for q in range(flow.size):
+        flow[q] = 0.0
+    total = 0.0
+    while True:
+        for v in range(N):
+            level[v] = -1
+        level[s] = 0
+        qh, qt = 0, 1
+        queue[0] = s
+        while qh < qt:
+            u = queue[qh]
+            qh += 1
+            for q in range(start[u], start[u + 1]):
+                w = nbr[q]
+                if level[w] < 0 and cap[q] - flow[q] > 1e-12:
+                    level[w] = level[u] + 1
+                    queue[qt] = w
+                    qt += 1
+        if level[t] < 0:
+            break
+        for v in range(N):
+            it[v] = start[v]
+        while True:  # blocking flow by repeated DFS (iterative)
+            # find a path s -> t in the level graph
+            path_len = 0
+            u = s
+            stack_u = queue  # reuse as the path's arcs
+            found = False
+            while True:
+                if u == t:
+                    found = True
+                    break
+                advanced = False
+                while it[u] < start[u + 1]:
+                    q = it[u]
+                    w = nbr[q]
+                    if level[w] == level[u] + 1 and cap[q] - flow[q] > 1e-12:
+                        stack_u[path_len] = q
+                        path_len += 1
+                        u = w
+                        advanced = True
+                        break
+                    it[u] += 1
+                if not advanced:
+                    if u == s:
+                        break
+                    level[u] = -1  # dead end
+                    path_len -= 1
+                    q = stack_u[path_len]
+                    u = nbr[rev[q]]
+                    it[u] += 1
+            if not found:
+                break
+            push = np.inf
+            for k in range(path_len):
+                q = stack_u[k]
+                push = min(push, cap[q] - flow[q])
+            for k in range(path_len):
+                q = stack_u[k]
+                flow[q] += push
+                flow[rev[q]] -= push
+            total += push
+    for v in range(N):
+        side[v] = level[v] >= 0
+    return total
+
+
+@njit(cache=True)
+def _exact_blossoms(N, eu, ev, x, max_cuts):
+    """Blossoms from the cuts of a Gomory–Hu tree (Gusfield) under the weights
+    min(x, 1 - x) (Letchford, Reinelt and Theis: a most violated blossom is among them),
+    teeth by `_best_teeth`. Same returns as `_blossoms`."""
+    deg = np.zeros(N + 1, dtype=np.int64)
+    for k in range(eu.size):
+        if x[k] > EPS:
+            deg[eu[k] + 1] += 1
+            deg[ev[k] + 1] += 1
+    start = np.cumsum(deg)
+    fill = start[:-1].copy()
+    A = start[-1]
+    nbr = np.empty(A, dtype=np.int64)
+    cap = np.empty(A)
+    rev = np.empty(A, dtype=np.int64)
+    for k in range(eu.size):
+        if x[k] > EPS:
+            a, b = eu[k], ev[k]
+            w = min(x[k], 1.0 - x[k])
+            qa, qb = fill[a], fill[b]
+            nbr[qa], cap[qa], rev[qa] = b, w, qb
+            nbr[qb], cap[qb], rev[qb] = a, w, qa
+            fill[a] += 1
+            fill[b] += 1
+    parent = np.zeros(N, dtype=np.int64)
+    flow = np.empty(A)
+    level = np.empty(N, dtype=np.int64)
+    it = np.empty(N, dtype=np.int64)
+    queue = np.empty(max(N, A) + 1, dtype=np.int64)
+    side = np.zeros(N, dtype=np.bool_)
+    out = np.zeros((max_cuts, N), dtype=np.bool_)
+    teeth = -np.ones((max_cuts, N), dtype=np.int64)
+    rhs = np.empty(max_cuts)
+    tb = np.empty(N, dtype=np.int64)
+    k = 0
+    for s in range(1, N):
+        t = parent[s]
+        val = _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side)
+        for i in range(s + 1, N):
+            if side[i] and parent[i] == t:
+                parent[i] = s
+        if val >= 1.0 - 1e-6 or k >= max_cuts:
+            continue
+        nh = 0
+        for v in range(N):
+            if side[v]:
+                nh += 1
+        if nh < 3 or nh > N - 3:
+            continue
+        bv, tn, inner, xt = _best_teeth(N, eu, ev, x, side, tb)
+        r = nh + (tn - 1) // 2
+        if bv < 1.0 - 1e-6 and tn >= 1 and inner + xt > r + 1e-6:
+            out[k] = side
+            teeth[k] = tb
+            rhs[k] = r
+            k += 1
     return out[:k], teeth[:k], rhs[:k]
 
 
@@ -596,8 +728,10 @@ def _subtour_cuts(lp: _Model, tour: np.ndarray) -> list:
 
 
 def _blossom_cuts(lp: _Model) -> list:
-    """Violated blossom rows: handle H and one two-node set per tooth (see `_blossoms`)."""
+    """Violated blossom rows: handle H and one two-node set per tooth (`_blossoms` at each
+    threshold, `_exact_blossoms`)."""
     found = [_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10), thr) for thr in THRESHOLDS]
+    found.append(_exact_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10)))
     H = np.vstack([f[0] for f in found])
     teeth = np.vstack([f[1] for f in found])
     rhs = np.concatenate([f[2] for f in found])
