@@ -154,3 +154,22 @@ def test_agrees_with_the_plain_milp_beyond_dynamic_programming(seed):
     assert lp_bound(problem, branch=False, time_limit=10.0) <= opt * (1 + 1e-9)
     lb = lp_bound(problem, upper=opt, time_limit=20.0)
     assert opt * (1 - 1e-6) <= lb <= opt * (1 + 1e-9)
+
+
+def test_exact_blossom_separation_finds_the_classic_violation():
+    """Two triangles at x = 1/2 joined by three edges at x = 1: degrees and subtours hold,
+    the blossom with a triangle as handle and the three edges as teeth is violated
+    (1.5 + 3 > 3 + 1); weights min(x, 1 - x) cut the triangles apart at 0."""
+    from holeseq.sequencing.lpbound import _exact_blossoms
+
+    eu = np.array([0, 1, 0, 3, 4, 3, 0, 1, 2])
+    ev = np.array([1, 2, 2, 4, 5, 5, 3, 4, 5])
+    x = np.array([0.5] * 6 + [1.0] * 3)
+    H, teeth, rhs = _exact_blossoms(6, eu, ev, x, 10)
+    assert H.shape[0] >= 1
+    handle = set(np.flatnonzero(H[0]).tolist())
+    assert handle in ({0, 1, 2}, {3, 4, 5})
+    assert sorted(t for t in teeth[0] if t >= 0) == [6, 7, 8] and rhs[0] == 4
+    # the tour 0-1-2-5-4-3-0 keeps every blossom: nothing to find
+    tour = np.array([1.0, 1, 0, 1, 1, 0, 1, 0, 1])
+    assert _exact_blossoms(6, eu, ev, tour, 10)[0].shape[0] == 0
