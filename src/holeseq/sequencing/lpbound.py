@@ -72,7 +72,8 @@ def _components(N, eu, ev, x, lo_thr, hi_thr):
 
 @njit(cache=True)
 def _adjacency(N, eu, ev, x):
-    """CSR adjacency of the support (x > EPS): start (N+1,), nbr, w."""
+    """CSR adjacency of the support (x > EPS): start (N+1,), nbr, w (x of the edge), rev
+    (the index of the same edge seen from the other end)."""
     deg = np.zeros(N + 1, dtype=np.int64)
     for k in range(eu.size):
         if x[k] > EPS:
@@ -83,16 +84,16 @@ def _adjacency(N, eu, ev, x):
     m = start[-1]
     nbr = np.empty(m, dtype=np.int64)
     w = np.empty(m)
+    rev = np.empty(m, dtype=np.int64)
     for k in range(eu.size):
         if x[k] > EPS:
             a, b = eu[k], ev[k]
-            nbr[fill[a]] = b
-            w[fill[a]] = x[k]
+            qa, qb = fill[a], fill[b]
+            nbr[qa], w[qa], rev[qa] = b, x[k], qb
+            nbr[qb], w[qb], rev[qb] = a, x[k], qa
             fill[a] += 1
-            nbr[fill[b]] = a
-            w[fill[b]] = x[k]
             fill[b] += 1
-    return start, nbr, w
+    return start, nbr, w, rev
 
 
 @njit(cache=True)
@@ -249,6 +250,21 @@ def _best_teeth(N, eu, ev, x, H, teeth_out):
 
 
 @njit(cache=True)
+def _add_blossom(N, eu, ev, x, H, nh, tb, out, teeth, rhs, k):
+    """Row k of (out, teeth, rhs) := the blossom of handle H (|H| = nh) with the teeth of
+    `_best_teeth`, if it is violated; returns the rows used."""
+    val, t, inner, xt = _best_teeth(N, eu, ev, x, H, tb)
+    if val < 1.0 - 1e-6 and t >= 1:
+        r = nh + (t - 1) // 2
+        if inner + xt > r + 1e-6:
+            out[k] = H
+            teeth[k] = tb
+            rhs[k] = r
+            return k + 1
+    return k
+
+
+@njit(cache=True)
 def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
     """Violated blossoms x(E(H)) + x(T) <= |H| + (|T| - 1) / 2 (valid for any odd T in
     delta(H)): handles are the components of the fractional edges, each also with the outer
@@ -292,14 +308,7 @@ def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
                     nh += 1
             if nh > N - 2 or k >= max_cuts:
                 break
-            val, t, inner, xt = _best_teeth(N, eu, ev, x, H, tb)
-            if val < 1.0 - 1e-6 and t >= 1:
-                r = nh + (t - 1) // 2
-                if inner + xt > r + 1e-6:
-                    out[k] = H
-                    teeth[k] = tb
-                    rhs[k] = r
-                    k += 1
+            k = _add_blossom(N, eu, ev, x, H, nh, tb, out, teeth, rhs, k)
     return out[:k], teeth[:k], rhs[:k]
 
 
@@ -380,26 +389,9 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
     """Blossoms from the cuts of a Gomory–Hu tree (Gusfield) under the weights
     min(x, 1 - x) (Letchford, Reinelt and Theis: a most violated blossom is among them),
     teeth by `_best_teeth`. Same returns as `_blossoms`."""
-    deg = np.zeros(N + 1, dtype=np.int64)
-    for k in range(eu.size):
-        if x[k] > EPS:
-            deg[eu[k] + 1] += 1
-            deg[ev[k] + 1] += 1
-    start = np.cumsum(deg)
-    fill = start[:-1].copy()
-    A = start[-1]
-    nbr = np.empty(A, dtype=np.int64)
-    cap = np.empty(A)
-    rev = np.empty(A, dtype=np.int64)
-    for k in range(eu.size):
-        if x[k] > EPS:
-            a, b = eu[k], ev[k]
-            w = min(x[k], 1.0 - x[k])
-            qa, qb = fill[a], fill[b]
-            nbr[qa], cap[qa], rev[qa] = b, w, qb
-            nbr[qb], cap[qb], rev[qb] = a, w, qa
-            fill[a] += 1
-            fill[b] += 1
+    start, nbr, w, rev = _adjacency(N, eu, ev, x)
+    cap = np.minimum(w, 1.0 - w)
+    A = nbr.size
     parent = np.zeros(N, dtype=np.int64)
     flow = np.empty(A)
     level = np.empty(N, dtype=np.int64)
@@ -425,13 +417,7 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
                 nh += 1
         if nh < 3 or nh > N - 3:
             continue
-        bv, tn, inner, xt = _best_teeth(N, eu, ev, x, side, tb)
-        r = nh + (tn - 1) // 2
-        if bv < 1.0 - 1e-6 and tn >= 1 and inner + xt > r + 1e-6:
-            out[k] = side
-            teeth[k] = tb
-            rhs[k] = r
-            k += 1
+        k = _add_blossom(N, eu, ev, x, side, nh, tb, out, teeth, rhs, k)
     return out[:k], teeth[:k], rhs[:k]
 
 
@@ -716,7 +702,7 @@ def _subtour_cuts(lp: _Model, tour: np.ndarray) -> list:
     N = lp.N
     lab, c = _components(N, lp.eu, lp.ev, lp.x, EPS, 2.0)
     sets = [_set_of(N, lab == k) for k in range(c)] if c > 1 else []
-    start, nbr, w = _adjacency(N, lp.eu, lp.ev, lp.x)
+    start, nbr, w, _rev = _adjacency(N, lp.eu, lp.ev, lp.x)
     for i, L in _segment_cuts(N, start, nbr, w, tour, max(10, N // 10)):
         sets.append(_set_of(N, tour[(i + np.arange(L)) % N]))
     mc, _vals = _min_cuts(N, lp.eu, lp.ev, lp.x, max(10, N // 10), MIN_CUT_NODES)
