@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 
+import highspy
 import numpy as np
 from numba import njit
 
@@ -461,6 +462,28 @@ def _entries(sets, set_row, first_row, a, b, N):
     return starts, rows[:k].copy(), vals[:k].copy()
 
 
+@njit(cache=True, inline="always")
+def _edge(C, n, s, e, a, b):
+    """Cost, lower and upper bound of the edge (a < b): the dummy's edges (b = n) cost 0,
+    are at 1 to a fixed end and at 0 to the others when both ends are fixed."""
+    if b >= n:
+        lo = 1.0 if (a == s or a == e) else 0.0
+        hi = 0.0 if (s >= 0 and e >= 0 and lo == 0.0) else 1.0
+        return 0.0, lo, hi
+    return C[a, b], 0.0, 1.0
+
+
+@njit(cache=True)
+def _edges_bounds(C, n, s, e, a, b):
+    """`_edge` for edges (a[q], b[q]): cost, lower, upper bound arrays."""
+    cost = np.empty(a.size)
+    lo = np.empty(a.size)
+    hi = np.empty(a.size)
+    for q in range(a.size):
+        cost[q], lo[q], hi[q] = _edge(C, n, s, e, a[q], b[q])
+    return cost, lo, hi
+
+
 @njit(cache=True)
 def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
@@ -508,17 +531,11 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
             for r in range(mstart[k], mstart[k + 1]):
                 Zrow[members[r]] += set_z[k]
         for b in range(a + 1, N):
-            if b >= n:  # the dummy's edges
-                cab = 0.0
-                lo = 1.0 if (a == s or a == e) else 0.0
-                hi = 0.0 if (s >= 0 and e >= 0 and lo == 0.0) else 1.0
-            else:
-                if has_f and F[a, b]:
-                    if full:
-                        rc_out[a, b] = np.inf
-                    continue
-                cab = C[a, b]
-                lo, hi = 0.0, 1.0
+            if b < n and has_f and F[a, b]:
+                if full:
+                    rc_out[a, b] = np.inf
+                continue
+            cab, lo, hi = _edge(C, n, s, e, a, b)
             rc = cab - y[a] - y[b] - Zrow[b]
             if full:
                 rc_out[a, b] = rc if hi > 0.0 else np.inf
@@ -578,16 +595,6 @@ class _Model:
         self.y = np.zeros(N)
         self.z = np.empty(0)
 
-    def bounds(self, a: np.ndarray, b: np.ndarray):
-        """Cost, lower and upper bound of edges (a < b)."""
-        dummy = b >= self.n
-        cost = np.where(dummy, 0.0, self.C[a, np.minimum(b, self.n - 1)])
-        lo = (dummy & ((a == self.s) | (a == self.e))).astype(float)
-        hi = np.ones(a.size)
-        if self.s >= 0 and self.e >= 0:
-            hi[dummy & (lo == 0.0)] = 0.0
-        return cost, lo, hi
-
     def add_edges(self, edges: np.ndarray) -> int:
         """Add the edges (pairs, any order) not yet in; returns how many were new."""
         a = np.minimum(edges[:, 0], edges[:, 1]).astype(np.int64)
@@ -603,7 +610,7 @@ class _Model:
         a, b = a[new], b[new]
         if a.size == 0:
             return 0
-        cost, lo, hi = self.bounds(a, b)
+        cost, lo, hi = _edges_bounds(self.C, self.n, self.s, self.e, a, b)
         starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
         self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
         self.inlp[a, b] = True
@@ -655,8 +662,6 @@ class _Model:
         self.z = self.z[keep[: self.z.size]]
 
     def solve(self, time_limit: float = np.inf) -> bool:
-        import highspy
-
         # HiGHS' time limit counts its run time since it was made, over every run
         self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit, 0.01)))
         self.h.run()
@@ -742,8 +747,6 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
     ``upper`` can use (reduced cost fixing: a tour with edge e costs at least L + rc_e),
     subtour rows added lazily. Returns (a lower bound, the optimal tour (N,) when it
     finished, else None)."""
-    import highspy
-
     t0 = time.perf_counter()
     N = lp.N
     a, b = np.nonzero(np.triu(rc <= (upper - L) + 1e-9 * abs(upper), 1))
@@ -905,6 +908,6 @@ def solve_lp(
     if bb and np.isfinite(best) and left > 0.1:
         rc = np.full((N, N), np.inf)
         L, _add, _rc = lp.price(0, rc)
-        bb, found = _branch_and_bound(lp, L, rc, upper, left)
-        best = max(best, L, bb)
+        bb_bound, found = _branch_and_bound(lp, L, rc, upper, left)
+        best = max(best, L, bb_bound)
     return best - 1e-9 * abs(best), found
