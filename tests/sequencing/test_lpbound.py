@@ -173,3 +173,91 @@ def test_exact_blossom_separation_finds_the_classic_violation():
     # the tour 0-1-2-5-4-3-0 keeps every blossom: nothing to find
     tour = np.array([1.0, 1, 0, 1, 1, 0, 1, 0, 1])
     assert _exact_blossoms(6, eu, ev, tour, 10)[0].shape[0] == 0
+
+
+def _two_triangles_of_clusters():
+    """Six clusters of two nodes (x = 1 inside each): the two-triangle point one level up.
+    Clusters A0 A1 A2 form a triangle at x = 1/2, so do B0 B1 B2, and A_i-B_i is at 1 split
+    over two edges at 1/2, so that every node edge outside a cluster is at 1/2."""
+    P = np.array([[0, 0], [20, 0], [10, 17]], dtype=float)
+    centres = np.vstack([P, P + np.array([0.0, 100.0])])
+    xy = np.repeat(centres, 2, axis=0) + np.tile([[0, 0], [1, 0]], (6, 1))
+    p, q = np.arange(0, 12, 2), np.arange(1, 12, 2)  # the two nodes of each cluster
+    edges = [(p[i], q[i], 1.0) for i in range(6)]
+    edges += [(p[i], p[i + 3], 0.5) for i in range(3)] + [(q[i], q[i + 3], 0.5) for i in range(3)]
+    for side in (0, 3):
+        for i in range(3):
+            a, b = side + i, side + (i + 1) % 3
+            edges.append((p[a], q[b], 0.5))
+    eu, ev, x = (np.array(c) for c in zip(*edges, strict=True))
+    C = np.linalg.norm(xy[:, None] - xy[None], axis=2)
+    return C, eu.astype(np.int64), ev.astype(np.int64), x.astype(float)
+
+
+def test_comb_with_cluster_teeth():
+    """No blossom of single edges is violated at the two-triangle point of clusters, the comb
+    with the A side as handle and A_i + B_i as teeth is (13.5 > 6 + 3 * 3 - 2): the search
+    shrinks the tight clusters of the single-linkage tree and finds it."""
+    from types import SimpleNamespace
+
+    from holeseq.sequencing.lpbound import _comb_cuts, _exact_blossoms, _single_linkage
+
+    C, eu, ev, x = _two_triangles_of_clusters()
+    deg = np.bincount(eu, weights=x, minlength=12) + np.bincount(ev, weights=x, minlength=12)
+    assert np.allclose(deg, 2.0)
+    assert _exact_blossoms(12, eu, ev, x, 10)[0].shape[0] == 0
+    lp = SimpleNamespace(N=12, eu=eu, ev=ev, x=x)
+    cuts = _comb_cuts(lp, _single_linkage(C, 12, 12))
+    assert cuts
+    sets, rhs = cuts[0]
+    H = set(np.flatnonzero(sets[0]).tolist())
+    assert H in (set(range(6)), set(range(6, 12)))
+    teeth = sorted(sorted(np.flatnonzero(T).tolist()) for T in sets[1:])
+    assert teeth == [[0, 1, 6, 7], [2, 3, 8, 9], [4, 5, 10, 11]] and rhs == 13.0
+    lhs = sum(float(x[S[eu] & S[ev]].sum()) for S in sets)
+    assert lhs == pytest.approx(13.5)
+
+
+def test_every_comb_found_holds_for_every_tour(monkeypatch):
+    """Clustered parts of 7-9 holes: every comb the LP adds is checked against all tours."""
+    import itertools
+
+    from holeseq.sequencing import lpbound
+
+    found = []
+    search = lpbound._comb_cuts
+
+    def spy(lp, tree):
+        cuts = search(lp, tree)
+        found.extend(cuts)
+        return cuts
+
+    monkeypatch.setattr(lpbound, "_comb_cuts", spy)
+    rng = np.random.default_rng(1)
+    checked = 0
+    for _ in range(400):
+        sizes = rng.integers(1, 4, rng.integers(4, 7))
+        n = int(sizes.sum())
+        if not 7 <= n <= 9:
+            continue
+        xy = np.concatenate([rng.uniform(0, 10, 2) + rng.uniform(0, 0.7, (s, 2)) for s in sizes])
+        C = np.linalg.norm(xy[:, None] - xy[None], axis=2)
+        found.clear()
+        lp_bound(Problem(C=C, closed=True), time_limit=2.0, branch=False)
+        tours = np.array([(0, *t) for t in itertools.permutations(range(1, n)) if t[0] < t[-1]])
+        a, b = tours, np.roll(tours, -1, axis=1)
+        for sets, rhs in found:
+            S = np.array(sets)
+            lhs = (S[:, a] & S[:, b]).sum(axis=(0, 2))
+            assert lhs.max() <= rhs + 1e-9
+            checked += 1
+    assert checked >= 5
+
+
+def test_clustered_instance_within_target():
+    """fl1400: holes on grids in clusters far apart; the subtour LP stops 1.71 % below the
+    optimum, blossoms of single edges 1.59 %; combs whose teeth are clusters reach
+    1.36 % in 3 s (measured)."""
+    problem, opt = tsplib_problem("fl1400")
+    lb = lp_bound(problem, time_limit=5.0)
+    assert 0.985 * opt <= lb <= opt

@@ -41,6 +41,7 @@ MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
 BRANCH_NODES = 400  # branch and bound only below this
 THRESHOLDS = (EPS, 0.1, 0.3)  # blossom handles: components of the edges above these
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size
+MAX_TEETH = 128  # blossoms with more teeth are left out (their rows would be (k, N) wide)
 
 
 @njit(cache=True)
@@ -255,11 +256,11 @@ def _add_blossom(N, eu, ev, x, H, nh, tb, out, teeth, rhs, k):
     """Row k of (out, teeth, rhs) := the blossom of handle H (|H| = nh) with the teeth of
     `_best_teeth`, if it is violated; returns the rows used."""
     val, t, inner, xt = _best_teeth(N, eu, ev, x, H, tb)
-    if val < 1.0 - 1e-6 and t >= 1:
+    if val < 1.0 - 1e-6 and 1 <= t <= teeth.shape[1]:
         r = nh + (t - 1) // 2
         if inner + xt > r + 1e-6:
             out[k] = H
-            teeth[k] = tb
+            teeth[k, :t] = tb[:t]
             rhs[k] = r
             return k + 1
     return k
@@ -270,17 +271,17 @@ def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
     """Violated blossoms x(E(H)) + x(T) <= |H| + (|T| - 1) / 2 (valid for any odd T in
     delta(H)): handles are the components of the fractional edges, each also with the outer
     nodes two of its x = 1 edges reach; teeth by `_best_teeth`. Returns membership rows
-    (k, N), the teeth as edge indices (k, N) (-1 padded) and the right-hand sides."""
+    (k, N), the teeth as edge indices (k, MAX_TEETH) (-1 padded) and the right-hand sides."""
     lab, c = _components(N, eu, ev, x, lo_thr, 1.0 - EPS)
     size = np.zeros(c, dtype=np.int64)
     for v in range(N):
         size[lab[v]] += 1
     out = np.zeros((max_cuts, N), dtype=np.bool_)
-    teeth = -np.ones((max_cuts, N), dtype=np.int64)
+    teeth = -np.ones((max_cuts, MAX_TEETH), dtype=np.int64)
     rhs = np.empty(max_cuts)
     k = 0
     hits = np.zeros(N, dtype=np.int64)
-    tb = np.empty(N, dtype=np.int64)
+    tb = np.empty(2 * N, dtype=np.int64)  # edges above 1/2: at most 1.5 N
     for h in range(c):
         if size[h] < 2 or k >= max_cuts:
             continue
@@ -400,9 +401,9 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
     queue = np.empty(max(N, A) + 1, dtype=np.int64)
     side = np.zeros(N, dtype=np.bool_)
     out = np.zeros((max_cuts, N), dtype=np.bool_)
-    teeth = -np.ones((max_cuts, N), dtype=np.int64)
+    teeth = -np.ones((max_cuts, MAX_TEETH), dtype=np.int64)
     rhs = np.empty(max_cuts)
-    tb = np.empty(N, dtype=np.int64)
+    tb = np.empty(2 * N, dtype=np.int64)  # edges above 1/2: at most 1.5 N
     k = 0
     for s in range(1, N):
         t = parent[s]
@@ -423,13 +424,121 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
 
 
 @njit(cache=True)
-def _entries(sets, set_row, first_row, a, b, N):
-    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S x(E(S)) <= r whose
-    node sets are ``sets`` (M, N), set m in row ``first_row + set_row[m]`` (non-decreasing):
-    per edge, the two degree rows (when ``N`` > 0) and every cut row holding both ends, with
-    the number of its sets that do. Returns CSR-like (starts (q+1,), rows, values)."""
+def _single_linkage(C, n, N):
+    """The single-linkage merge tree of the nodes under the edge costs: Prim's minimum
+    spanning tree of the real nodes, its edges merged cheapest first, the dummy node (if
+    N > n) last. Returns parent (2N-1,) (leaves 0..N-1, merges N..2N-2 in merge order, so a
+    parent's index is above its children's; -1 at the root), size (2N-1,) and the spanning
+    tree's edges (n-1, 2)."""
+    in_tree = np.zeros(n, dtype=np.bool_)
+    dist = np.full(n, np.inf)
+    src = -np.ones(n, dtype=np.int64)
+    dist[0] = 0.0
+    tu = np.empty(max(n - 1, 0), dtype=np.int64)
+    tv = np.empty(max(n - 1, 0), dtype=np.int64)
+    tw = np.empty(max(n - 1, 0))
+    k = 0
+    for _ in range(n):
+        b = -1
+        bd = np.inf
+        for v in range(n):
+            if not in_tree[v] and (b < 0 or dist[v] < bd):
+                bd, b = dist[v], v
+        in_tree[b] = True
+        if src[b] >= 0:
+            tu[k], tv[k], tw[k] = src[b], b, bd
+            k += 1
+        for v in range(n):
+            if not in_tree[v]:
+                c = min(C[b, v], C[v, b])
+                if c < dist[v]:
+                    dist[v], src[v] = c, b
+    parent = -np.ones(2 * N - 1, dtype=np.int64)
+    size = np.ones(2 * N - 1, dtype=np.int64)
+    uf = np.arange(2 * N - 1)
+    nxt = N
+    pairs = [(tu[q], tv[q]) for q in np.argsort(tw)]
+    if N > n:
+        pairs.append((0, n))
+    for u, v in pairs:
+        a, b = _find(uf, u), _find(uf, v)
+        parent[a] = parent[b] = nxt
+        uf[a] = uf[b] = nxt
+        size[nxt] = size[a] + size[b]
+        nxt += 1
+    return parent, size, np.column_stack((tu, tv))
+
+
+@njit(cache=True)
+def _subtree_inner(N, parent, eu, ev, x):
+    """x(E(S)) for every set S of the merge tree (2N-1,): each support edge counted at the
+    lowest set holding both ends, then summed up the tree."""
+    T = parent.size
+    depth = np.zeros(T, dtype=np.int64)
+    for v in range(T - 2, -1, -1):
+        depth[v] = depth[parent[v]] + 1
+    inner = np.zeros(T)
+    for k in range(eu.size):
+        if x[k] <= EPS:
+            continue
+        a, b = eu[k], ev[k]
+        while a != b:
+            if depth[a] >= depth[b]:
+                a = parent[a]
+            else:
+                b = parent[b]
+        inner[a] += x[k]
+    for v in range(T - 1):
+        inner[parent[v]] += inner[v]
+    return inner
+
+
+@njit(cache=True)
+def _tight_partition(N, parent, size, inner, max_size):
+    """Labels (N,) of the partition into the largest tight sets (x(delta(S)) = 2) of the
+    merge tree with at most ``max_size`` nodes (single nodes where none), and their number."""
+    T = parent.size
+    top = -np.ones(T, dtype=np.int64)
+    for v in range(T - 1, -1, -1):  # parents first
+        if parent[v] >= 0 and top[parent[v]] >= 0:
+            top[v] = top[parent[v]]
+        elif size[v] <= max_size and 2.0 * size[v] - 2.0 * inner[v] <= 2.0 + 1e-6:
+            top[v] = v
+    lab = np.empty(N, dtype=np.int64)
+    idx = -np.ones(T, dtype=np.int64)
+    m = 0
+    for v in range(N):
+        r = top[v] if top[v] >= 0 else v
+        if idx[r] < 0:
+            idx[r] = m
+            m += 1
+        lab[v] = idx[r]
+    return lab, m
+
+
+@njit(cache=True)
+def _entries(sets, set_row, set_w, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S w_S x(E(S)) <= r whose
+    node sets are ``sets`` (M, N), set m with weight ``set_w[m]`` in row
+    ``first_row + set_row[m]`` (non-decreasing): per edge, the two degree rows (when ``N`` >
+    0) and every cut row holding both ends, with the weights of its sets that do (zero
+    sums left out). Returns CSR-like (starts (q+1,), rows, values)."""
     q = a.size
-    M = sets.shape[0]
+    M, V = sets.shape
+    # the sets of each node, in increasing order (CSR): an edge looks at its first end's only
+    cnt = np.zeros(V + 1, dtype=np.int64)
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                cnt[v + 1] += 1
+    node_start = np.cumsum(cnt)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                node_sets[fill[v]] = m
+                fill[v] += 1
     cap = q * 2 + 16
     rows = np.empty(cap, dtype=np.int32)
     vals = np.empty(cap)
@@ -449,15 +558,22 @@ def _entries(sets, set_row, first_row, a, b, N):
             rows[k + 1], vals[k + 1] = b[e], 1.0
             k += 2
         last = -1
-        for m in range(M):
-            if sets[m, a[e]] and sets[m, b[e]]:
+        for p in range(node_start[a[e]], node_start[a[e] + 1]):
+            m = node_sets[p]
+            if sets[m, b[e]]:
                 r = first_row + set_row[m]
                 if r == last:
-                    vals[k - 1] += 1.0
+                    vals[k - 1] += set_w[m]
                 else:
-                    rows[k], vals[k] = r, 1.0
+                    rows[k], vals[k] = r, set_w[m]
                     k += 1
                     last = r
+        j = starts[e]
+        for i in range(starts[e], k):
+            if abs(vals[i]) > 1e-12:
+                rows[j], vals[j] = rows[i], vals[i]
+                j += 1
+        k = j
     starts[q] = k
     return starts, rows[:k].copy(), vals[:k].copy()
 
@@ -489,8 +605,9 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
     edges not in the LP (``inlp``).
 
-    sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
-    row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
+    sets (M, N) bool: the node sets of the cut rows, set_z (M,) the dual of each set's row
+    (<= 0) times the set's weight, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper
+    triangle) unless it is (1, 1).
     Returns (L, edges (m, 2), reduced costs (m,))."""
     # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
     # members of every set with a nonzero dual, and the sets of every node
@@ -571,8 +688,8 @@ def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
 
 class _Model:
     """Degree rows, cut rows and edge columns of the problem's closed form, in one HiGHS
-    instance. A cut row is ``sum_S x(E(S)) <= rhs`` over its node sets S (a subtour row has
-    one set, a blossom its handle and one two-node set per tooth)."""
+    instance. A cut row is ``sum_S w_S x(E(S)) <= rhs`` over its node sets S (a subtour row
+    has one set, a blossom its handle and one two-node set per tooth, all of weight 1)."""
 
     def __init__(self, problem: Problem, presolve: bool = False):
         C, _, F, has_f, _big = problem.arrays()
@@ -587,6 +704,7 @@ class _Model:
         self.inlp = np.zeros((self.N, self.N), dtype=np.bool_)
         self.sets = np.zeros((0, self.N), dtype=np.bool_)
         self.set_row = np.empty(0, dtype=np.int64)  # cut row of each set (0-based)
+        self.set_w = np.empty(0)  # its weight in that row
         self.rhs = np.empty(0)
         self.age = np.empty(0, dtype=np.int64)
         N = self.N
@@ -611,31 +729,35 @@ class _Model:
         if a.size == 0:
             return 0
         cost, lo, hi = _edges_bounds(self.C, self.n, self.s, self.e, a, b)
-        starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
+        starts, rows, vals = _entries(self.sets, self.set_row, self.set_w, self.N, a, b, self.N)
         self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
         self.inlp[a, b] = True
         self.eu = np.concatenate([self.eu, a])
         self.ev = np.concatenate([self.ev, b])
         return int(a.size)
 
-    def add_cuts(self, cuts: list[tuple[list[np.ndarray], float]]) -> None:
-        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs)."""
+    def add_cuts(self, cuts: list[tuple]) -> None:
+        """Rows sum_S w_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs) (all
+        weights 1) or (membership rows, weights, rhs)."""
         if not cuts:
             return
+        cuts = [c if len(c) == 3 else (c[0], np.ones(len(c[0])), c[1]) for c in cuts]
         R0 = self.rhs.size
-        sets = np.array([S for S_list, _r in cuts for S in S_list])
-        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _r in cuts])
+        sets = np.array([S for S_list, _w, _r in cuts for S in S_list])
+        weights = np.concatenate([np.asarray(w, dtype=float) for _S, w, _r in cuts])
+        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _w, _r in cuts])
         # the new rows' entries, column by column, then transposed to rows
-        starts, rows, vals = _entries(sets, owner, 0, self.eu, self.ev, 0)
+        starts, rows, vals = _entries(sets, owner, weights, 0, self.eu, self.ev, 0)
         cols = np.repeat(np.arange(self.eu.size, dtype=np.int32), np.diff(starts))
         order = np.lexsort((cols, rows))
         rows, cols, vals = rows[order], cols[order], vals[order]
         rstart = np.searchsorted(rows, np.arange(len(cuts))).astype(np.int32)
-        rhs = np.array([r for _S, r in cuts], dtype=float)
+        rhs = np.array([r for _S, _w, r in cuts], dtype=float)
         self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, cols.size, rstart, cols,
                        vals)  # fmt: skip
         self.sets = np.vstack([self.sets, sets])
         self.set_row = np.concatenate([self.set_row, R0 + owner])
+        self.set_w = np.concatenate([self.set_w, weights])
         self.rhs = np.concatenate([self.rhs, rhs])
         self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
 
@@ -657,6 +779,7 @@ class _Model:
         ks = keep[self.set_row]
         self.sets = self.sets[ks]
         self.set_row = new_index[self.set_row[ks]]
+        self.set_w = self.set_w[ks]
         self.rhs = self.rhs[keep]
         self.age = self.age[keep]
         self.z = self.z[keep[: self.z.size]]
@@ -680,7 +803,7 @@ class _Model:
         """(L, edges to add, their reduced costs) for the last solve's duals."""
         z = np.zeros(self.rhs.size)  # rows added since the last solve: 0 is a valid dual
         z[: self.z.size] = self.z
-        set_z = z[self.set_row] if self.set_row.size else np.empty(0)
+        set_z = z[self.set_row] * self.set_w if self.set_row.size else np.empty(0)
         out = np.zeros((1, 1)) if rc_out is None else rc_out
         return _price(self.C, self.n, self.N, self.F, self.has_f, self.s, self.e, self.y,
                       self.sets, set_z, float(z @ self.rhs), self.inlp, limit, out)  # fmt: skip
@@ -742,6 +865,64 @@ def _blossom_cuts(lp: _Model) -> list:
     return cuts
 
 
+COMB_LEVELS = 0.5 ** (np.arange(2, 17) / 2)  # tight sets up to these shares of the nodes
+
+
+def _comb_cuts(lp: _Model, tree: tuple) -> list:
+    """Violated combs x(E(H)) + sum_i x(E(T_i)) <= |H| + sum_i (|T_i| - 1) - (k + 1) / 2
+    whose teeth are unions of tight sets: the graph with the largest tight sets of the
+    single-linkage tree (up to each of `COMB_LEVELS` of the nodes) shrunk, the blossoms of the
+    shrunk graph (`_blossoms`, `_exact_blossoms`) with disjoint teeth, expanded. Shrinking a
+    tight set S keeps x(E(S)) = |S| - 1, so a blossom's violation there is the comb's. The most
+    violated max(10, N / 10), each once."""
+    N = lp.N
+    parent, size, _mst = tree
+    inner = _subtree_inner(N, parent, lp.eu, lp.ev, lp.x)
+    seen_parts: set = set()
+    seen: set = set()
+    found: list = []
+    for share in COMB_LEVELS:
+        lab, M = _tight_partition(N, parent, size, inner, int(share * N))
+        if M < 6 or M == N or (key := lab.tobytes()) in seen_parts:
+            continue
+        seen_parts.add(key)
+        a, b = lab[lp.eu], lab[lp.ev]
+        keep = (a != b) & (lp.x > EPS)
+        lo, hi = np.minimum(a, b)[keep], np.maximum(a, b)[keep]
+        pair, inv = np.unique(lo * M + hi, return_inverse=True)
+        su, sv = pair // M, pair % M
+        sx = np.bincount(inv, weights=lp.x[keep], minlength=pair.size).astype(np.float64)
+        first = np.full(M, N)  # a tooth's key: its first node and its size
+        np.minimum.at(first, lab, np.arange(N))
+        count = np.bincount(lab, minlength=M)
+        blossoms = [_blossoms(M, su, sv, sx, max(10, M // 10), thr) for thr in THRESHOLDS]
+        blossoms.append(_exact_blossoms(M, su, sv, sx, max(10, M // 10)))
+        for Hs, teeth, _rhs in blossoms:
+            for Hp, tq in zip(Hs, teeth, strict=True):
+                tq = tq[tq >= 0]
+                ends = np.concatenate([su[tq], sv[tq]])
+                if np.unique(ends).size < ends.size:  # teeth must not meet
+                    continue
+                viol = sx[Hp[su] & Hp[sv]].sum() + sx[tq].sum() - Hp.sum() - (tq.size - 1) / 2
+                if viol <= 1e-6:
+                    continue
+                H = Hp[lab]
+                u, v = su[tq], sv[tq]
+                pairs = zip(np.minimum(first[u], first[v]).tolist(), (count[u] + count[v]).tolist(),
+                            strict=True)  # fmt: skip
+                teeth_key = sorted(pairs)
+                if (key := (np.packbits(H).tobytes(), tuple(teeth_key))) not in seen:
+                    seen.add(key)
+                    found.append((viol, lab, H, u, v))
+    found.sort(key=lambda f: -f[0])
+    cuts = []
+    for _viol, lab, H, tu, tv in found[: max(10, N // 10)]:
+        sets = [H] + [(lab == u) | (lab == v) for u, v in zip(tu, tv, strict=True)]
+        k = tu.size
+        cuts.append((sets, sum(float(S.sum()) for S in sets) - k - (k + 1) / 2))
+    return cuts
+
+
 def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_limit: float):
     """HiGHS branch and bound on the LP's rows over the edges a tour no dearer than
     ``upper`` can use (reduced cost fixing: a tour with edge e costs at least L + rc_e),
@@ -754,7 +935,8 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
     m.add_edges(np.column_stack([a, b]))
     fixed = [v for v in (lp.s, lp.e) if v >= 0]  # edges every tour has (x >= 1)
     m.add_edges(np.array([[v, lp.n] for v in fixed], dtype=np.int64).reshape(-1, 2))
-    m.add_cuts([(list(lp.sets[lp.set_row == r]), float(lp.rhs[r])) for r in range(lp.rhs.size)])
+    m.add_cuts([(list(lp.sets[lp.set_row == r]), lp.set_w[lp.set_row == r], float(lp.rhs[r]))
+                for r in range(lp.rhs.size)])  # fmt: skip
     m.h.changeColsIntegrality(m.eu.size, np.arange(m.eu.size, dtype=np.int32),
                               np.full(m.eu.size, highspy.HighsVarType.kInteger))  # fmt: skip
     m.h.setOptionValue("mip_rel_gap", 0.0)  # its dual bound is what we take
@@ -813,7 +995,8 @@ def warm_up() -> None:
     if _WARM:
         return
     rng = np.random.default_rng(0)
-    P = rng.uniform(0.0, 1.0, (12, 2))
+    # clusters of three: the comb search sees tight sets to shrink
+    P = (rng.uniform(0.0, 10.0, (10, 1, 2)) + rng.uniform(0.0, 0.5, (10, 3, 2))).reshape(-1, 2)
     C = np.sqrt(((P[:, None] - P[None]) ** 2).sum(axis=2))
     for closed in (True, False):
         problem = Problem(C=C, closed=closed, start=None if closed else 0)
@@ -876,6 +1059,9 @@ def solve_lp(
         tour = problem.order_to_tour(inc.order)
     tour = np.asarray(tour, dtype=np.int64)
     edges.append(np.column_stack([tour, np.roll(tour, -1)]))
+    # the minimum spanning tree links clusters that nearest neighbours do not
+    tree = _single_linkage(C, n, N)
+    edges.append(tree[2])
     lp.add_edges(np.concatenate(edges))
     best = -np.inf
     k = neighbours
@@ -897,7 +1083,7 @@ def solve_lp(
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
         if blossoms:
-            cuts += _blossom_cuts(lp)
+            cuts += _blossom_cuts(lp) + _comb_cuts(lp, tree)
         added = lp.add_edges(add) if add.shape[0] else 0
         if cuts:
             lp.add_cuts(cuts)
