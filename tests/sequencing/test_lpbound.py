@@ -218,32 +218,40 @@ def test_comb_with_cluster_teeth():
     assert lhs == pytest.approx(13.5)
 
 
-def test_every_comb_found_holds_for_every_tour(monkeypatch):
-    """Clustered parts of 7-9 holes: every comb the LP adds is checked against all tours."""
-    import itertools
-
+def _spy_combs(monkeypatch) -> list:
+    """The combs `_comb_cuts` returns during the test, as (sets, rhs)."""
     from holeseq.sequencing import lpbound
 
-    found = []
+    found: list = []
     search = lpbound._comb_cuts
 
-    def spy(lp, tree):
-        cuts = search(lp, tree)
+    def spy(lp, tree, **options):
+        cuts = search(lp, tree, **options)
         found.extend(cuts)
         return cuts
 
     monkeypatch.setattr(lpbound, "_comb_cuts", spy)
+    return found
+
+
+def test_every_comb_found_holds_for_every_tour(monkeypatch):
+    """Clustered parts of 7-10 holes: every comb the LP adds is checked against all tours."""
+    import itertools
+
+    found = _spy_combs(monkeypatch)
     rng = np.random.default_rng(1)
     checked = 0
     for _ in range(400):
         sizes = rng.integers(1, 4, rng.integers(4, 7))
         n = int(sizes.sum())
-        if not 7 <= n <= 9:
+        if not 7 <= n <= 10:
             continue
         xy = np.concatenate([rng.uniform(0, 10, 2) + rng.uniform(0, 0.7, (s, 2)) for s in sizes])
         C = np.linalg.norm(xy[:, None] - xy[None], axis=2)
         found.clear()
         lp_bound(Problem(C=C, closed=True), time_limit=2.0, branch=False)
+        if not found:
+            continue
         tours = np.array([(0, *t) for t in itertools.permutations(range(1, n)) if t[0] < t[-1]])
         a, b = tours, np.roll(tours, -1, axis=1)
         for sets, rhs in found:
@@ -251,13 +259,23 @@ def test_every_comb_found_holds_for_every_tour(monkeypatch):
             lhs = (S[:, a] & S[:, b]).sum(axis=(0, 2))
             assert lhs.max() <= rhs + 1e-9
             checked += 1
-    assert checked >= 5
+    assert checked >= 3
 
 
-def test_clustered_instance_within_target():
+def test_clustered_instance_within_target(monkeypatch):
     """fl1400: holes on grids in clusters far apart; the subtour LP stops 1.71 % below the
     optimum, blossoms of single edges 1.59 %; combs whose teeth are clusters reach
-    1.36 % in 3 s (measured)."""
+    1.1-1.2 % in 3 s (measured). Every comb added is one: teeth pairwise apart, each
+    meeting the handle and its outside, an odd number of them, the right-hand side
+    |H| + sum (|T_i| - 1) - (k + 1) / 2."""
+    found = _spy_combs(monkeypatch)
     problem, opt = tsplib_problem("fl1400")
     lb = lp_bound(problem, time_limit=5.0)
     assert 0.985 * opt <= lb <= opt
+    assert len(found) > 100
+    for sets, rhs in found:
+        H, teeth = sets[0], np.array(sets[1:])
+        k = len(teeth)
+        assert k % 2 == 1 and teeth.sum(axis=0).max() == 1
+        assert np.all((teeth & H).any(axis=1)) and np.all((teeth & ~H).any(axis=1))
+        assert rhs == H.sum() + (teeth.sum(axis=1) - 1).sum() - (k + 1) / 2

@@ -428,8 +428,9 @@ def _single_linkage(C, n, N):
     """The single-linkage merge tree of the nodes under the edge costs: Prim's minimum
     spanning tree of the real nodes, its edges merged cheapest first, the dummy node (if
     N > n) last. Returns parent (2N-1,) (leaves 0..N-1, merges N..2N-2 in merge order, so a
-    parent's index is above its children's; -1 at the root), size (2N-1,) and the spanning
-    tree's edges (n-1, 2)."""
+    parent's index is above its children's; -1 at the root), size (2N-1,), height (2N-1,)
+    (the cost of the merge, 0 at the leaves, inf for the dummy's) and the spanning tree's
+    edges (n-1, 2)."""
     in_tree = np.zeros(n, dtype=np.bool_)
     dist = np.full(n, np.inf)
     src = -np.ones(n, dtype=np.int64)
@@ -455,18 +456,20 @@ def _single_linkage(C, n, N):
                     dist[v], src[v] = c, b
     parent = -np.ones(2 * N - 1, dtype=np.int64)
     size = np.ones(2 * N - 1, dtype=np.int64)
+    height = np.zeros(2 * N - 1)
     uf = np.arange(2 * N - 1)
     nxt = N
-    pairs = [(tu[q], tv[q]) for q in np.argsort(tw)]
+    pairs = [(tu[q], tv[q], tw[q]) for q in np.argsort(tw)]
     if N > n:
-        pairs.append((0, n))
-    for u, v in pairs:
+        pairs.append((0, n, np.inf))
+    for u, v, h in pairs:
         a, b = _find(uf, u), _find(uf, v)
         parent[a] = parent[b] = nxt
         uf[a] = uf[b] = nxt
         size[nxt] = size[a] + size[b]
+        height[nxt] = h
         nxt += 1
-    return parent, size, np.column_stack((tu, tv))
+    return parent, size, height, np.column_stack((tu, tv))
 
 
 @njit(cache=True)
@@ -494,15 +497,17 @@ def _subtree_inner(N, parent, eu, ev, x):
 
 
 @njit(cache=True)
-def _tight_partition(N, parent, size, inner, max_size):
+def _tight_partition(N, parent, size, height, inner, max_size, max_height):
     """Labels (N,) of the partition into the largest tight sets (x(delta(S)) = 2) of the
-    merge tree with at most ``max_size`` nodes (single nodes where none), and their number."""
+    merge tree with at most ``max_size`` nodes merged at most at ``max_height`` (single
+    nodes where none), and their number."""
     T = parent.size
     top = -np.ones(T, dtype=np.int64)
     for v in range(T - 1, -1, -1):  # parents first
         if parent[v] >= 0 and top[parent[v]] >= 0:
             top[v] = top[parent[v]]
-        elif size[v] <= max_size and 2.0 * size[v] - 2.0 * inner[v] <= 2.0 + 1e-6:
+        elif (size[v] <= max_size and height[v] <= max_height
+              and 2.0 * size[v] - 2.0 * inner[v] <= 2.0 + 1e-6):  # fmt: skip
             top[v] = v
     lab = np.empty(N, dtype=np.int64)
     idx = -np.ones(T, dtype=np.int64)
@@ -865,24 +870,64 @@ def _blossom_cuts(lp: _Model) -> list:
     return cuts
 
 
-COMB_LEVELS = 0.5 ** (np.arange(2, 17) / 2)  # tight sets up to these shares of the nodes
+@njit(cache=True)
+def _comb_violations(M, su, sv, sx, Hs, teeth):
+    """The violation of each blossom (handle Hs[q], teeth edges teeth[q], -1 padded) of the
+    shrunk graph; -inf where two teeth meet (the expanded teeth would overlap)."""
+    K = Hs.shape[0]
+    viol = np.full(K, -np.inf)
+    mark = np.zeros(M, dtype=np.int64)
+    for q in range(K):
+        ok = True
+        k = 0
+        tx = 0.0
+        for t in range(teeth.shape[1]):
+            e = teeth[q, t]
+            if e < 0:
+                break
+            for w in (su[e], sv[e]):
+                if mark[w] == q + 1:
+                    ok = False
+                mark[w] = q + 1
+            tx += sx[e]
+            k += 1
+        if not ok:
+            continue
+        inner = 0.0
+        nh = 0
+        for g in range(M):
+            nh += Hs[q, g]
+        for e in range(su.size):
+            if Hs[q, su[e]] and Hs[q, sv[e]]:
+                inner += sx[e]
+        viol[q] = inner + tx - nh - (k - 1) / 2
+    return viol
 
 
-def _comb_cuts(lp: _Model, tree: tuple) -> list:
+COMB_LEVELS = 0.5 ** np.arange(1, 9)  # comb search levels, see `_comb_cuts`
+
+
+def _comb_cuts(lp: _Model, tree: tuple, wide: bool = False) -> list:
     """Violated combs x(E(H)) + sum_i x(E(T_i)) <= |H| + sum_i (|T_i| - 1) - (k + 1) / 2
-    whose teeth are unions of tight sets: the graph with the largest tight sets of the
-    single-linkage tree (up to each of `COMB_LEVELS` of the nodes) shrunk, the blossoms of the
-    shrunk graph (`_blossoms`, `_exact_blossoms`) with disjoint teeth, expanded. Shrinking a
-    tight set S keeps x(E(S)) = |S| - 1, so a blossom's violation there is the comb's. The most
-    violated max(10, N / 10), each once."""
+    whose teeth are unions of tight sets: at each level of `COMB_LEVELS` (f: all but the
+    dearest share f of the single-linkage merges, about f N clusters), the graph with the
+    largest tight sets of the tree merged below that level shrunk (on fl1400 these are its
+    grids of holes), the blossoms of the shrunk graph (`_blossoms`, `_exact_blossoms`) with
+    disjoint teeth, expanded. Shrinking a tight set S keeps x(E(S)) = |S| - 1, so a
+    blossom's violation there is the comb's. The most violated max(10, N / 10), each once."""
     N = lp.N
-    parent, size, _mst = tree
+    parent, size, height, _mst = tree
     inner = _subtree_inner(N, parent, lp.eu, lp.ev, lp.x)
+    merges = np.sort(height[N:])
+    shares = 0.5 ** (np.arange(2, 17) / 2) if wide else COMB_LEVELS
+    levels = [(N // 2, merges[int((1.0 - f) * (merges.size - 1))]) for f in shares]
+    if wide:  # also the largest tight sets up to a share of the nodes
+        levels += [(int(f * N), np.inf) for f in shares]
     seen_parts: set = set()
     seen: set = set()
     found: list = []
-    for share in COMB_LEVELS:
-        lab, M = _tight_partition(N, parent, size, inner, int(share * N))
+    for max_size, max_height in levels:
+        lab, M = _tight_partition(N, parent, size, height, inner, max_size, max_height)
         if M < 6 or M == N or (key := lab.tobytes()) in seen_parts:
             continue
         seen_parts.add(key)
@@ -897,23 +942,18 @@ def _comb_cuts(lp: _Model, tree: tuple) -> list:
         count = np.bincount(lab, minlength=M)
         blossoms = [_blossoms(M, su, sv, sx, max(10, M // 10), thr) for thr in THRESHOLDS]
         blossoms.append(_exact_blossoms(M, su, sv, sx, max(10, M // 10)))
-        for Hs, teeth, _rhs in blossoms:
-            for Hp, tq in zip(Hs, teeth, strict=True):
-                tq = tq[tq >= 0]
-                ends = np.concatenate([su[tq], sv[tq]])
-                if np.unique(ends).size < ends.size:  # teeth must not meet
-                    continue
-                viol = sx[Hp[su] & Hp[sv]].sum() + sx[tq].sum() - Hp.sum() - (tq.size - 1) / 2
-                if viol <= 1e-6:
-                    continue
-                H = Hp[lab]
-                u, v = su[tq], sv[tq]
-                pairs = zip(np.minimum(first[u], first[v]).tolist(), (count[u] + count[v]).tolist(),
-                            strict=True)  # fmt: skip
-                teeth_key = sorted(pairs)
-                if (key := (np.packbits(H).tobytes(), tuple(teeth_key))) not in seen:
-                    seen.add(key)
-                    found.append((viol, lab, H, u, v))
+        Hs = np.vstack([f[0] for f in blossoms])
+        teeth = np.vstack([f[1] for f in blossoms])
+        viol = _comb_violations(M, su, sv, sx, Hs, teeth)
+        for q in np.flatnonzero(viol > 1e-6):
+            tq = teeth[q][teeth[q] >= 0]
+            H = Hs[q][lab]
+            u, v = su[tq], sv[tq]
+            pairs = zip(np.minimum(first[u], first[v]).tolist(), (count[u] + count[v]).tolist(),
+                        strict=True)  # fmt: skip
+            if (key := (np.packbits(H).tobytes(), tuple(sorted(pairs)))) not in seen:
+                seen.add(key)
+                found.append((viol[q], lab, H, u, v))
     found.sort(key=lambda f: -f[0])
     cuts = []
     for _viol, lab, H, tu, tv in found[: max(10, N // 10)]:
@@ -1061,7 +1101,7 @@ def solve_lp(
     edges.append(np.column_stack([tour, np.roll(tour, -1)]))
     # the minimum spanning tree links clusters that nearest neighbours do not
     tree = _single_linkage(C, n, N)
-    edges.append(tree[2])
+    edges.append(tree[3])
     lp.add_edges(np.concatenate(edges))
     best = -np.inf
     k = neighbours
@@ -1084,6 +1124,8 @@ def solve_lp(
         cuts = _subtour_cuts(lp, tour)
         if blossoms:
             cuts += _blossom_cuts(lp) + _comb_cuts(lp, tree)
+            if not cuts:  # before giving up: more levels, and tight sets up to sizes
+                cuts = _comb_cuts(lp, tree, wide=True)
         added = lp.add_edges(add) if add.shape[0] else 0
         if cuts:
             lp.add_cuts(cuts)
