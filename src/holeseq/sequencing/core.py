@@ -14,7 +14,7 @@ import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = ["Problem"]
 
@@ -163,49 +163,44 @@ def _reverse(tour, pos, i, j):
 
 
 @njit(cache=True)
-def two_opt_full(C, n, dcost, F, has_f, big, tour, eps, max_passes=-1):
+def two_opt_rows(C, n, dcost, F, has_f, big, tour, eps, i0, i1):
     """2-opt over all pairs of edges (first improvement), the thesis' Table 5.2 inner loop,
-    to a local optimum or for ``max_passes`` passes (-1: no limit; the caller checks the
-    clock between calls). Returns the number of moves made (0: a local optimum)."""
+    for the first edges at tour positions i0..i1-1 (a full pass is 0..N-2; the caller
+    checks the clock between slices). Returns the number of moves made."""
     N = tour.shape[0]
     pos = np.empty(N, dtype=np.int64)
     for k in range(N):
         pos[tour[k]] = k
     moves = 0
-    improved = True
-    passes = 0
-    while improved and passes != max_passes:
-        passes += 1
-        improved = False
-        for i in range(N - 1):
-            a, b = tour[i], tour[i + 1]
-            cab = cost(C, n, dcost, F, has_f, big, a, b)
-            for j in range(i + 2, N if i > 0 else N - 1):
-                c, d = tour[j], tour[(j + 1) % N]
-                delta = (
-                    cost(C, n, dcost, F, has_f, big, a, c)
-                    + cost(C, n, dcost, F, has_f, big, b, d)
-                    - cab
-                    - cost(C, n, dcost, F, has_f, big, c, d)
-                )
-                if delta < -eps:
-                    _reverse(tour, pos, i + 1, j)
-                    moves += 1
-                    improved = True
-                    b = tour[i + 1]
-                    cab = cost(C, n, dcost, F, has_f, big, a, b)
+    for i in range(i0, min(i1, N - 1)):
+        a, b = tour[i], tour[i + 1]
+        cab = cost(C, n, dcost, F, has_f, big, a, b)
+        for j in range(i + 2, N if i > 0 else N - 1):
+            c, d = tour[j], tour[(j + 1) % N]
+            delta = (
+                cost(C, n, dcost, F, has_f, big, a, c)
+                + cost(C, n, dcost, F, has_f, big, b, d)
+                - cab
+                - cost(C, n, dcost, F, has_f, big, c, d)
+            )
+            if delta < -eps:
+                _reverse(tour, pos, i + 1, j)
+                moves += 1
+                b = tour[i + 1]
+                cab = cost(C, n, dcost, F, has_f, big, a, b)
     return moves
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def neighbour_lists(C, n, dcost, F, has_f, big, N, k):
     """The k cheapest partners of every node (the dummy's and its partners' included),
-    cheapest first; O(N^2 k) by insertion into a sorted list of k (no full sort)."""
+    cheapest first; O(N^2 k) by insertion into a sorted list of k (no full sort), rows in
+    parallel."""
     k = min(k, N - 1)
     nb = np.empty((N, k), dtype=np.int64)
-    bestc = np.empty(k)
-    bestj = np.empty(k, dtype=np.int64)
-    for i in range(N):
+    for i in prange(N):
+        bestc = np.empty(k)
+        bestj = np.empty(k, dtype=np.int64)
         m = 0
         for j in range(N):
             if j == i:

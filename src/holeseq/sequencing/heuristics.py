@@ -15,7 +15,7 @@ from .core import (
     neighbour_lists,
     rng_state,
     tour_cost,
-    two_opt_full,
+    two_opt_rows,
 )
 
 EPS = 1e-12
@@ -88,19 +88,33 @@ def nn(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> s
     return "converged"
 
 
+def _two_opt_until(problem: Problem, tour: np.ndarray, deadline: float) -> bool:
+    """2-opt over all pairs of edges on ``tour`` (in place) in full passes from position 0,
+    a slice of positions at a time so that the clock is read every ~2e6 pairs (a pass over
+    5915 holes takes about a second); True once a whole pass is without a move (a local
+    optimum), False at ``deadline`` [perf_counter s]."""
+    C, dcost, F, has_f, big = problem.arrays()
+    rows = tour.shape[0] - 1
+    step = max(1, 2_000_000 // max(rows, 1))
+    i = quiet = 0  # quiet: positions scanned since the last move
+    while time.perf_counter() < deadline:
+        i1 = min(i + step, rows)
+        moved = two_opt_rows(C, problem.n, dcost, F, has_f, big, tour, EPS, i, i1)
+        quiet = 0 if moved else quiet + (i1 - i)
+        if quiet >= rows:
+            return True
+        i = 0 if i1 >= rows else i1
+    return False
+
+
 def two_opt(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
-    """Nearest neighbour, then 2-opt over all pairs of edges to a local optimum (pass by
-    pass, so that the time limit holds on large parts)."""
+    """Nearest neighbour, then 2-opt over all pairs of edges to a local optimum."""
     t0 = time.perf_counter()
     nn(problem, time_limit, seed, inc)
-    C, dcost, F, has_f, big = problem.arrays()
     tour = problem.order_to_tour(inc.order)
-    while time.perf_counter() - t0 < time_limit:
-        if two_opt_full(C, problem.n, dcost, F, has_f, big, tour, EPS, 1) == 0:
-            inc.offer(problem, problem.tour_to_order(tour))
-            return "converged"
+    done = _two_opt_until(problem, tour, t0 + time_limit)
     inc.offer(problem, problem.tour_to_order(tour))
-    return "time-limit"
+    return "converged" if done else "time-limit"
 
 
 def chained_two_opt(
@@ -122,11 +136,7 @@ def chained_two_opt(
     cur = problem.order_to_tour(inc.order)
 
     def local_optimum(tour) -> bool:
-        """2-opt pass by pass while the time lasts; True if it reached a local optimum."""
-        while time.perf_counter() - t0 < time_limit:
-            if two_opt_full(C, n, dcost, F, has_f, big, tour, EPS, 1) == 0:
-                return True
-        return False
+        return _two_opt_until(problem, tour, t0 + time_limit)
 
     done = local_optimum(cur)
     best = tour_cost(C, n, dcost, F, has_f, big, cur)
