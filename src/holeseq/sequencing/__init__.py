@@ -224,7 +224,7 @@ def solve(
     time_limit : float
         [s], for the whole call (search and bound); honoured within 5 % + 0.2 s. The first
         bound of a process on a cold numba cache (just after installation) compiles the LP
-        bound's kernels first, about 8 s, outside that budget.
+        bound's kernels first, about 15 s, outside that budget.
     seed : int
         Seed of the randomised methods (``chained-2opt``); those of holeseq's own are
         deterministic for a seed when they end by convergence or ``max_kicks``. ``best``'s
