@@ -64,15 +64,25 @@ def _components(N, eu, ev, x, lo_thr, hi_thr):
             a, b = _find(parent, eu[k]), _find(parent, ev[k])
             if a != b:
                 parent[a] = b
-    lab = -np.ones(N, dtype=np.int64)
-    c = 0
+    roots = np.empty(N, dtype=np.int64)
     for v in range(N):
-        r = _find(parent, v)
-        if lab[r] < 0:
-            lab[r] = c
-            c += 1
-        lab[v] = lab[r]
-    return lab, c
+        roots[v] = _find(parent, v)
+    return _dense_labels(roots, N)
+
+
+@njit(cache=True)
+def _dense_labels(roots, T):
+    """Labels 0..m-1 of the values ``roots`` (N,) (each in 0..T-1), numbered in the order
+    they first appear, and m."""
+    idx = -np.ones(T, dtype=np.int64)
+    lab = np.empty(roots.size, dtype=np.int64)
+    m = 0
+    for v in range(roots.size):
+        if idx[roots[v]] < 0:
+            idx[roots[v]] = m
+            m += 1
+        lab[v] = idx[roots[v]]
+    return lab, m
 
 
 @njit(cache=True)
@@ -512,16 +522,8 @@ def _tight_partition(N, parent, size, height, inner, max_size, max_height):
         elif (size[v] <= max_size and height[v] <= max_height
               and 2.0 * size[v] - 2.0 * inner[v] <= 2.0 + 1e-6):  # fmt: skip
             top[v] = v
-    lab = np.empty(N, dtype=np.int64)
-    idx = -np.ones(T, dtype=np.int64)
-    m = 0
-    for v in range(N):
-        r = top[v] if top[v] >= 0 else v
-        if idx[r] < 0:
-            idx[r] = m
-            m += 1
-        lab[v] = idx[r]
-    return lab, m
+    roots = np.where(top[:N] >= 0, top[:N], np.arange(N))
+    return _dense_labels(roots, T)
 
 
 @njit(cache=True)
