@@ -527,12 +527,11 @@ def _tight_partition(N, parent, size, height, inner, max_size, max_height):
 
 
 @njit(cache=True)
-def _entries(sets, set_row, set_w, first_row, a, b, N):
-    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S w_S x(E(S)) <= r whose
-    node sets are ``sets`` (M, N), set m with weight ``set_w[m]`` in row
-    ``first_row + set_row[m]`` (non-decreasing): per edge, the two degree rows (when ``N`` >
-    0) and every cut row holding both ends, with the weights of its sets that do (zero
-    sums left out). Returns CSR-like (starts (q+1,), rows, values)."""
+def _entries(sets, set_row, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S x(E(S)) <= r whose
+    node sets are ``sets`` (M, N), set m in row ``first_row + set_row[m]`` (non-decreasing):
+    per edge, the two degree rows (when ``N`` > 0) and every cut row holding both ends, with
+    the number of its sets that do. Returns CSR-like (starts (q+1,), rows, values)."""
     q = a.size
     M, V = sets.shape
     # the sets of each node, in increasing order (CSR): an edge looks at its first end's only
@@ -573,17 +572,11 @@ def _entries(sets, set_row, set_w, first_row, a, b, N):
             if sets[m, b[e]]:
                 r = first_row + set_row[m]
                 if r == last:
-                    vals[k - 1] += set_w[m]
+                    vals[k - 1] += 1.0
                 else:
-                    rows[k], vals[k] = r, set_w[m]
+                    rows[k], vals[k] = r, 1.0
                     k += 1
                     last = r
-        j = starts[e]
-        for i in range(starts[e], k):
-            if abs(vals[i]) > 1e-12:
-                rows[j], vals[j] = rows[i], vals[i]
-                j += 1
-        k = j
     starts[q] = k
     return starts, rows[:k].copy(), vals[:k].copy()
 
@@ -615,9 +608,8 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
     edges not in the LP (``inlp``).
 
-    sets (M, N) bool: the node sets of the cut rows, set_z (M,) the dual of each set's row
-    (<= 0) times the set's weight, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper
-    triangle) unless it is (1, 1).
+    sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
+    row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
     Returns (L, edges (m, 2), reduced costs (m,))."""
     # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
     # members of every set with a nonzero dual, and the sets of every node
@@ -698,8 +690,8 @@ def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
 
 class _Model:
     """Degree rows, cut rows and edge columns of the problem's closed form, in one HiGHS
-    instance. A cut row is ``sum_S w_S x(E(S)) <= rhs`` over its node sets S (a subtour row
-    has one set, a blossom its handle and one two-node set per tooth, all of weight 1)."""
+    instance. A cut row is ``sum_S x(E(S)) <= rhs`` over its node sets S (a subtour row has
+    one set, a comb its handle and its teeth)."""
 
     def __init__(self, problem: Problem, presolve: bool = False):
         C, _, F, has_f, _big = problem.arrays()
@@ -714,7 +706,6 @@ class _Model:
         self.inlp = np.zeros((self.N, self.N), dtype=np.bool_)
         self.sets = np.zeros((0, self.N), dtype=np.bool_)
         self.set_row = np.empty(0, dtype=np.int64)  # cut row of each set (0-based)
-        self.set_w = np.empty(0)  # its weight in that row
         self.rhs = np.empty(0)
         self.age = np.empty(0, dtype=np.int64)
         N = self.N
@@ -739,35 +730,31 @@ class _Model:
         if a.size == 0:
             return 0
         cost, lo, hi = _edges_bounds(self.C, self.n, self.s, self.e, a, b)
-        starts, rows, vals = _entries(self.sets, self.set_row, self.set_w, self.N, a, b, self.N)
+        starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
         self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
         self.inlp[a, b] = True
         self.eu = np.concatenate([self.eu, a])
         self.ev = np.concatenate([self.ev, b])
         return int(a.size)
 
-    def add_cuts(self, cuts: list[tuple]) -> None:
-        """Rows sum_S w_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs) (all
-        weights 1) or (membership rows, weights, rhs)."""
+    def add_cuts(self, cuts: list[tuple[list[np.ndarray], float]]) -> None:
+        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs)."""
         if not cuts:
             return
-        cuts = [c if len(c) == 3 else (c[0], np.ones(len(c[0])), c[1]) for c in cuts]
         R0 = self.rhs.size
-        sets = np.array([S for S_list, _w, _r in cuts for S in S_list])
-        weights = np.concatenate([np.asarray(w, dtype=float) for _S, w, _r in cuts])
-        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _w, _r in cuts])
+        sets = np.array([S for S_list, _r in cuts for S in S_list])
+        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _r in cuts])
         # the new rows' entries, column by column, then transposed to rows
-        starts, rows, vals = _entries(sets, owner, weights, 0, self.eu, self.ev, 0)
+        starts, rows, vals = _entries(sets, owner, 0, self.eu, self.ev, 0)
         cols = np.repeat(np.arange(self.eu.size, dtype=np.int32), np.diff(starts))
         order = np.lexsort((cols, rows))
         rows, cols, vals = rows[order], cols[order], vals[order]
         rstart = np.searchsorted(rows, np.arange(len(cuts))).astype(np.int32)
-        rhs = np.array([r for _S, _w, r in cuts], dtype=float)
+        rhs = np.array([r for _S, r in cuts], dtype=float)
         self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, cols.size, rstart, cols,
                        vals)  # fmt: skip
         self.sets = np.vstack([self.sets, sets])
         self.set_row = np.concatenate([self.set_row, R0 + owner])
-        self.set_w = np.concatenate([self.set_w, weights])
         self.rhs = np.concatenate([self.rhs, rhs])
         self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
 
@@ -789,7 +776,6 @@ class _Model:
         ks = keep[self.set_row]
         self.sets = self.sets[ks]
         self.set_row = new_index[self.set_row[ks]]
-        self.set_w = self.set_w[ks]
         self.rhs = self.rhs[keep]
         self.age = self.age[keep]
         self.z = self.z[keep[: self.z.size]]
@@ -813,7 +799,7 @@ class _Model:
         """(L, edges to add, their reduced costs) for the last solve's duals."""
         z = np.zeros(self.rhs.size)  # rows added since the last solve: 0 is a valid dual
         z[: self.z.size] = self.z
-        set_z = z[self.set_row] * self.set_w if self.set_row.size else np.empty(0)
+        set_z = z[self.set_row] if self.set_row.size else np.empty(0)
         out = np.zeros((1, 1)) if rc_out is None else rc_out
         return _price(self.C, self.n, self.N, self.F, self.has_f, self.s, self.e, self.y,
                       self.sets, set_z, float(z @ self.rhs), self.inlp, limit, out)  # fmt: skip
@@ -980,8 +966,7 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
     m.add_edges(np.column_stack([a, b]))
     fixed = [v for v in (lp.s, lp.e) if v >= 0]  # edges every tour has (x >= 1)
     m.add_edges(np.array([[v, lp.n] for v in fixed], dtype=np.int64).reshape(-1, 2))
-    m.add_cuts([(list(lp.sets[lp.set_row == r]), lp.set_w[lp.set_row == r], float(lp.rhs[r]))
-                for r in range(lp.rhs.size)])  # fmt: skip
+    m.add_cuts([(list(lp.sets[lp.set_row == r]), float(lp.rhs[r])) for r in range(lp.rhs.size)])
     m.h.changeColsIntegrality(m.eu.size, np.arange(m.eu.size, dtype=np.int32),
                               np.full(m.eu.size, highspy.HighsVarType.kInteger))  # fmt: skip
     m.h.setOptionValue("mip_rel_gap", 0.0)  # its dual bound is what we take
