@@ -1,8 +1,8 @@
 """Benchmark: lower bounds on TSPLIB (closed tours, TSPLIB rounding) against the known optima.
 
 For each instance up to ``--max-n`` nodes (default 2000) and each budget: the subgradient
-Held–Karp bound (`held_karp_bound`) and the cutting-plane LP bound (`lp_bound`: subtour and
-blossom rows, pricing over every edge, branch and bound below 400 nodes), both given the same
+Held–Karp bound (`held_karp_bound`) and the cutting-plane LP bound (`lp_bound`: subtour, blossom
+and comb rows, pricing over every edge, branch and bound below 400 nodes), both given the same
 tour (`best`, 1 s) and its length as the upper cost; their gap below the optimum of
 `optimal.csv` (the issue's target: within 1.5 % in a few seconds, never above). Prints JSON and
 a table. The bounds run on one core (numba kernels and HiGHS' dual simplex are serial).

@@ -245,9 +245,9 @@ positioning, when <code>--start program</code>), each timed rest to rest under e
 velocity, acceleration and jerk limit; moves between groups run from one group's last hole to
 the next one's first (the retract between them is not timed).</li>
 <li>Cycle = travel + firing, where firing is the sum of the programmed dwells (G4 F).</li>
-<li>The lower bound is a cutting-plane LP bound (subtour and blossom inequalities; the Held–Karp
-1-tree bound above 6000 holes) of each group's problem from where the previous group ends; no
-order of the holes within their groups is faster.</li>
+<li>The lower bound is a cutting-plane LP bound (subtour, blossom and comb inequalities; the
+Held–Karp 1-tree bound above 6000 holes) of each group's problem from where the previous group
+ends; no order of the holes within their groups is faster.</li>
 <li>Holes are re-ordered only within their groups; header, separators and footer stay.</li>
 <li>"Time-optimal trajectory" (when asked for) re-times the written order's moves along the
 same paths with strategy s4, the fastest law under the same limits (linear programs,

@@ -165,7 +165,7 @@ def _milp(problem: Problem, time_limit: float, inc: Incumbent) -> bool:
 
 def exact(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
     """Optimal: DP up to 15 holes; else the best heuristic order, then the cutting-plane LP
-    (`lpbound.solve_lp`: subtour and blossom rows, reduced-cost fixing against that order,
+    (`lpbound.solve_lp`: subtour, blossom and comb rows, reduced-cost fixing against that order,
     HiGHS branch and bound) until its bound meets the order's cost; "time-limit" if it did
     not in time."""
     if problem.n <= DP_LIMIT:
