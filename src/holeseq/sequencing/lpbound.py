@@ -837,14 +837,18 @@ def _subtour_cuts(lp: _Model, tour: np.ndarray) -> list:
     return [([row], float(row.sum()) - 1.0) for row in S[_unique_rows(S)]]
 
 
+def _blossom_search(N: int, eu, ev, x) -> tuple:
+    """The violated blossoms of the graph (N nodes, edges (eu, ev) at x) from `_blossoms` at
+    each of `THRESHOLDS` and from `_exact_blossoms`, stacked: handles (k, N), teeth (k,
+    MAX_TEETH), right-hand sides (k,)."""
+    found = [_blossoms(N, eu, ev, x, max(10, N // 10), thr) for thr in THRESHOLDS]
+    found.append(_exact_blossoms(N, eu, ev, x, max(10, N // 10)))
+    return tuple(np.concatenate([f[i] for f in found]) for i in range(3))
+
+
 def _blossom_cuts(lp: _Model) -> list:
-    """Violated blossom rows: handle H and one two-node set per tooth (`_blossoms` at each
-    threshold, `_exact_blossoms`)."""
-    found = [_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10), thr) for thr in THRESHOLDS]
-    found.append(_exact_blossoms(lp.N, lp.eu, lp.ev, lp.x, max(10, lp.N // 10)))
-    H = np.vstack([f[0] for f in found])
-    teeth = np.vstack([f[1] for f in found])
-    rhs = np.concatenate([f[2] for f in found])
+    """Violated blossom rows: handle H and one two-node set per tooth (`_blossom_search`)."""
+    H, teeth, rhs = _blossom_search(lp.N, lp.eu, lp.ev, lp.x)
     if H.shape[0]:  # a handle found at two thresholds once
         keep = _unique_rows(H)
         H, teeth, rhs = H[keep], teeth[keep], rhs[keep]
@@ -931,10 +935,7 @@ def _comb_cuts(lp: _Model, tree: tuple, wide: bool = False) -> list:
         first = np.full(M, N)  # a tooth's key: its first node and its size
         np.minimum.at(first, lab, np.arange(N))
         count = np.bincount(lab, minlength=M)
-        blossoms = [_blossoms(M, su, sv, sx, max(10, M // 10), thr) for thr in THRESHOLDS]
-        blossoms.append(_exact_blossoms(M, su, sv, sx, max(10, M // 10)))
-        Hs = np.vstack([f[0] for f in blossoms])
-        teeth = np.vstack([f[1] for f in blossoms])
+        Hs, teeth, _rhs = _blossom_search(M, su, sv, sx)
         viol = _comb_violations(M, su, sv, sx, Hs, teeth)
         for q in np.flatnonzero(viol > 1e-6):
             tq = teeth[q][teeth[q] >= 0]
