@@ -914,10 +914,11 @@ def _comb_cuts(lp: _Model, tree: tuple, wide: bool = False) -> list:
     parent, size, height, _mst = tree
     inner = _subtree_inner(N, parent, lp.eu, lp.ev, lp.x)
     merges = np.sort(height[N:])
-    shares = 0.5 ** (np.arange(2, 17) / 2) if wide else COMB_LEVELS
+    # wide: the heights between the usual ones (those found nothing), and size caps
+    shares = 0.5 ** (np.arange(3, 17, 2) / 2) if wide else COMB_LEVELS
     levels = [(N // 2, merges[int((1.0 - f) * (merges.size - 1))]) for f in shares]
-    if wide:  # also the largest tight sets up to a share of the nodes
-        levels += [(int(f * N), np.inf) for f in shares]
+    if wide:
+        levels += [(int(f * N), np.inf) for f in 0.5 ** (np.arange(2, 17) / 2)]
     seen_parts: set = set()
     seen: set = set()
     found: list = []
@@ -1115,7 +1116,7 @@ def solve_lp(
         cuts = _subtour_cuts(lp, tour)
         if blossoms:
             cuts += _blossom_cuts(lp) + _comb_cuts(lp, tree)
-            if not cuts:  # before giving up: more levels, and tight sets up to sizes
+            if not cuts:  # before giving up: other levels, and tight sets up to sizes
                 cuts = _comb_cuts(lp, tree, wide=True)
         added = lp.add_edges(add) if add.shape[0] else 0
         if cuts:
