@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint format bench clean numba-cache
+.PHONY: demo test test-min lint format bench clean numba-cache
 
 # numba's on-disk cache is keyed on each file's own source, not on the kernels it calls from
 # other files: drop it whenever any source changed since it was last checked.
@@ -34,6 +34,16 @@ lint: $(STAMP)
 test: lint numba-cache
 	$(BIN)/python -m pytest
 
+# The suite on the declared minimum versions of the runtime dependencies (pyproject.toml's
+# `>=` and `~=` pinned with ==), in a venv of its own; the dev tools at their current versions.
+MIN_VENV := .venv-min
+test-min:
+	@test -x $(MIN_VENV)/bin/python || $(PYTHON) -m venv $(MIN_VENV)
+	$(MIN_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(PYTHON) tools/min_requirements.py > $(MIN_VENV)/constraints.txt
+	$(MIN_VENV)/bin/python -m pip install --quiet -c $(MIN_VENV)/constraints.txt -e '.[dev]'
+	NUMBA_CACHE_DIR=$(MIN_VENV)/numba-cache $(MIN_VENV)/bin/python -m pytest -p no:cacheprovider
+
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
@@ -44,4 +54,4 @@ bench: $(STAMP) numba-cache
 	$(BIN)/python bench/bound.py --budgets 3
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(MIN_VENV) build src/*.egg-info .pytest_cache .ruff_cache

@@ -7,41 +7,33 @@ tour (`best`, 1 s) and its length as the upper cost; their gap below the optimum
 `optimal.csv` (the issue's target: within 1.5 % in a few seconds, never above). Prints JSON and
 a table. The bounds run on one core (numba kernels and HiGHS' dual simplex are serial).
 
-Usage: python bench/bound.py [--data DIR] [--budgets 3] [--instances pr76 ...] [--max-n 2000]
+Usage: python bench/bound.py [--tsplib DIR] [--budgets 3] [--instances pr76 ...] [--max-n 2000]
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import time
 from pathlib import Path
 
 import numpy as np
+import tsplib_data
 
 from holeseq.sequencing import held_karp_bound, lp_bound, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.lpbound import warm_up
-from holeseq.tsplib import euc2d_matrix, read_tsplib
 
 TARGET_PCT = 1.5
-
-
-def data_dir(arg: str | None) -> Path:
-    if arg:
-        return Path(arg)
-    return Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tsplib"
 
 
 def run(names, budgets, folder: Path, optima: dict) -> dict:
     warm_up()
     rows = []
     for name in names:
-        _, xy = read_tsplib(folder / f"{name}.tsp")
-        D = euc2d_matrix(xy)
-        opt = optima[name]
+        D = tsplib_data.matrix(folder, name)
+        opt = optima[name][1]
         r = solve(D, "best", time_limit=1.0, closed=True, bound=False)
         problem = Problem(C=D, closed=True)
         tour = problem.order_to_tour(r.order)
@@ -63,16 +55,14 @@ def run(names, budgets, folder: Path, optima: dict) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--data")
+    tsplib_data.add_option(ap)
     ap.add_argument("--budgets", type=float, nargs="*", default=[3.0])
     ap.add_argument("--instances", nargs="*", default=None)
     ap.add_argument("--max-n", type=int, default=2000)
     a = ap.parse_args()
-    folder = data_dir(a.data)
-    table = list(csv.DictReader(open(folder / "optimal.csv")))
-    optima = {r["name"]: int(r["optimal_length"]) for r in table}
-    names = a.instances or [r["name"] for r in table if int(r["n"]) <= a.max_n]
-    out = run(names, a.budgets, folder, optima)
+    optima = tsplib_data.optima(a.tsplib)
+    names = a.instances or [k for k, (n, _) in optima.items() if n <= a.max_n]
+    out = run(names, a.budgets, a.tsplib, optima)
     print(json.dumps(out, indent=2))
     print(f"\nTSPLIB lower bounds; {out['bound_threads']} thread of {out['cores']} cores")
     head = ("instance", "n", "budget", "bound", "gap %", "s", "valid")

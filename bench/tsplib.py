@@ -5,31 +5,24 @@ search at the same budget (if `ortools` is installed; Apache-2.0, not a dependen
 `elkai` (only if installed; not licensed for commercial use, never a dependency); the gap to
 the optimum of `optimal.csv`, and the Held–Karp bound's gap below it. Prints JSON and a table.
 
-Usage: python bench/tsplib.py [--data DIR] [--budgets 1 3 10] [--instances pr76 ...] [--all]
+Usage: python bench/tsplib.py [--tsplib DIR] [--budgets 1 3 10] [--instances pr76 ...] [--all]
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import time
 from pathlib import Path
 
 import numpy as np
+import tsplib_data
 
 from holeseq.sequencing import solve
-from holeseq.tsplib import euc2d_matrix, read_tsplib
 
 DEFAULT = ["pr76", "kroA100", "ch150", "a280", "pcb442", "rat783", "pr1002", "nrw1379",
            "d2103", "pcb3038", "rl5915"]  # fmt: skip
-
-
-def data_dir(arg: str | None) -> Path:
-    if arg:
-        return Path(arg)
-    return Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tsplib"
 
 
 def ortools_tour(D: np.ndarray, seconds: float) -> list[int] | None:
@@ -77,17 +70,14 @@ def tour_len(D, t) -> float:
 
 
 def run(names, budgets, folder: Path) -> dict:
-    optima = {
-        r["name"]: int(r["optimal_length"]) for r in csv.DictReader(open(folder / "optimal.csv"))
-    }
+    optima = tsplib_data.optima(folder)
     rows = []
-    warm = euc2d_matrix(read_tsplib(folder / "pr76.tsp")[1])
+    warm = tsplib_data.matrix(folder, "pr76")
     solve(warm, "best", time_limit=0.5, closed=True)
     solve(warm, "chained-2opt", time_limit=0.5, closed=True)
     for name in names:
-        _, xy = read_tsplib(folder / f"{name}.tsp")
-        D = euc2d_matrix(xy)
-        opt = optima[name]
+        D = tsplib_data.matrix(folder, name)
+        opt = optima[name][1]
         for b in budgets:
             for method in ("best", "chained-2opt"):
                 r = solve(D, method, time_limit=b, closed=True)
@@ -111,16 +101,15 @@ def run(names, budgets, folder: Path) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--data")
+    tsplib_data.add_option(ap)
     ap.add_argument("--budgets", type=float, nargs="*", default=[1.0, 3.0, 10.0])
     ap.add_argument("--instances", nargs="*", default=None)
     ap.add_argument("--all", action="store_true")
     a = ap.parse_args()
-    folder = data_dir(a.data)
     names = a.instances or DEFAULT
     if a.all:
-        names = [r["name"] for r in csv.DictReader(open(folder / "optimal.csv"))]
-    out = run(names, a.budgets, folder)
+        names = list(tsplib_data.optima(a.tsplib))
+    out = run(names, a.budgets, a.tsplib)
     print(json.dumps(out, indent=2))
     print(f"\nTSPLIB closed tours; best uses {out['best_threads']} threads, chained-2opt 1; "
           f"{out['cores']} cores")  # fmt: skip

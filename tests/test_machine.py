@@ -141,3 +141,29 @@ def test_modulo_c_has_no_travel():
     m = Machine.default()
     q = m.check_reach(np.array([[0, 0, 0, 0, 1000.0]]))
     assert q[0, 4] == 1000.0
+
+
+# the thesis' Table 5.3, written out: velocity, acceleration, jerk per axis
+TABLE_5_3 = {
+    "X": (50, 500, 5000),
+    "Y": (60, 600, 7000),
+    "Z": (30, 200, 10000),
+    "B": (500, 10000, 50000),
+    "C": (1000, 30000, 500000),
+}
+
+
+@pytest.mark.parametrize("source", ["default", "example"])
+def test_bundled_machines_carry_table_5_3(source, examples_dir):
+    """The packaged default and the example machine file (what `make demo` runs on) both
+    hold the thesis' limits, checked against the table itself, not against each other."""
+    m = (
+        Machine.default()
+        if source == "default"
+        else Machine.from_toml(examples_dir / "machine.toml")
+    )
+    for k, name in enumerate("XYZBC"):
+        ax = m.axes[name]
+        assert (ax.max_velocity, ax.max_acceleration, ax.max_jerk) == TABLE_5_3[name]
+        assert m.max_velocity[k] == TABLE_5_3[name][0]
+    assert m.axes["C"].modulo and m.kinematics == "table-tilting-rotary"

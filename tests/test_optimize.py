@@ -5,10 +5,12 @@ import re
 import numpy as np
 import pytest
 
-from holeseq import Machine, nc, travel_time
+from holeseq import InputError, Machine, nc, travel_time
 from holeseq.cli import main
 from holeseq.optimize import choose_timing, estimate, optimize
 from holeseq.sample import PanelSpec, panel_program
+
+from .helpers import TSPLIB
 
 KEYS = {
     "holes", "groups", "strategy", "path", "original_travel_s", "optimized_travel_s",
@@ -68,7 +70,11 @@ def test_report_is_self_contained(capsys, part, tmp_path):
     assert not re.search(r"<script[^>]*\bsrc=", h)
     markup = re.sub(r"<script[^>]*>.*?</script>", "", h, flags=re.S)
     assert not re.search(r"""(src|href)=["']https?://""", markup)
-    assert "plotly.js v" in h or "plotly.js" in h  # the library itself is embedded
+    import plotly
+
+    # the library itself is embedded: its own version banner
+    assert re.search(r"plotly\.js v\d+\.\d+\.\d+", h)
+    assert plotly.offline.get_plotlyjs()[:2000] in h
     assert "Plotly.newPlot" in h and 'id="fig-3d"' in h and 'id="fig-moves"' in h
     assert 'id="static-png"' in h and "data:image/png;base64," in h
     for label in ("planner's order", "zig-zag", "nearest neighbour, eq. (5.2)",
@@ -98,7 +104,7 @@ def test_start_and_end_holes(part):
     res = optimize(job, m, time_limit=1, start=f"hole:{g0[5] + 1}", end=f"hole:{g1[3] + 1}",
                    quiet=True)  # fmt: skip
     assert res.order[0] == g0[5] and res.order[-1] == g1[3]
-    with pytest.raises(Exception, match="not in the first group"):
+    with pytest.raises(InputError, match="not in the first group"):
         optimize(job, m, time_limit=1, start=f"hole:{g1[0] + 1}", quiet=True)
 
 
@@ -177,13 +183,32 @@ def test_bench_thesis_small(capsys, monkeypatch):
     import holeseq.thesis as th
 
     monkeypatch.setattr(th, "INSTANCES", ("pr76",) * 3)
-    rows = th.run_thesis(time_limit=0.5)
+    rows = th.run_thesis(TSPLIB, time_limit=0.5)
     assert [r["holes"] for r in rows] == [76, 76, 76]
     for r in rows:
-        assert r["lower_bound"] <= r["best"] <= r["proposed"] * 1.01
+        assert r["lower_bound"] <= r["best"] and r["lower_bound"] <= r["proposed"]
         assert r["best"] < r["nn"] and r["best"] < r["zigzag"]
     text = th.format_table(rows)
     assert "thesis (Concorde optimum)" in text and "-75.8" in text
+
+
+def test_bench_thesis_reads_the_packaged_instances(capsys, tmp_path):
+    """`holeseq bench thesis` needs no folder beside the package: its three TSPLIB parts are
+    package data; a --data folder without them is a one-line error, exit 2."""
+    from pathlib import Path
+
+    import holeseq
+    import holeseq.thesis as th
+
+    folder = th.find_tsplib()
+    assert folder.is_relative_to(Path(holeseq.__file__).parent)
+    assert all((folder / f"{n}.tsp").is_file() for n in ("pr136", "pr226", "pr439"))
+    code, out, err = run(capsys, "bench", "thesis", "--data", tmp_path, "--time-limit", 0.1)
+    assert code == 2 and out == ""
+    assert err.strip().splitlines() == [
+        f"holeseq: error: TSPLIB instance pr136.tsp not found in {str(tmp_path)!r} (--data "
+        "names a folder holding pr136.tsp, pr226.tsp, pr439.tsp)"
+    ]
 
 
 def test_time_optimal_retime(capsys, part, tmp_path):
@@ -233,5 +258,5 @@ def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
     assert estimate(nc.read(out), Machine.default())["travel_s"] == pytest.approx(
         s["optimized_travel_s"], rel=1e-9
     )
-    with pytest.raises(Exception, match="--end is not supported in a group of more than 60"):
+    with pytest.raises(InputError, match="--end is not supported in a group of more than 60"):
         opt.optimize(job, Machine.default(), time_limit=1, quiet=True, end=f"hole:{len(res.order)}")

@@ -1,28 +1,16 @@
 import math
-from importlib import resources
 
 import numpy as np
 import pytest
-import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from holeseq import Machine, make_path, tool_direction
+from holeseq import make_path, tool_direction
 from holeseq.paths import PATH_KINDS
 
+from .helpers import M_OFF, machine
+
 KINDS = list(PATH_KINDS)
-
-
-def machine(offsets=None, c_modulo=True):
-    data = tomllib.loads(resources.files("holeseq").joinpath("data/default.toml").read_text())
-    if offsets:
-        data["offsets"] = offsets
-    if not c_modulo:
-        data["axes"]["C"]["modulo"] = False
-    return Machine.from_dict(data)
-
-
-M_OFF = machine(dict(dx=3.0, dy=-2.0, dz=50.0, df=10.0, dc=20.0))
 
 
 def random_pair(rng, same_sign=True):

@@ -2,23 +2,11 @@ import itertools
 
 import numpy as np
 import pytest
-import ruckig
 
 from holeseq import SCurve, scurve_duration
 from holeseq.scurve import reduced_velocity, scurve_time
 
-
-def ruckig_duration(L, V, A, J, dofs=1):
-    L, V, A, J = (np.broadcast_to(np.atleast_1d(x), (dofs,)) for x in (L, V, A, J))
-    inp = ruckig.InputParameter(dofs)
-    inp.current_position = [0.0] * dofs
-    inp.target_position = list(map(float, L))
-    inp.max_velocity = list(map(float, V))
-    inp.max_acceleration = list(map(float, A))
-    inp.max_jerk = list(map(float, J))
-    traj = ruckig.Trajectory(dofs)
-    assert ruckig.Ruckig(dofs).calculate(inp, traj) == ruckig.Result.Working
-    return traj.duration
+from .helpers import ruckig_duration
 
 
 def random_cases(n, seed):
@@ -89,7 +77,7 @@ def test_profile_reaches_distance_within_limits():
             assert np.all(np.abs(a) <= A * (1 + 1e-9))
             assert np.all(np.abs(j) <= J * (1 + 1e-9))
             # velocity integrates to the distance (trapezoid on a fine grid)
-            assert np.trapezoid(v, t) == pytest.approx(sign * L, rel=1e-6)
+            assert (0.5 * (v[1:] + v[:-1]) * np.diff(t)).sum() == pytest.approx(sign * L, rel=1e-6)
             # continuity of position, velocity, acceleration at the segment boundaries
             dt = 1e-9 * c.durations[c.durations > 0].min()
             for tb in np.cumsum(c.durations)[:-1]:

@@ -7,25 +7,10 @@ from holeseq import Machine, trajectory, travel_time
 from holeseq.scurve import scurve_time
 from holeseq.trajectory import move_plan
 
-from .test_paths import M_OFF
-from .test_scurve import ruckig_duration
+from .helpers import M_OFF, random_moves, ruckig_duration
 
 M = Machine.default()
 PATHS = ["tcp-great-circle", "tcp-axes-linear", "joint"]
-
-
-def random_moves(n, seed, spread=30.0):
-    """Hole pairs like a drilled part's: nearby and far, tilted one way."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        p0 = np.r_[rng.uniform(-80, 80, 2), rng.uniform(-10, 10), rng.uniform(5, 70),
-                   rng.uniform(-180, 180)]  # fmt: skip
-        scale = spread * 10 ** rng.uniform(-2, 0.5)
-        p1 = p0 + np.r_[rng.normal(0, scale, 3), rng.normal(0, scale, 2)]
-        p1[3] = np.clip(p1[3], 1.0, 110.0)
-        out.append((p0, p1))
-    return out
 
 
 def ratios(traj):

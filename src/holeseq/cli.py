@@ -368,7 +368,7 @@ def optimize(
         raise SystemExit(130) from None
     rep = nc.write(job, res.order, out, overwrite_input=overwrite_input)
     s = res.summary
-    s["verified"] = bool(rep.ok)
+    s["verified"] = True  # nc.write raises VerificationError unless verify proved it
     s["output"] = str(out)
     note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"
     if json_path:
@@ -588,7 +588,7 @@ def bench() -> None:
 @click.option(
     "--data",
     type=click.Path(file_okay=False),
-    help="TSPLIB folder (default: shared/data/tsplib near here, or $HOLESEQ_TSPLIB).",
+    help="Folder holding pr136.tsp, pr226.tsp, pr439.tsp (default: the package's own copy).",
 )
 @click.option(
     "--time-limit",

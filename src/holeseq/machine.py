@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-import sys
+import tomllib
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from importlib import resources
@@ -14,11 +14,6 @@ import numpy as np
 
 from .errors import MachineFileError, ReachError
 from .kinematics import OFFSET_NAMES, kinematic_vector, to_machine_k, to_workpiece_k
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["AXES", "KINEMATICS", "Axis", "Machine"]
 

@@ -4,7 +4,7 @@ s3 under the Table 5.3 limits, sequenced by zig-zag, nearest neighbour, chained 
 
 from __future__ import annotations
 
-import os
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -31,24 +31,18 @@ THESIS_TABLE_5_4 = {
 
 
 def find_tsplib(folder: str | Path | None = None) -> Path:
-    """The TSPLIB folder: ``folder``, ``$HOLESEQ_TSPLIB``, or ``shared/data/tsplib`` beside the
-    working directory or the source checkout."""
-    cands = []
-    if folder:
-        cands.append(Path(folder))
-    if os.environ.get("HOLESEQ_TSPLIB"):
-        cands.append(Path(os.environ["HOLESEQ_TSPLIB"]))
-    here = Path(__file__).resolve()
-    for base in (Path.cwd(), *Path.cwd().parents[:2], *here.parents[:5]):
-        cands.append(base / "shared" / "data" / "tsplib")
-        cands.append(base.parent / "shared" / "data" / "tsplib")
-    for c in cands:
-        if (c / "pr136.tsp").exists():
-            return c
-    raise InputError(
-        "TSPLIB instances not found (give --data DIR, or set HOLESEQ_TSPLIB); looked in "
-        + ", ".join(dict.fromkeys(str(c) for c in cands[:4]))
-    )
+    """The TSPLIB folder: ``folder`` when given, else the package's own copy of the three
+    instances (``holeseq/data/tsplib``), which a plain ``pip install`` carries."""
+    if folder is None:
+        return Path(str(resources.files("holeseq").joinpath("data/tsplib")))
+    path = Path(folder)
+    missing = [n for n in INSTANCES if not (path / f"{n}.tsp").is_file()]
+    if missing:
+        raise InputError(
+            f"TSPLIB instance {missing[0]}.tsp not found in {str(path)!r} (--data names a folder "
+            f"holding {', '.join(n + '.tsp' for n in INSTANCES)})"
+        )
+    return path
 
 
 def part_from_tsplib(xy: np.ndarray, seed: int, size: float = 200.0) -> np.ndarray:

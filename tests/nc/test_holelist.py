@@ -27,7 +27,8 @@ def test_write_keeps_fields_verbatim(tmp_path):
     nc.write(h, [1, 0, 3, 2], out)
     lines = out.read_text().splitlines()
     assert lines[1] == "B,1.50,2,0,10,20,0"
-    assert nc.verify(h, nc.read(out)).ok
+    rep = nc.verify(h, nc.read(out))
+    assert (rep.holes, rep.groups) == (h.n_holes, len(h.groups))
 
 
 @pytest.mark.parametrize(

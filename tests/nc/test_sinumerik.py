@@ -3,7 +3,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from holeseq import Machine, NCError, VerificationError, nc
+from holeseq import InputError, Machine, NCError, VerificationError, nc
 from holeseq.nc.sinumerik import format_program, parse
 
 HEAD = "G90\nTRAORI\nORIWKS\n"
@@ -221,7 +221,8 @@ def test_reorder_writes_every_axis_and_renumbers(tmp_path, data_dir):
     p = nc.read(data_dir / "bracket.mpf")
     out = tmp_path / "o.mpf"
     rep = nc.write(p, _reverse_groups(p), out)
-    assert rep.ok and rep.holes == 5 and rep.groups == 2
+    assert (rep.holes, rep.groups, rep.blocks) == (5, 2, len(p.blocks))
+    assert "firing blocks" in rep.checks and "hole poses" in rep.checks
     lines = out.read_text().splitlines()
     assert lines[7] == "N60 G0 X20.0 Y15.0 Z0.0 B=45.0 C90"
     assert lines[8] == "N70 FIRE_HOLE(12)"
@@ -247,7 +248,7 @@ def test_never_overwrites_input(tmp_path, data_dir):
     f = tmp_path / "b.mpf"
     f.write_text((data_dir / "bracket.mpf").read_text())
     p = nc.read(f)
-    with pytest.raises(Exception, match="refusing to overwrite the input"):
+    with pytest.raises(InputError, match="refusing to overwrite the input"):
         nc.write(p, range(5), f)
     nc.write(p, [1, 0, 2, 3, 4], f, overwrite_input=True)
     assert nc.read(f).poses()[0, 0] == 20.0
@@ -295,7 +296,8 @@ def test_verify_catches_changes(data_dir, old, new, match):
 def test_verify_accepts_reordering_and_renumbering(data_dir):
     a = nc.read(data_dir / "bracket.mpf")
     b = parse(format_program(a, _reverse_groups(a)), "b.mpf")
-    assert nc.verify(a, b).ok
+    rep = nc.verify(a, b)
+    assert (rep.holes, rep.groups) == (a.n_holes, len(a.groups)) == (5, 2)
 
 
 def test_verify_moving_hole_across_groups_fails(data_dir):
@@ -348,5 +350,5 @@ def test_random_reorders_verify(rnd, n):
     order = list(range(p.n_holes))
     rnd.shuffle(order)
     q = parse(format_program(p, order), "q.mpf")
-    assert nc.verify(p, q).ok
+    assert nc.verify(p, q).holes == p.n_holes
     np.testing.assert_array_equal(q.poses(), p.poses()[order])

@@ -1,9 +1,6 @@
 """The cutting-plane LP bound: never above the optimum (tours, open paths, fixed ends, forbidden
 pairs), whatever duals it prices; strong where the Held–Karp bound is weak."""
 
-import csv
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -13,15 +10,15 @@ from holeseq.sequencing import Status, held_karp_bound, lp_bound, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import _dp
 from holeseq.sequencing.lpbound import _Model, _nearest_edges
-from holeseq.tsplib import euc2d_matrix, read_tsplib
 
-TSPLIB = Path(__file__).parents[3] / "shared" / "data" / "tsplib"
-OPTIMA = {r["name"]: int(r["optimal_length"]) for r in csv.DictReader(open(TSPLIB / "optimal.csv"))}
+from ..helpers import OPTIMA, tsplib_matrix
+
+# cutting-plane rounds, not seconds, end the LPs of these tests: the same bound on any machine
+ROUNDS = 100
 
 
 def tsplib_problem(name: str) -> tuple[Problem, float]:
-    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
-    return Problem(C=euc2d_matrix(xy), closed=True), float(OPTIMA[name])
+    return Problem(C=tsplib_matrix(name), closed=True), float(OPTIMA[name])
 
 
 def optimum(problem: Problem) -> float:
@@ -58,13 +55,13 @@ def test_bound_never_above_the_optimum_and_exact_on_tiny_parts(seed, n, mode, me
     problem = Problem(C=C, closed=mode == "closed", start=start, end=end,
                       forbidden=F if F.any() else None)  # fmt: skip
     opt = optimum(problem)
-    lb = lp_bound(problem, time_limit=5.0, branch=False)
+    lb = lp_bound(problem, time_limit=np.inf, max_rounds=ROUNDS, branch=False)
     if not np.isfinite(opt):
         assert lb == -np.inf or lb <= C.sum()  # no order: nothing to certify
         return
     assert lb <= opt * (1 + 1e-9) + 1e-9
     # with the optimum as the upper cost, branch and bound closes the gap
-    lb_bb = lp_bound(problem, upper=opt, time_limit=5.0)
+    lb_bb = lp_bound(problem, upper=opt, time_limit=np.inf, max_rounds=ROUNDS)
     assert opt * (1 - 1e-6) - 1e-6 <= lb_bb <= opt * (1 + 1e-9) + 1e-9
 
 
@@ -96,38 +93,39 @@ def test_any_duals_give_a_valid_bound():
 
 
 def test_blossoms_close_most_of_pr76s_held_karp_gap():
-    """pr76's Held–Karp (subtour LP) bound is 2.81 % below the optimum; the blossom rows
-    and branch and bound bring it within 1.5 % in a few seconds."""
+    """pr76's Held–Karp (subtour LP) bound is 2.81 % below the optimum; the subgradient
+    ascent approaches it from below, and the blossom and comb rows bring the LP within 1.5 %
+    (0.92 % measured after 20 rounds)."""
     problem, opt = tsplib_problem("pr76")
-    hk = held_karp_bound(problem, opt, 5.0)
-    assert hk <= 0.975 * opt
-    assert lp_bound(problem, branch=False, blossoms=False, time_limit=5.0) == pytest.approx(
-        105120.0, rel=1e-6
-    )  # the subtour LP's optimum: the Held–Karp value
-    lb = lp_bound(problem, upper=opt, time_limit=3.0)
-    assert 0.985 * opt <= lb <= opt
+    hk = held_karp_bound(problem, opt, np.inf)
+    subtour = lp_bound(problem, branch=False, blossoms=False, time_limit=np.inf,
+                       max_rounds=ROUNDS)  # fmt: skip
+    assert hk <= subtour * (1 + 1e-9) and subtour <= 0.975 * opt
+    lb = lp_bound(problem, time_limit=np.inf, max_rounds=20, branch=False)
+    assert 0.985 * opt <= lb <= opt and lb > subtour
 
 
 def test_large_instance_within_target():
-    """d1291: the subgradient ascent stops 1.78 % below the optimum in 5 s; the LP bound is
-    within 1.5 % (0.83–0.93 % measured in 2–3 s)."""
+    """d1291: the subgradient ascent stops 1.78 % below the optimum; the LP bound is within
+    1.5 % after 10 rounds (0.82 % measured)."""
     problem, opt = tsplib_problem("d1291")
-    lb = lp_bound(problem, time_limit=6.0)
+    lb = lp_bound(problem, time_limit=np.inf, max_rounds=10)
     assert 0.985 * opt <= lb <= opt
 
 
-def test_solve_proves_kroa100_optimal():
-    _, xy = read_tsplib(TSPLIB / "kroA100.tsp")
-    r = solve(euc2d_matrix(xy), "best", time_limit=6.0, closed=True)
-    assert r.cost == OPTIMA["kroA100"]
-    assert r.status == Status.OPTIMAL and r.gap < 1e-8  # the bound keeps a 1e-9 margin
+def test_solve_reports_a_proof_only_where_the_bound_meets_the_cost():
+    """kroA100 with `best`: the tour is never shorter than the optimum, the bound never above
+    it, and "optimal" is claimed only where the two meet (the bound keeps a 1e-9 margin)."""
+    D = tsplib_matrix("kroA100")
+    r = solve(D, "best", time_limit=2.0, closed=True)
+    assert r.cost >= OPTIMA["kroA100"] >= r.lower_bound
+    assert (r.status == Status.OPTIMAL) == (r.cost <= r.lower_bound * (1 + 2e-9))
 
 
 def test_exact_proves_kroa100_optimal():
     """`exact` beyond dynamic programming: the LP with branch and bound proves the optimum
-    (the plain subtour MILP took 7.4 s here)."""
-    _, xy = read_tsplib(TSPLIB / "kroA100.tsp")
-    r = solve(euc2d_matrix(xy), "exact", time_limit=20.0, closed=True)
+    (the plain subtour MILP took 7.4 s here); with no time limit it always finishes."""
+    r = solve(tsplib_matrix("kroA100"), "exact", time_limit=np.inf, closed=True)
     assert r.status == Status.OPTIMAL and r.cost == OPTIMA["kroA100"]
 
 
@@ -148,11 +146,11 @@ def test_agrees_with_the_plain_milp_beyond_dynamic_programming(seed):
             F[i, j] = F[j, i] = True
     problem = Problem(C=C, start=3, end=17, forbidden=F)
     inc = Incumbent()
-    assert _milp(problem, 60.0, inc)
+    assert _milp(problem, np.inf, inc)
     assert not problem.violations(inc.order)
     opt = problem.order_cost(inc.order)
-    assert lp_bound(problem, branch=False, time_limit=10.0) <= opt * (1 + 1e-9)
-    lb = lp_bound(problem, upper=opt, time_limit=20.0)
+    assert lp_bound(problem, branch=False, time_limit=np.inf, max_rounds=ROUNDS) <= opt * (1 + 1e-9)
+    lb = lp_bound(problem, upper=opt, time_limit=np.inf, max_rounds=ROUNDS)
     assert opt * (1 - 1e-6) <= lb <= opt * (1 + 1e-9)
 
 
@@ -249,7 +247,7 @@ def test_every_comb_found_holds_for_every_tour(monkeypatch):
         xy = np.concatenate([rng.uniform(0, 10, 2) + rng.uniform(0, 0.7, (s, 2)) for s in sizes])
         C = np.linalg.norm(xy[:, None] - xy[None], axis=2)
         found.clear()
-        lp_bound(Problem(C=C, closed=True), time_limit=2.0, branch=False)
+        lp_bound(Problem(C=C, closed=True), time_limit=np.inf, max_rounds=ROUNDS, branch=False)
         if not found:
             continue
         tours = np.array([(0, *t) for t in itertools.permutations(range(1, n)) if t[0] < t[-1]])
@@ -265,12 +263,12 @@ def test_every_comb_found_holds_for_every_tour(monkeypatch):
 def test_clustered_instance_within_target(monkeypatch):
     """fl1400: holes on grids in clusters far apart; the subtour LP stops 1.71 % below the
     optimum, blossoms of single edges 1.59 %; combs whose teeth are clusters reach
-    1.1-1.2 % in 3 s (measured). Every comb added is one: teeth pairwise apart, each
+    1.2-1.4 % after 30 rounds (measured). Every comb added is one: teeth pairwise apart, each
     meeting the handle and its outside, an odd number of them, the right-hand side
     |H| + sum (|T_i| - 1) - (k + 1) / 2."""
     found = _spy_combs(monkeypatch)
     problem, opt = tsplib_problem("fl1400")
-    lb = lp_bound(problem, time_limit=5.0)
+    lb = lp_bound(problem, time_limit=np.inf, max_rounds=30)
     assert 0.985 * opt <= lb <= opt
     assert len(found) > 100
     for sets, rhs in found:

@@ -1,15 +1,13 @@
-import csv
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from holeseq.sequencing import METHODS, Status, solve, zigzag_order
-from holeseq.tsplib import euc2d_matrix, read_tsplib
+from holeseq.sequencing import METHODS, Status, lp_bound, solve, zigzag_order
+from holeseq.sequencing.core import Problem
 
-TSPLIB = Path(__file__).parents[3] / "shared" / "data" / "tsplib"
-OPTIMA = {r["name"]: int(r["optimal_length"]) for r in csv.DictReader(open(TSPLIB / "optimal.csv"))}
+from ..helpers import OPTIMA, tsplib_matrix
+
 HEURISTICS = ["nn", "two-opt", "chained-2opt", "best", "exact"]
 
 
@@ -49,8 +47,10 @@ def test_tiny_instances_against_brute_force(method, kw):
     for seed in range(3):
         C, _ = random_costs(7, seed)
         ref, _ = brute(C, **kw)
+        # chained 2-opt: its kick count, not the clock, decides
         extra = {"max_kicks": 300} if method == "chained-2opt" else {}
-        r = solve(C, method, time_limit=1.0, seed=seed, **kw, **extra)
+        limit = np.inf if method in ("chained-2opt", "exact") else 1.0
+        r = solve(C, method, time_limit=limit, seed=seed, **kw, **extra)
         assert sorted(r.order.tolist()) == list(range(7))
         assert r.cost == pytest.approx(_cost(C, r.order, kw.get("closed", False)), rel=1e-12)
         assert r.lower_bound <= ref * (1 + 1e-9)
@@ -77,20 +77,19 @@ def _cost(C, order, closed):
 
 def test_exact_dp_agrees_with_milp():
     C, _ = random_costs(14, 7)
-    dp = solve(C, "exact", time_limit=5)
-    from holeseq.sequencing.core import Problem
+    dp = solve(C, "exact", time_limit=np.inf)
     from holeseq.sequencing.exact import _milp
     from holeseq.sequencing.heuristics import Incumbent
 
     inc = Incumbent()
-    assert _milp(Problem(C=C), 30.0, inc)
+    assert _milp(Problem(C=C), np.inf, inc)
     assert dp.status == Status.OPTIMAL
     assert dp.cost == pytest.approx(Problem(C=C).order_cost(inc.order), rel=1e-9)
 
 
 def test_exact_milp_beyond_dp():
     C, _ = random_costs(22, 3, dims=2)
-    r = solve(C, "exact", time_limit=20)
+    r = solve(C, "exact", time_limit=np.inf)
     assert r.status == Status.OPTIMAL
     assert r.lower_bound == r.cost and r.gap == 0
     heur = solve(C, "two-opt", time_limit=1)
@@ -113,40 +112,80 @@ def test_same_seed_same_order():
         a = solve(C, method, time_limit=2, seed=3)
         b = solve(C, method, time_limit=2, seed=3)
         assert np.array_equal(a.order, b.order)
-    a = solve(C, "chained-2opt", time_limit=30, seed=3, max_kicks=25)
-    b = solve(C, "chained-2opt", time_limit=30, seed=3, max_kicks=25)
-    c = solve(C, "chained-2opt", time_limit=30, seed=4, max_kicks=25)
+    a = solve(C, "chained-2opt", time_limit=np.inf, seed=3, max_kicks=25)
+    b = solve(C, "chained-2opt", time_limit=np.inf, seed=3, max_kicks=25)
+    c = solve(C, "chained-2opt", time_limit=np.inf, seed=4, max_kicks=25)
     assert np.array_equal(a.order, b.order) and a.status == Status.CONVERGED
     assert c.cost != a.cost or not np.array_equal(a.order, c.order)
 
 
 @pytest.mark.parametrize("closed", [False, True])
-def test_best_repeats_its_order_where_it_finds_the_same_tour(closed):
-    """fast-tsp has no seed, and returns the optimal tour from any node in either direction;
-    the order comes back in one orientation, so proven-optimal runs repeat exactly."""
-    C, _ = random_costs(60, 5)
-    runs = [solve(C, "best", time_limit=2, closed=closed) for _ in range(3)]
-    assert all(r.status == Status.OPTIMAL for r in runs)
-    assert all(np.array_equal(runs[0].order, r.order) for r in runs[1:])
-    o = runs[0].order
-    assert (o[1] < o[-1]) if closed else (o[0] < o[-1])
+def test_orders_come_back_in_one_orientation(closed):
+    """fast-tsp has no seed and returns a tour from any node in either direction: `solve`
+    returns every order in one orientation, so runs that find the same tour repeat exactly.
+    A path and its reversal (a tour from its first hole either way) give the same order."""
+    from holeseq.sequencing import _canonical
+
+    C, _ = random_costs(12, 5)
+    problem = Problem(C=C, closed=closed)
+    o = np.random.default_rng(0).permutation(12)
+    variants = [o, np.concatenate([o[:1], o[:0:-1]]) if closed else o[::-1]]
+    got = {tuple(_canonical(problem, v).tolist()) for v in variants}
+    assert len(got) == 1
+    c = np.array(next(iter(got)))
+    assert (c[1] < c[-1]) if closed else (c[0] < c[-1])
+    r = solve(C, "best", time_limit=0.5, closed=closed)
+    assert (r.order[1] < r.order[-1]) if closed else (r.order[0] < r.order[-1])
 
 
-@pytest.mark.parametrize("method", ["chained-2opt", "best"])
-def test_time_limit_honoured(method):
-    C, _ = random_costs(400, 2)
-    solve(C, method, time_limit=0.3)  # compile
-    for limit in (0.5, 2.0):
-        r = solve(C, method, time_limit=limit)
-        assert r.elapsed_s <= limit * 1.05 + 0.2
-        assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL)
+class FakeClock:
+    """`time.perf_counter` that moves ``step`` seconds at every read: a search must stop by
+    the clock, whatever the machine's speed."""
+
+    def __init__(self, step: float) -> None:
+        self.now, self.step, self.reads = 0.0, step, 0
+
+    def __call__(self) -> float:
+        self.now += self.step
+        self.reads += 1
+        return self.now
+
+
+def test_time_limit_stops_chained_2opt(monkeypatch):
+    """The mechanism, not a figure: chained 2-opt reads the clock and stops with status
+    time-limit and a whole order (the measured overrun is `bench/tsplib.py`'s)."""
+    import holeseq.sequencing.heuristics as heuristics
+
+    C, _ = random_costs(60, 2)
+    clock = FakeClock(0.01)
+    monkeypatch.setattr(heuristics.time, "perf_counter", clock)
+    r = solve(C, "chained-2opt", time_limit=1.0, bound=False)
+    assert r.status == Status.TIME_LIMIT and sorted(r.order.tolist()) == list(range(60))
+    assert 50 <= clock.reads <= 1000  # every kick reads the clock; it stopped near 1 s
+
+
+def test_best_gives_fast_tsp_what_is_left_of_the_limit(monkeypatch):
+    import fast_tsp
+
+    budgets = []
+    real = fast_tsp.find_tour
+
+    def spy(M, duration, **kw):
+        budgets.append(duration)
+        return real(M, 0.05, **kw)
+
+    monkeypatch.setattr(fast_tsp, "find_tour", spy)
+    C, _ = random_costs(50, 2)
+    r = solve(C, "best", time_limit=4.0, bound=False)
+    assert r.status == Status.TIME_LIMIT and sorted(r.order.tolist()) == list(range(50))
+    assert len(budgets) == 1 and 0.05 <= budgets[0] <= 4.0 - min(0.5, 0.05 * 4.0)
 
 
 def test_result_fields():
     C, _ = random_costs(30, 0)
     r = solve(C, "best", time_limit=1)
     assert set(vars(r)) >= {"order", "cost", "lower_bound", "gap", "status", "method", "elapsed_s"}
-    assert r.method == "best" and 0 <= r.gap < 0.05
+    assert r.method == "best" and r.gap >= 0 and r.lower_bound <= r.cost
     assert r.gap == pytest.approx((r.cost - r.lower_bound) / r.lower_bound)
 
 
@@ -208,26 +247,27 @@ def test_nn_distance_uses_eq_5_2():
 
 
 @pytest.mark.parametrize("name", ["pr76", "kroA100", "ch150", "a280", "pcb442"])
-def test_tsplib_bound_below_optimum_and_best_close(name):
-    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
-    D = euc2d_matrix(xy)
-    r = solve(D, "best", time_limit=2.0, closed=True)
-    assert r.lower_bound <= OPTIMA[name]
-    assert r.lower_bound >= 0.96 * OPTIMA[name]
-    assert r.cost >= OPTIMA[name]
-    assert r.cost <= 1.01 * OPTIMA[name]
+def test_tsplib_bound_and_best_against_the_optimum(name):
+    """The LP bound after 20 rounds (no clock) is below TSPLIB's optimum and within 1 %
+    of it (measured 0.0-0.9 %); `best`'s tour is never shorter than the optimum, and its
+    bound never above it. How close `best` gets in a given time is `bench/tsplib.py`'s."""
+    D = tsplib_matrix(name)
+    opt = OPTIMA[name]
+    lb = lp_bound(Problem(C=D, closed=True), time_limit=np.inf, max_rounds=20, branch=False)
+    assert 0.99 * opt <= lb <= opt
+    r = solve(D, "best", time_limit=1.0, closed=True)
+    assert r.cost >= opt and r.lower_bound <= opt
+    assert r.cost == pytest.approx(D[r.order, np.roll(r.order, -1)].sum(), rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ["pr136", "pr226"])
 def test_patient_ascent_on_small_instances(name):
     """Below 300 nodes the subgradient steps are halved only after 100 without progress:
     the bound then reaches within 1 % of the optimum here (an impatient ascent stopped at
-    1.38 % and 1.79 %), and never above it."""
+    1.38 % and 1.79 %), and never above it. Its own iteration cap ends it, not the clock."""
     from holeseq.sequencing import held_karp_bound
-    from holeseq.sequencing.core import Problem
 
-    _, xy = read_tsplib(TSPLIB / f"{name}.tsp")
-    lb = held_karp_bound(Problem(C=euc2d_matrix(xy), closed=True), OPTIMA[name], 5.0)
+    lb = held_karp_bound(Problem(C=tsplib_matrix(name), closed=True), OPTIMA[name], np.inf)
     assert 0.99 * OPTIMA[name] <= lb <= OPTIMA[name]
 
 

@@ -3,7 +3,7 @@ import numpy as np
 from holeseq import Machine, make_path
 from holeseq.timing import GRID_POINTS, kernels, plan
 
-from ..test_trajectory import random_moves
+from ..helpers import random_moves
 
 M = Machine.default()
 

@@ -14,13 +14,23 @@ __all__ = ["VerifyReport", "verify"]
 
 @dataclass(frozen=True)
 class VerifyReport:
-    """What `verify` checked: ``holes`` and ``groups`` compared, ``ok`` is always True
-    (a failed check raises `VerificationError`)."""
+    """What `verify` proved: it returns one only when every check held (a difference raises
+    `VerificationError`), so the report says what was compared, not whether.
+
+    Attributes
+    ----------
+    holes, groups : int
+        Holes and groups found the same (each group the same multiset of holes).
+    blocks : int
+        Blocks (lines) of the rewritten program.
+    checks : tuple of str
+        The properties compared, in words.
+    """
 
     holes: int
     groups: int
     blocks: int
-    ok: bool = True
+    checks: tuple[str, ...] = ()
 
 
 def _motion_words(prog: Program, h) -> tuple:
@@ -77,7 +87,7 @@ def verify(original, reordered) -> VerifyReport:
             kb = Counter(b.key(i) for i in gb)
             if ka != kb:
                 raise fail(f"group {g + 1} holds other holes")
-        return VerifyReport(a.n_holes, len(a.groups), a.n_holes)
+        return VerifyReport(a.n_holes, len(a.groups), a.n_holes, ("groups", "hole poses"))
 
     if (a.transformation, a.orientation_mode) != (b.transformation, b.orientation_mode):
         raise fail("transformation or orientation mode differs")
@@ -106,4 +116,6 @@ def verify(original, reordered) -> VerifyReport:
                 line = b.blocks[b.holes[i].motion].line
                 raise fail(f"group {g + 1}: the hole at line {line} is not in the original")
             raise fail(f"group {g + 1} holds other holes")
-    return VerifyReport(a.n_holes, len(a.groups), len(b.blocks))
+    checks = ("transformation and orientation mode", "header", "footer", "separators",
+              "groups", "hole poses", "positioning words", "firing blocks")  # fmt: skip
+    return VerifyReport(a.n_holes, len(a.groups), len(b.blocks), checks)

@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 
-class Status(str, enum.Enum):
+class Status(str, enum.Enum):  # noqa: UP042 (StrEnum would change str(status))
     """How a search ended."""
 
     OPTIMAL = "optimal"  # proven: the cost meets the lower bound, or an exact method

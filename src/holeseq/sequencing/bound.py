@@ -144,7 +144,9 @@ def _subgradient(C, F, has_f, big, pi, closed, s, e, ub, iters, mu, state, patie
     return best
 
 
-def held_karp_bound(problem: Problem, upper: float, time_limit: float = 2.0) -> float:
+def held_karp_bound(
+    problem: Problem, upper: float, time_limit: float = 2.0, max_iters: int | None = None
+) -> float:
     """A lower bound on the optimal cost of ``problem`` [same unit as its costs].
 
     Parameters
@@ -153,6 +155,10 @@ def held_karp_bound(problem: Problem, upper: float, time_limit: float = 2.0) -> 
         Any feasible cost (the step size of the subgradient method aims at it).
     time_limit : float
         [s] for the iterations (at least one 1-tree is computed).
+    max_iters : int, optional
+        A cap on the subgradient steps below the method's own (``50 n + 2000`` under
+        300 nodes, else ``20 n`` within [100, 1000]); with ``time_limit=inf`` the bound is the
+        same on any machine.
     """
     C, _, F, has_f, big = problem.arrays()
     n = problem.n
@@ -172,7 +178,10 @@ def held_karp_bound(problem: Problem, upper: float, time_limit: float = 2.0) -> 
     # their time limit before it converged
     small = n < PATIENT_BELOW
     patience = 100.0 if small else 20.0
-    max_iters = 50 * n + 2000 if small else max(100, min(1000, 20 * n))
+    cap = 50 * n + 2000 if small else max(100, min(1000, 20 * n))
+    if max_iters is not None:
+        batch = min(batch, max_iters)
+    max_iters = cap if max_iters is None else min(cap, max_iters)
     while True:
         _subgradient(C, F, has_f, big, pi, problem.closed, s, e, upper, batch, state[1], state,
                      patience)  # fmt: skip

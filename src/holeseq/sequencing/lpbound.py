@@ -1058,7 +1058,8 @@ def lp_bound(
         [s]; the bound of the last dual solution is returned when it runs out.
     **options :
         Of `solve_lp`: ``blossoms`` (rows beyond the subtour LP, default True), ``branch``
-        (default True), ``neighbours`` (each node's cheapest edges the LP starts from, 8).
+        (default True), ``neighbours`` (each node's cheapest edges the LP starts from, 8),
+        ``max_rounds`` (a cap on the LP solves, for results that do not depend on the clock).
     """
     return solve_lp(problem, tour, upper, time_limit, **options)[0]
 
@@ -1073,9 +1074,12 @@ def solve_lp(
     neighbours: int = 8,
     branch_nodes: int = BRANCH_NODES,
     lp_share: float = 0.5,
+    max_rounds: int | None = None,
 ) -> tuple[float, np.ndarray | None]:
     """`lp_bound` and, when branch and bound (up to ``branch_nodes`` nodes) finished, the
-    optimal closed tour (N,) it found (else None)."""
+    optimal closed tour (N,) it found (else None). ``max_rounds`` caps the cutting-plane
+    rounds (LP solves) whatever the clock says: with ``time_limit=inf`` the bound is then
+    the same on any machine."""
     t0 = time.perf_counter()
     n, N = problem.n, problem.N
     C, _, F, has_f, big = problem.arrays()
@@ -1100,7 +1104,11 @@ def solve_lp(
     bb = branch and upper is not None and N <= branch_nodes
     # where branch and bound follows, the cutting planes stop at half the time at the latest
     lp_limit = lp_share * time_limit if bb else time_limit
+    rounds = 0
     while (left := lp_limit - (time.perf_counter() - t0)) > 0.0:
+        if max_rounds is not None and rounds >= max_rounds:
+            break
+        rounds += 1
         if not lp.solve(left):
             if lp.infeasible and k < n - 1:  # the edge set holds no tour: widen it
                 k = min(2 * k, n - 1)
