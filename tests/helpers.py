@@ -14,6 +14,8 @@ from holeseq import Machine
 from holeseq.tsplib import euc2d_matrix, read_tsplib
 
 DATA = Path(__file__).parent / "data"
+# tests/data/bracket.mpf fires with a subprogram, a cycle of its own and a CALL besides M64/G4
+BRACKET_FIRING = ("G4", "M64", "M65", "H", "L100", "FIRE_HOLE", "PULSE")
 TSPLIB = DATA / "tsplib"
 with open(TSPLIB / "optimal.csv", newline="") as _f:
     OPTIMA = {r["name"]: int(r["optimal_length"]) for r in csv.DictReader(_f)}

@@ -27,8 +27,27 @@ def test_help_everywhere(capsys, cmd):
     assert code == 0 and "Usage:" in out
 
 
-def test_inspect_json(capsys, data_dir):
+FIRING = "G4,M64,M65,H,L100,FIRE_HOLE,PULSE"  # tests/data/bracket.mpf's firing words
+
+
+def test_inspect_says_why_holes_split_and_how_to_change_it(capsys, data_dir):
+    """With the default firing words, bracket.mpf's L100 and FIRE_HOLE(12) are not firing:
+    holes are not moved across them, and inspect says so with the fix."""
     code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"), "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["holes"] == 2 and d["firing_words"][:3] == ["G4", "M64", "M65"]
+    assert d["splits"][0].startswith(
+        "line 13: L100 P2 is not a firing word, holes are not moved across it; if it fires "
+        "the laser, add it to [nc] firing"
+    )
+    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"), "--firing", FIRING)
+    assert code == 0 and "split 1: line 17: a positioning block not followed by a firing" in out
+
+
+def test_inspect_json(capsys, data_dir):
+    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"), "--json",
+                       "--firing", FIRING)  # fmt: skip
     assert code == 0
     d = json.loads(out)
     assert d["holes"] == 5 and d["groups"] == 2 and d["group_sizes"] == [3, 2]
@@ -48,7 +67,7 @@ def test_inspect_reports_reach_problems(capsys, tmp_path):
 
 
 def test_inspect_table(capsys, data_dir):
-    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"))
+    code, out, _ = run(capsys, "inspect", str(data_dir / "bracket.mpf"), "--firing", FIRING)
     assert code == 0 and "5 holes in 2 group(s)" in out and "x [mm]" in out
 
 

@@ -42,6 +42,33 @@ def _machine(path: str | None) -> Machine:
     return Machine.from_toml(path)
 
 
+def _firing_option(f):
+    return click.option(
+        "--firing",
+        default=None,
+        help="Comma-separated words that fire the laser, e.g. M64,M65,PERCUSS (replaces the "
+        "machine file's [nc] firing and the defaults G4,M64,M65,H,CYCLE81..CYCLE89).",
+    )(f)
+
+
+def _read_job(program: str, machine: Machine, firing: str | None):
+    """The program, read with the firing words of --firing, else of the machine file."""
+    from .nc.modal import firing_spec
+
+    words = machine.firing
+    if firing is not None:
+        try:
+            words = firing_spec([w for w in firing.split(",") if w.strip()] or [""]).words
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--firing") from None
+    return nc.read(program, firing=words)
+
+
+def _secs(v: float | None) -> str:
+    """A time [s] for a table; "unknown" where the program does not say (a dwell of G4 F=R9)."""
+    return "unknown" if v is None else f"{v:.2f}"
+
+
 def _echo_json(data: dict) -> None:
     click.echo(json.dumps(data, indent=2, allow_nan=False))
 
@@ -77,7 +104,10 @@ def inspect_data(job, machine: Machine) -> dict:
         "transformation": job.transformation,
         "orientation_mode": job.orientation_mode,
         "firing_time_s": round(job.firing_time_s, 6),
+        "firing_unknown_holes": int(getattr(job, "firing_unknown", 0)),
         "other_dwell_s": round(getattr(job, "other_dwell_s", 0.0), 6),
+        "firing_words": list(getattr(job, "firing_words", ())),
+        "splits": [item.reason for kind, item in getattr(job, "layout", ()) if kind == "separator"],
         "workpiece_range": {
             k: [float(poses[:, j].min()), float(poses[:, j].max())] for j, k in enumerate(WCS)
         },
@@ -93,11 +123,13 @@ def inspect_data(job, machine: Machine) -> dict:
 @click.option("--machine", "-m", "machine_path", type=click.Path(dir_okay=False),
               help="Machine file (TOML); default: the bundled Table 5.3 machine.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-def inspect(program: str, machine_path: str | None, as_json: bool) -> None:
-    """Summarise an NC program or CSV hole list: holes, groups, axis ranges in workpiece and
-    machine coordinates, orientation mode, dwell, warnings (duplicates, reach)."""
+@_firing_option
+def inspect(program: str, machine_path: str | None, as_json: bool, firing: str | None) -> None:
+    """Summarise an NC program or CSV hole list: holes, groups (stretches) and why the holes
+    were split there, the firing words recognised, axis ranges in workpiece and machine
+    coordinates, orientation mode, dwell, warnings (duplicates, reach)."""
     machine = _machine(machine_path)
-    job = nc.read(program)
+    job = _read_job(program, machine, firing)
     data = inspect_data(job, machine)
     if as_json:
         _echo_json(data)
@@ -112,9 +144,16 @@ def inspect(program: str, machine_path: str | None, as_json: bool) -> None:
         f"{data['holes']} holes in {data['groups']} group(s) {data['group_sizes']}; "
         f"transformation {data['transformation']}, orientation mode {data['orientation_mode']}"
     )
+    unknown = data["firing_unknown_holes"]
     con.print(
-        f"firing (dwell) {data['firing_time_s']:.3f} s; other dwell {data['other_dwell_s']:.3f} s"
+        f"firing (dwell) {data['firing_time_s']:.3f} s"
+        + (f" + unknown in {unknown} hole(s)" if unknown else "")
+        + f"; other dwell {data['other_dwell_s']:.3f} s"
     )
+    if data["firing_words"]:
+        con.print("firing words: " + ", ".join(data["firing_words"]), markup=False)
+    for k, why in enumerate(data["splits"], 1):
+        con.print(f"split {k}: {why}", markup=False, highlight=False, soft_wrap=True)
     t = Table(title="axis ranges")
     for col in ("workpiece", "min", "max", "machine", "min ", "max "):
         t.add_column(col, justify="right")
@@ -320,6 +359,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
     is_flag=True,
     help="Also re-time the result with s4: what a time-optimal controller would take.",
 )
+@_firing_option
 def optimize(
     program,
     machine_path,
@@ -337,13 +377,14 @@ def optimize(
     overwrite_input,
     controller,
     time_optimal,
+    firing,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
     from .optimize import optimize as run
 
     machine = _machine(machine_path)
-    job = nc.read(program)
+    job = _read_job(program, machine, firing)
     out = Path(output)
     if not overwrite_input and out.exists() and out.resolve() == Path(program).resolve():
         raise InputError(f"refusing to overwrite the input program {program!r}", path=out)
@@ -406,7 +447,7 @@ def _print_summary(s: dict) -> None:
     t.add_column("planner's order", justify="right")
     t.add_column("optimized", justify="right")
     t.add_row("travel \\[s]", f"{s['original_travel_s']:.2f}", f"{s['optimized_travel_s']:.2f}")
-    t.add_row("cycle \\[s]", f"{s['original_cycle_s']:.2f}", f"{s['optimized_cycle_s']:.2f}")
+    t.add_row("cycle \\[s]", _secs(s["original_cycle_s"]), _secs(s["optimized_cycle_s"]))
     con = Console()
     con.print(t)
     con.print(
@@ -440,12 +481,13 @@ def _print_summary(s: dict) -> None:
 @click.option("--path", "path_kind", type=_PATH, default=None, help="Path (default: auto).")
 @_program_controller_option
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
-def estimate(program, machine_path, strategy, path_kind, controller, as_json) -> None:
+@_firing_option
+def estimate(program, machine_path, strategy, path_kind, controller, as_json, firing) -> None:
     """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
     from .optimize import estimate as run
 
     machine = _machine(machine_path)
-    job = nc.read(program)
+    job = _read_job(program, machine, firing)
     d = run(job, machine, strategy=strategy, path=path_kind, controller=controller)
     _warn_joints(d)
     if as_json:
@@ -453,7 +495,7 @@ def estimate(program, machine_path, strategy, path_kind, controller, as_json) ->
         return
     click.echo(
         f"{d['holes']} holes: travel {d['travel_s']:.2f} s + firing {d['firing_time_s']:.2f} s "
-        f"= cycle {d['cycle_s']:.2f} s ({d['strategy']} on {d['path']}: {d['timing_reason']}); "
+        f"= cycle {_secs(d['cycle_s'])} s ({d['strategy']} on {d['path']}: {d['timing_reason']}); "
         f"mean move {d['mean_move_s'] * 1000:.1f} ms, slowest {d['slowest_move_s'] * 1000:.1f} ms"
     )  # fmt: skip
 

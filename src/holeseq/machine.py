@@ -71,6 +71,7 @@ class Machine:
     axes: dict[str, Axis]
     source: str | None = field(default=None, compare=False)
     controller: dict = field(default_factory=dict)
+    firing: tuple[str, ...] | None = None  # [nc] firing: the words that fire the laser
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -168,6 +169,20 @@ class Machine:
                 lims[k] = v
             axes[a] = Axis(a, lo, hi, modulo=modulo, **lims)
         controller = _controller(data.get("controller", {}), err, number)
+        firing = None
+        nc_t = data.get("nc", {})
+        if not isinstance(nc_t, dict):
+            raise err("nc", "must be a table")
+        if "firing" in nc_t:
+            words = nc_t["firing"]
+            if not isinstance(words, list) or not all(isinstance(w, str) for w in words):
+                raise err("nc.firing", f"must be a list of words, got {words!r}")
+            from .nc.modal import firing_spec
+
+            try:
+                firing = firing_spec(words).words
+            except ValueError as exc:
+                raise err("nc.firing", str(exc)) from None
         return cls(
             name=name,
             kinematics=kin,
@@ -175,6 +190,7 @@ class Machine:
             axes=axes,
             source=source,
             controller=controller,
+            firing=firing,
         )
 
     @classmethod
@@ -214,6 +230,8 @@ class Machine:
                     f"max_velocity = {float(w[0][i])!r}",
                     f"max_acceleration = {float(w[1][i])!r}",
                 ]
+        if self.firing is not None:
+            lines += ["", "[nc]", "firing = [" + ", ".join(_toml_str(w) for w in self.firing) + "]"]
         for a in AXES:
             ax = self.axes[a]
             lines += ["", f"[axes.{a}]"]

@@ -364,6 +364,7 @@ def optimize(
         # never hand back a slower program: the planner's order is a valid answer too
         order, optimized_moves, opt = prog_order, original_moves, orig
     firing = float(job.firing_time_s)
+    unknown = int(getattr(job, "firing_unknown", 0))  # holes whose dwell time is not known
     summary = {
         "holes": int(n),
         "groups": len(groups),
@@ -377,8 +378,9 @@ def optimize(
         "lower_bound_s": float(min(lb_total, opt)),
         "gap_pct": 100.0 * (opt - lb_total) / lb_total if lb_total > 0 else None,
         "firing_time_s": firing,
-        "original_cycle_s": orig + firing,
-        "optimized_cycle_s": opt + firing,
+        "firing_unknown_holes": unknown,
+        "original_cycle_s": None if unknown else orig + firing,
+        "optimized_cycle_s": None if unknown else opt + firing,
         "time_optimal_travel_s": None,
         "time_optimal_pct": None,
         "matrix_s": matrix_s,
@@ -458,6 +460,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     moves = order_times(machine, nodes, walk, strategy, path)
     travel = float(moves.sum())
     firing = float(job.firing_time_s)
+    unknown = int(getattr(job, "firing_unknown", 0))
     k = int(np.argmax(moves)) if moves.size else 0
     return {
         "holes": int(n),
@@ -468,7 +471,8 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
         "controller": controller,
         "travel_s": travel,
         "firing_time_s": firing,
-        "cycle_s": travel + firing,
+        "firing_unknown_holes": unknown,
+        "cycle_s": None if unknown else travel + firing,
         "moves": int(moves.size),
         "mean_move_s": float(moves.mean()) if moves.size else 0.0,
         "slowest_move_s": float(moves.max()) if moves.size else 0.0,

@@ -17,6 +17,11 @@ from .optimize import OptimizeResult
 __all__ = ["render_report", "write_report"]
 
 
+def _secs(v: float | None) -> str:
+    """A cycle time [s]; unknown where a hole's dwell time is not in the program."""
+    return "unknown (a dwell time is not in the program)" if v is None else f"{v:.2f} s"
+
+
 def _esc(x) -> str:
     return html.escape(str(x))
 
@@ -187,8 +192,8 @@ def render_report(res: OptimizeResult, job, verify_note: str) -> str:
             f"{s['gap_pct']:.2f} %" if s["gap_pct"] is not None else "no bound for this timing",
         ),
         ("firing (dwell)", f"{s['firing_time_s']:.2f} s"),
-        ("cycle, planner's order", f"{s['original_cycle_s']:.2f} s"),
-        ("cycle, optimized", f"{s['optimized_cycle_s']:.2f} s"),
+        ("cycle, planner's order", _secs(s["original_cycle_s"])),
+        ("cycle, optimized", _secs(s["optimized_cycle_s"])),
     ]
     if s.get("time_optimal_travel_s") is not None:
         numbers.append(
@@ -215,7 +220,7 @@ img {{ max-width: 100%; border: 1px solid #ddd; }}
 <h1>holeseq report: {name}</h1>
 <p class="big">{s["reduction_pct"]:.1f} % less travel time
 ({s["original_travel_s"]:.1f} s → {s["optimized_travel_s"]:.1f} s),
-cycle {s["original_cycle_s"]:.1f} s → {s["optimized_cycle_s"]:.1f} s</p>
+cycle {_secs(s["original_cycle_s"])} → {_secs(s["optimized_cycle_s"])}</p>
 <p>Written: <code>{_esc(s["output"])}</code> —
 <span class="ok">{_esc(verify_note)}</span></p>
 <h2>Numbers</h2><table>{num_html}</table>

@@ -4,7 +4,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from holeseq import InputError, Machine, NCError, VerificationError, nc
-from holeseq.nc.sinumerik import format_program, parse
+from holeseq.nc.sinumerik import DEFAULT_FIRING, format_program, parse
+
+from ..helpers import BRACKET_FIRING
 
 HEAD = "G90\nTRAORI\nORIWKS\n"
 
@@ -15,7 +17,7 @@ def prog(body: str, head: str = HEAD, tail: str = "G0 Z50\nM30\n"):
 
 # -- reading ----------------------------------------------------------------------------
 def test_bracket_structure(data_dir):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     assert p.n_holes == 5
     assert [g.tolist() for g in p.groups] == [[0, 1, 2], [3, 4]]
     assert [k for k, _ in p.layout] == ["group", "separator", "group"]
@@ -30,7 +32,7 @@ def test_bracket_structure(data_dir):
 
 
 def test_modal_axes_resolved(data_dir):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     poses = p.poses()
     np.testing.assert_array_equal(poses[0], [10, 5, 0, 30, 0])
     np.testing.assert_array_equal(poses[1], [20, 5, 0, 30, 0])  # X only, rest modal
@@ -55,10 +57,32 @@ def test_acp_warns():
     assert any("ACP(90)" in w for w in p.warnings)
 
 
-def test_action_kinds_make_holes():
-    for firing in ("M64", "G4 F1", "G04 F1", "L100", "L100 P3", "FIRE(3)", 'CALL "PULSE"', "H2"):
+def test_firing_words_make_holes():
+    # the defaults
+    for firing in ("M64", "M65", "G4 F1", "G04 F1", "H2", "M64 H1", "CYCLE82(10, 0, 1, -2, , 0.5)"):
         p = prog(f"G0 X0 Y0 Z0 B0 C0\n{firing}\n")
         assert p.n_holes == 1, firing
+    # subprograms and cycles of one's own only when named as firing
+    words = (*DEFAULT_FIRING, "L100", "FIRE", "PULSE")
+    for firing in ("L100", "L100 P3", "FIRE(3)", 'CALL "PULSE"'):
+        p = parse(HEAD + f"G0 X0 Y0 Z0 B0 C0\n{firing}\nG0 Z50\nM30\n", "t.mpf", words)
+        assert p.n_holes == 1, firing
+        with pytest.raises(NCError, match="no holes found"):
+            parse(HEAD + f"G0 X0 Y0 Z0 B0 C0\n{firing}\nG0 Z50\nM30\n", "t.mpf")
+
+
+def test_what_is_not_firing_is_never_a_hole():
+    """A positioning block followed by a state change (gas on, a tool change, a swivel, a
+    subprogram not named as firing) is not a hole, and the state change splits the holes."""
+    for block in ("M8", "M9", "M3", "M5", "T2 M6", "D2", "CYCLE800(1,\"TC1\",0,57,0,0,0,30,0)",
+                  "G60", "BRISK", "G70", "AROT RPL=30", "M0", "M1", "L100", "MSG(\"X\")"):  # fmt: skip
+        body = (f"G0 X0 Y0 Z0 B0 C0\nM64\nG0 X1 Y0 Z0 B0 C0\nM64\nG0 Z60\n{block}\n"
+                "G0 X2 Y0 Z0 B0 C0\nM64\nG0 X3 Y0 Z0 B0 C0\nM64\n")  # fmt: skip
+        p = prog(body)
+        assert p.n_holes == 4, block
+        assert [g.tolist() for g in p.groups] == [[0, 1], [2, 3]], block
+        sep = [item for k, item in p.layout if k == "separator"]
+        assert len(sep) == 1 and "holes are not moved across it" in sep[0].reason, block
 
 
 def test_settings_do_not_make_holes():
@@ -109,7 +133,7 @@ def test_default_orientation_mode():
 
 
 def test_comments_and_strings():
-    p = prog('G0 X0 Y0 Z0 B0 C0 ; X99 is not a word\nMSG("a;b")\nM64 ; fire\n')
+    p = prog('MSG("a;b")\nG0 X0 Y0 Z0 B0 C0 ; X99 is not a word\nM64 ; fire\n')
     assert p.poses()[0, 0] == 0.0
     assert p.n_holes == 1
 
@@ -152,13 +176,16 @@ def test_latin1_file(tmp_path):
         ("G0 X=NAN Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value 'NAN' is not finite"),
         ("G0 X1EX999 Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value '1EX999' is not finite"),
         ("G0 X Y0 Z0 B0 C0\n", r"t.mpf:4: address X has no value"),
-        ("G0 X0 Y0 Z0 B0 C0\nM64\nG91\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:6: incremental dimensions \(G91\) inside the hole region"),
-        ("G0 X0 Y0 Z0 B0 C0\nM64\nTRAFOOF\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:6: transformation change \(TRAFOOF\) inside the hole region"),
-        ("G0 X0 Y0 Z0 B0 C0\nM64\nORIMKS\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:6: orientation mode change \(ORIMKS\)"),
+        ("G0 X0 Y0 Z0 B0 C0\nM64\nG91\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: hole coordinate 'X1': incremental coordinate is not supported"),
+        ("G0 X0 Y0 Z0 B0 C0\nM64\nTRAFOOF\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: this hole runs under none ORIWKS, the first under TRAORI ORIWKS: holes under different transformations in one program are not supported"),
+        ("G0 X0 Y0 Z0 B0 C0\nM64\nORIMKS\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: this hole runs under TRAORI ORIMKS, the first under TRAORI ORIWKS"),
         ("G0 X0 Y0 Z0 B0 C0\nM64\nM30\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:6: program end inside the hole region"),
         ("G0 X0 Y0 Z0 B0 C0\nM64\nG0 X=IC(2)\nM64\n", r"t.mpf:6: hole coordinate 'X=IC\(2\)'.*incremental"),
         ("G0 X0 Y0 Z0 B0 C0 A3=1\nM64\n", r"t.mpf:4: tool orientation given both as B/C and as A3/B3/C3"),
-        ("MCALL CYCLE82(1)\nG0 X0 Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: modal subprogram calls \(MCALL\)"),
+        ("G0 XNAN Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value 'NAN' is not a number"),
+        ("G0 X0 Y0 Z0 BINF C0\nM64\n", r"t.mpf:4: B value 'INF' is not a number"),
+        ("G0 X=-INF Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value '-INF' is not finite"),
+        ("G0 X0 Y0 Z0\nM64\nROT Z30\nG0 X1 Y0 Z0\nM64\n", r"t.mpf:7: hole without rotary words under a frame rotation \(ROT Z30\)"),
         ("G0 X0 Y0 B0 C0\nM64\n", r"t.mpf:4: hole: axis Z was never programmed"),
         ("G0 X0 Y0 Z0 B0 C0 X1\nM64\n", r"t.mpf:4: axis X written twice"),
         ('MSG("open\n', r"t.mpf:4: unbalanced parenthesis"),
@@ -205,9 +232,9 @@ def test_identity_write_of_explicit_program_is_byte_identical(examples_dir):
 
 
 def test_parse_write_parse_identity(data_dir):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     text = format_program(p, range(p.n_holes))
-    q = parse(text, "again.mpf")
+    q = parse(text, "again.mpf", BRACKET_FIRING)
     assert [h.key() for h in q.holes] == [h.key() for h in p.holes]
     assert [[q.blocks[j].body for j in h.body] for h in q.holes] == [
         [p.blocks[j].body for j in h.body] for h in p.holes
@@ -218,25 +245,25 @@ def test_parse_write_parse_identity(data_dir):
 
 
 def test_reorder_writes_every_axis_and_renumbers(tmp_path, data_dir):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     out = tmp_path / "o.mpf"
     rep = nc.write(p, _reverse_groups(p), out)
     assert (rep.holes, rep.groups, rep.blocks) == (5, 2, len(p.blocks))
     assert "firing blocks" in rep.checks and "hole poses" in rep.checks
     lines = out.read_text().splitlines()
-    assert lines[7] == "N60 G0 X20.0 Y15.0 Z0.0 B=45.0 C90"
+    assert lines[7] == "N60 G0 Y15.0 B=45.0 C90 X20.0 Z0.0"  # its own words first, in order
     assert lines[8] == "N70 FIRE_HOLE(12)"
     assert lines[10] == "N90 G0 X20.0 Y5.0 Z0.0 B30.0 C=DC(0.0) ; modal: Y Z B C as before"
     assert lines[11] == "N100 L100 P2"
     assert lines[12] == "N110 G0 X10.0 Y5.0 Z0.0 B30.0 C=DC(0.0) ; first hole"
     numbers = [int(x.split()[0][1:]) for x in lines if x.startswith("N")]
     assert numbers == list(range(10, 10 * len(numbers) + 1, 10))
-    q = nc.read(out)
+    q = nc.read(out, firing=BRACKET_FIRING)
     np.testing.assert_array_equal(q.poses(), p.poses()[[2, 1, 0, 4, 3]])
 
 
 def test_order_must_keep_groups(data_dir, tmp_path):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     with pytest.raises(NCError, match="mixes holes of group 1"):
         nc.write(p, [3, 1, 0, 2, 4], tmp_path / "o.mpf")
     with pytest.raises(NCError, match="not a permutation"):
@@ -247,15 +274,15 @@ def test_order_must_keep_groups(data_dir, tmp_path):
 def test_never_overwrites_input(tmp_path, data_dir):
     f = tmp_path / "b.mpf"
     f.write_text((data_dir / "bracket.mpf").read_text())
-    p = nc.read(f)
+    p = nc.read(f, firing=BRACKET_FIRING)
     with pytest.raises(InputError, match="refusing to overwrite the input"):
         nc.write(p, range(5), f)
     nc.write(p, [1, 0, 2, 3, 4], f, overwrite_input=True)
-    assert nc.read(f).poses()[0, 0] == 20.0
+    assert nc.read(f, firing=BRACKET_FIRING).poses()[0, 0] == 20.0
 
 
 def test_failed_verification_leaves_no_file(tmp_path, data_dir, monkeypatch):
-    p = nc.read(data_dir / "bracket.mpf")
+    p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
     from holeseq.nc import sinumerik
 
     real = sinumerik.format_program
@@ -287,27 +314,27 @@ def test_failed_verification_leaves_no_file(tmp_path, data_dir, monkeypatch):
 def test_verify_catches_changes(data_dir, old, new, match):
     text = (data_dir / "bracket.mpf").read_text()
     assert old in text
-    a = parse(text, "a.mpf")
-    b = parse(text.replace(old, new), "b.mpf")
+    a = parse(text, "a.mpf", BRACKET_FIRING)
+    b = parse(text.replace(old, new), "b.mpf", BRACKET_FIRING)
     with pytest.raises(VerificationError, match=match):
         nc.verify(a, b)
 
 
 def test_verify_accepts_reordering_and_renumbering(data_dir):
-    a = nc.read(data_dir / "bracket.mpf")
-    b = parse(format_program(a, _reverse_groups(a)), "b.mpf")
+    a = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
+    b = parse(format_program(a, _reverse_groups(a)), "b.mpf", BRACKET_FIRING)
     rep = nc.verify(a, b)
     assert (rep.holes, rep.groups) == (a.n_holes, len(a.groups)) == (5, 2)
 
 
 def test_verify_moving_hole_across_groups_fails(data_dir):
     text = (data_dir / "bracket.mpf").read_text()
-    a = parse(text, "a.mpf")
+    a = parse(text, "a.mpf", BRACKET_FIRING)
     # swap a hole of group 1 with one of group 2 by editing coordinates
     b = parse(text.replace("N100 G0 X20.0 ;", "N100 G0 X-20.0 Y-5.0 Z1.5 B-20.0 C180.0 ;")
               .replace("N200 G0 X-20.0 Y-5.0 Z1.5 B-20.0 C180.0", "N200 G0 X20.0 Y5.0 Z0.0 B30.0 C=DC(0.0)")
               .replace("N110 L100 P2", "N110 CALL \"PULSE\"").replace("N210 CALL \"PULSE\"", "N210 L100 P2"),
-              "b.mpf")  # fmt: skip
+              "b.mpf", BRACKET_FIRING)  # fmt: skip
     with pytest.raises(VerificationError, match="group 1"):
         nc.verify(a, b)
 

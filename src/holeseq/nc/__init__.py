@@ -17,9 +17,11 @@ from ..errors import InputError, NCError
 from . import holelist, sinumerik
 from .holelist import HoleList, read_csv
 from .program import Block, Hole, Program, Separator
+from .sinumerik import DEFAULT_FIRING
 from .verify import VerifyReport, verify
 
 __all__ = [
+    "DEFAULT_FIRING",
     "DIALECTS",
     "Block",
     "Hole",
@@ -64,15 +66,19 @@ def dialect_for(path: str | Path, dialect: str | None = None) -> Dialect:
     return DIALECTS["sinumerik"]
 
 
-def parse(text: str, path: str | Path = "<string>", dialect: str | None = None):
-    """Parse program text in the dialect named (or guessed from ``path``'s extension)."""
-    return dialect_for(path, dialect).parse(text, path)
-
-
-def read(path: str | Path, dialect: str | None = None) -> Program | HoleList:
-    """Read an NC program (Sinumerik: ``.mpf .spf .nc ...``) or a CSV hole list (``.csv``)."""
+def parse(text: str, path: str | Path = "<string>", dialect: str | None = None, firing=None):
+    """Parse program text in the dialect named (or guessed from ``path``'s extension);
+    ``firing``: the words that fire the laser (Sinumerik; default `DEFAULT_FIRING`)."""
     d = dialect_for(path, dialect)
-    return read_csv(path) if d.name == "csv" else sinumerik.read(path)
+    return d.parse(text, path) if d.name == "csv" else d.parse(text, path, firing)
+
+
+def read(path: str | Path, dialect: str | None = None, firing=None) -> Program | HoleList:
+    """Read an NC program (Sinumerik: ``.mpf .spf .nc ...``) or a CSV hole list (``.csv``);
+    ``firing``: the words that fire the laser (default `DEFAULT_FIRING`; a machine file's
+    ``[nc] firing`` or the CLI's ``--firing`` replace it)."""
+    d = dialect_for(path, dialect)
+    return read_csv(path) if d.name == "csv" else sinumerik.read(path, firing)
 
 
 def format(job: Program | HoleList, order) -> str:
@@ -115,7 +121,7 @@ def write(
     if not overwrite_input and src.exists() and path.exists() and path.resolve() == src.resolve():
         raise InputError(f"refusing to overwrite the input program {str(src)!r}", path=path)
     text = format(job, order)
-    again = DIALECTS[job.dialect].parse(text, path)
+    again = parse(text, path, job.dialect, getattr(job, "firing_words", None) or None)
     report = verify(job, again)
     try:
         atomic_write(path, text, getattr(job, "encoding", "utf-8"))

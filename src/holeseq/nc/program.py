@@ -35,9 +35,9 @@ class Token:
 class Block:
     """One line of the program, kept verbatim.
 
-    ``kind`` is ``"motion"`` (axis words), ``"action"`` (dwell, M/H function, subprogram
-    call: what a firing is made of), ``"setting"`` (anything else with words) or ``"empty"``
-    (blank or comment only).
+    ``kind`` is ``"motion"`` (axis words), ``"firing"`` (nothing but firing words: what a
+    hole fires with), ``"state"`` (anything else with words: a change of the control's modal
+    state, or a word not understood) or ``"empty"`` (blank, comment, punch-tape header).
     """
 
     line: int
@@ -49,6 +49,7 @@ class Block:
     comment: str = ""  # the comment with the whitespace before it, e.g. "  ; hole 3"
     prefix: str = ""  # leading whitespace and block-skip slash
     dwell_s: float = 0.0
+    dwell_known: bool = True  # False: a dwell whose time the program does not say (G4 F=R9)
     rapid: bool = False  # motion block under G0
 
     @property
@@ -75,6 +76,8 @@ class Hole:
     words: dict[str, str]
     values: dict[str, float]
     orientation: str  # "angles" or "vector"
+    state: tuple = ()  # the control's modal state the hole fires in (`ModalState.snapshot`)
+    implicit: tuple[str, ...] = ()  # rotary axes the program never wrote (3-axis drilling)
 
     def key(self) -> tuple:
         """What identifies the hole's pose, independent of its text."""
@@ -83,10 +86,12 @@ class Hole:
 
 @dataclass
 class Separator:
-    """A motion block between holes that is not a hole (retract, detour), with the
-    non-firing blocks after it; it stays in place and splits the holes into groups."""
+    """Blocks between holes that are not holes (a retract or detour, a change of the modal
+    state, a word not understood): they stay in place and split the holes into groups
+    (stretches); ``reason`` says why, for `inspect`."""
 
     blocks: list[int]
+    reason: str = ""
 
 
 @dataclass
@@ -135,6 +140,7 @@ class Program:
     warnings: list[str] = field(default_factory=list)
     dialect: str = "sinumerik"
     approach_state: tuple | None = None  # (orientation kind, axis values, line)
+    firing_words: tuple[str, ...] = ()  # what was read as firing (the dialect's or [nc] firing)
 
     # -- structure ----------------------------------------------------------------------
     @property
@@ -156,8 +162,15 @@ class Program:
 
     @property
     def firing_time_s(self) -> float:
-        """Sum of the dwell times (``G4 F..``) in the holes' firing blocks [s]."""
+        """Sum of the known dwell times (``G4 F..``) in the holes' firing blocks [s]; see
+        `firing_unknown` for the holes whose dwell the program does not say."""
         return float(sum(self.blocks[i].dwell_s for h in self.holes for i in h.body))
+
+    @property
+    def firing_unknown(self) -> int:
+        """Holes with a dwell of unknown time (``G4 F=R9`` with R9 not set, ``G4 S`` without a
+        speed, ``G4 P``): their firing time is not counted, and the cycle time is unknown."""
+        return sum(any(not self.blocks[i].dwell_known for i in h.body) for h in self.holes)
 
     @property
     def other_dwell_s(self) -> float:

@@ -1,14 +1,26 @@
-"""Sinumerik 840D NC programs: the subset that 5-axis percussion drilling programs use.
+"""Sinumerik 840D NC programs: the subset that 5-axis percussion drilling programs use, read
+as the control runs it.
 
-Read: ``N`` numbers, ``;`` comments, block skip ``/``, ``G0``/``G00`` (and G1/G2/G3 as
-non-hole motion) with ``X Y Z B C`` (also ``X=``, ``C=DC(..)``, ``AC``, ``ACP``, ``ACN``) or the
-tool vector ``A3= B3= C3=``; modal axis words; ``TRAORI``/``TRAORI(n)``/``TRAFOOF``;
-``ORIWKS``/``ORIMKS``/``ORIAXES``/``ORIVECT``; ``G90``; ``G4 F..`` dwell; M and H functions;
-subprogram calls (``L100``, ``NAME``, ``NAME(..)``, ``CALL "..."``); R-parameter assignments.
+Read: punch-tape headers (``%_N_..``), ``N`` numbers, ``;`` comments, block skip ``/``,
+``G0``/``G00`` (and G1/G2/G3 as non-hole motion) with ``X Y Z B C`` (also ``X=``, ``C=DC(..)``,
+``AC``, ``ACP``, ``ACN``) or the tool vector ``A3= B3= C3=``; modal axis words; every other word
+as a change of the control's modal state (`ModalState`): transformation (``TRAORI``/
+``TRAFOOF``, several sections in one file), orientation mode, units, plane, work offset,
+frames (``TRANS ROT SCALE MIRROR`` and their A-forms, ``CYCLE800``), tool and offset (``T D
+M6``), spindle/laser/gas M functions, path and acceleration modes, feed, R parameters, ``DEF``
+declarations, subprogram calls, ``MCALL`` regions.
+
+A *firing block* holds nothing but firing words (`DEFAULT_FIRING`, or the machine file's ``[nc]
+firing``): ``G4`` dwells, ``M64``/``M65``, ``H`` functions, ``CYCLE81``–``CYCLE89``. A *hole* is
+a positioning block (``G0`` and axis words only) followed by firing blocks, or any positioning
+block inside an ``MCALL CYCLE8x(..)`` region. Every other block stays where it is and splits the
+holes into stretches that are re-ordered separately (`Separator.reason` says why). Only LF (or
+CR LF) ends a block.
 
 Refused (file, line and reason): control flow, labels, R-parameter expressions in a hole's
-coordinates, ``G91``/``IC()`` or a transformation change inside the hole region, malformed
-numbers, unknown address words, NaN/inf, a program with no holes.
+coordinates, incremental hole coordinates, holes under different transformations in one file,
+holes without rotary words under a frame rotation, malformed numbers, unknown address words,
+NaN/inf, a program with no holes.
 """
 
 from __future__ import annotations
@@ -20,6 +32,7 @@ from collections import Counter
 from pathlib import Path
 
 from ..errors import NCError
+from .modal import FRAME_WORDS, NEUTRAL, WHAT, Firing, ModalState, firing_spec
 from .program import (
     ANGLE_AXES,
     LINEAR_AXES,
@@ -31,7 +44,7 @@ from .program import (
     Token,
 )
 
-__all__ = ["format_program", "parse", "read"]
+__all__ = ["DEFAULT_FIRING", "format_program", "parse", "read"]
 
 EXTENSIONS = (".mpf", ".spf", ".nc", ".txt", ".arc", ".cnc")
 
@@ -39,6 +52,7 @@ _NUM = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:EX[+-]?\d+)?\Z")
 _IDENT = re.compile(r"[A-Z_$][A-Z0-9_$]*")
 _LABEL = re.compile(r"\s*[A-Z_][A-Z0-9_]*:(?!=)")
 _MODE_CALL = re.compile(r"(DC|AC|ACP|ACN|IC)\((.*)\)\Z")
+_DECL = re.compile(r"(N\d+\s+)?(DEF|PROC)\b")
 
 KNOWN_ADDRESSES = set("NGMHTDFSXYZBCIJKLP")
 UNKNOWN_AXES = set("AUVW")
@@ -62,6 +76,10 @@ SETTINGS = {
     "G40", "G41", "G42", "SBLON", "SBLOF", "EXECUTE", "G331", "G332",
 } | ORI_OTHER  # fmt: skip
 CALL_WORDS = {"CALL", "PCALL", "EXTCALL"}
+# What fires the laser when the machine file does not say (`[nc] firing` replaces it): dwells,
+# the digital outputs that usually gate the laser, H functions, the drilling cycles.
+DEFAULT_FIRING = ("G4", "M64", "M65", "H", *(f"CYCLE{k}" for k in range(81, 90)))
+_NAN_INF = {"NAN", "INF", "INFINITY"}
 TERMINATORS_M = {30, 2, 17}
 TERMINATOR_WORDS = {"RET", "M30", "M2", "M02", "M17"}
 
@@ -132,8 +150,9 @@ def _number(text: str) -> float | None:
 
 
 class _Lexer:
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, firing: Firing) -> None:
         self.path = path
+        self.firing = firing
 
     def err(self, line: int, msg: str) -> NCError:
         return NCError(msg, path=self.path, line=line)
@@ -149,11 +168,17 @@ class _Lexer:
         offset = len(prefix)
         upper = stripped.upper()
         blk = Block(line=lineno, text=text, kind="empty", comment=comment, prefix=prefix)
-        if not upper.strip():
-            return blk
-        if upper.lstrip().startswith("DEF ") or upper.lstrip().startswith("PROC "):
-            blk.kind = "setting"
-            blk.tokens = [Token("ident", upper.split()[0], stripped.strip())]
+        if not upper.strip() or (not prefix and upper.startswith("%")):
+            return blk  # blank, comment only, or a punch-tape header (%_N_PART_MPF)
+        decl = _DECL.match(upper)
+        if decl:  # N5 DEF REAL A, B: a declaration, kept as a state change
+            blk.kind = "state"
+            if decl.group(1):
+                num = decl.group(1).strip()
+                blk.tokens = [Token("address", "N", stripped[: len(num)], float(num[1:]))]
+                blk.number = int(num[1:])
+                blk.number_span = (offset, offset + len(num))
+            blk.tokens.append(Token("ident", decl.group(2), stripped[decl.start(2) :].strip()))
             return blk
         if _LABEL.match(upper):
             label = upper.strip().split(":")[0]
@@ -234,6 +259,10 @@ class _Lexer:
                     raise self.err(lineno, f"address {name} has no value")
                 if len(name) == 1:
                     raise self.err(lineno, f"unknown address word {name!r}")
+                if name[0] in "XYZABCUVW" and name[1:] in _NAN_INF:
+                    raise self.err(
+                        lineno, f"{name[0]} value {stripped[i + 1 : j]!r} is not a number"
+                    )
                 tokens.append(Token("ident", name, stripped[i:j]))
                 i = j
             if name in CONTROL_FLOW:
@@ -264,7 +293,7 @@ class _Lexer:
         if m:
             mode, inner = m.group(1), m.group(2)
         value = _number(inner)
-        if name in ("NAN", "INF"):
+        if name in _NAN_INF:
             raise self.err(lineno, f"{text!r}: not a number")
         if value is not None and not math.isfinite(value):
             raise self.err(lineno, f"{name} value {arg!r} is not finite")
@@ -273,38 +302,62 @@ class _Lexer:
         if value is None and name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES:
             if re.fullmatch(r"[+-]?[0-9.]+[0-9.EX+-]*", inner):
                 raise self.err(lineno, f"malformed number {arg!r} for {name}")
-            if up in ("NAN", "INF", "-INF", "+INF"):
+            if up.lstrip("+-") in _NAN_INF:
                 raise self.err(lineno, f"{name} value {arg!r} is not finite")
         return Token("assign", name, text, value, arg=arg, mode=mode)
 
-    @staticmethod
-    def _classify(blk: Block) -> None:
-        axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
-        has_axis = any(t.name in axis_names and t.kind in ("address", "assign") for t in blk.tokens)
-        gs = [t for t in blk.tokens if t.kind == "address" and t.name == "G"]
-        is_dwell = any(g.value == 4 for g in gs)
-        if is_dwell:
-            # In a G4 block, F is seconds and S spindle revolutions; no motion.
-            blk.kind = "action"
-            for t in blk.tokens:
-                if t.kind == "address" and t.name == "F":
-                    blk.dwell_s += float(t.value)
+    def _classify(self, blk: Block) -> None:
+        """motion (axis words), firing (nothing but firing words), state (anything else with
+        words) or empty (a number alone, blank, comment)."""
+        toks = [t for t in blk.tokens if not (t.kind == "address" and t.name in ("N", ":"))]
+        if not toks:
+            blk.kind = "empty"
             return
-        if has_axis:
+        if any(t.kind == "ident" and t.name in FRAME_WORDS for t in toks):
+            blk.kind = "state"  # TRANS X10: axis words of a frame, not a motion
+            return
+        axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
+        if any(g.kind == "address" and g.name == "G" and g.value == 4 for g in toks):
+            own = [t for t in toks if not (t.kind == "address" and t.name == "G" and t.value == 4)]
+            dwell_only = all(
+                (t.kind == "address" and t.name in ("F", "S", "P"))
+                or (t.kind == "assign" and t.name == "F")
+                or (t.kind == "ident" and t.name in NEUTRAL)
+                for t in own
+            )
+            blk.kind = "firing" if (self.firing.dwell and dwell_only) else "state"
+            return
+        if any(t.name in axis_names and t.kind in ("address", "assign") for t in toks):
             blk.kind = "motion"
             return
-        action = False
-        for t in blk.tokens:
-            if t.kind == "address" and t.name in ("M", "H", "L"):
-                action = True
-            elif t.kind == "ident" and t.name not in SETTINGS | TRANSFORMATIONS | ORI_MODES:
-                action = True  # a subprogram call by name, CALL, or an unknown command
-        blk.kind = "action" if action else ("setting" if blk.tokens else "empty")
+        blk.kind = "firing" if all(self._fires(t, toks, k) for k, t in enumerate(toks)) else "state"
+
+    def _fires(self, t: Token, toks: list[Token], k: int) -> bool:
+        f = self.firing
+        if t.kind == "address":
+            if f.address(t):
+                return True
+            # L100 P3: the repeat count of a firing subprogram call
+            return t.name == "P" and k > 0 and toks[k - 1].name == "L" and f.address(toks[k - 1])
+        if t.kind == "ident":
+            if t.name in NEUTRAL or t.name in f.names:
+                return True
+            if t.name in CALL_WORDS and k + 1 < len(toks) and toks[k + 1].kind == "string":
+                return toks[k + 1].text.strip('"').upper() in f.names
+            return False
+        if t.kind == "string":
+            return (
+                k > 0 and toks[k - 1].name in CALL_WORDS and self._fires(toks[k - 1], toks, k - 1)
+            )
+        return False
 
 
 # --------------------------------------------------------------------------------------
-# Parsing: modal state, holes, groups
+# Parsing: modal state, holes, stretches
 # --------------------------------------------------------------------------------------
+DRILL_CYCLES = {f"CYCLE{k}" for k in range(81, 90)}
+
+
 def _is_terminator(blk: Block) -> bool:
     for t in blk.tokens:
         if t.kind == "address" and t.name == "M" and t.value in TERMINATORS_M:
@@ -314,63 +367,103 @@ def _is_terminator(blk: Block) -> bool:
     return False
 
 
-def _barrier(blk: Block) -> str | None:
-    """Why this block may not stand inside the hole region (None if it may)."""
+def _is_positioning(blk: Block) -> bool:
+    """Nothing but G0 and axis words: a block that may move with its hole."""
+    axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
     for t in blk.tokens:
-        if t.kind == "ident" and t.name in TRANSFORMATIONS:
-            return f"transformation change ({t.text})"
-        if t.kind == "ident" and t.name in ORI_MODES:
-            return f"orientation mode change ({t.text})"
-        if t.kind == "address" and t.name == "G" and t.value == 91:
-            return "incremental dimensions (G91)"
-        if t.kind == "ident" and t.name == "MCALL":
-            return "modal subprogram call (MCALL)"
-    return None
+        if t.kind in ("address", "assign") and t.name in axis_names:
+            continue
+        if t.kind == "address" and t.name in ("N", ":"):
+            continue
+        if t.kind == "address" and t.name == "G" and t.value == 0:
+            continue
+        return False
+    return True
 
 
-def parse(text: str, path: str | Path = "<string>") -> Program:
-    """Parse a Sinumerik program from its text (see the module docstring for the subset)."""
+def _why(blk: Block, changed: list[str], firing: Firing) -> str:
+    """Why ``blk`` splits the holes, for `inspect`."""
+    if blk.kind == "motion":
+        if not blk.rapid:
+            return (
+                f"line {blk.line}: a feed motion (not G0) is not a hole; holes are not moved "
+                "across it"
+            )
+        if not _is_positioning(blk):
+            extra = [
+                t.text
+                for t in blk.tokens
+                if not (t.kind in ("address", "assign") and t.name in
+                        set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES) | {"N", ":"})
+                and not (t.kind == "address" and t.name == "G" and t.value == 0)
+            ]  # fmt: skip
+            return (
+                f"line {blk.line}: the positioning block also holds {' '.join(extra)}; "
+                "it is not a hole and holes are not moved across it"
+            )
+        return (
+            f"line {blk.line}: a positioning block not followed by a firing block (a retract or "
+            "detour) stays in place"
+        )
+    known = [g for g in changed if g != "other"]
+    if known:
+        what = WHAT.get(known[0], f"changes the {known[0]}")
+        word = next((t.text for t in blk.tokens if t.kind != "address" or t.name != "N"), "")
+        return f"line {blk.line}: {word} {what} — holes are not moved across it"
+    words = " ".join(t.text for t in blk.tokens if not (t.kind == "address" and t.name == "N"))
+    return (
+        f"line {blk.line}: {words} is not a firing word, holes are not moved across it; if it "
+        "fires the laser, add it to [nc] firing (now: " + ", ".join(firing.words) + ")"
+    )
+
+
+def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
+    """Parse a Sinumerik program from its text (see the module docstring for the subset).
+
+    Parameters
+    ----------
+    firing : iterable of str, optional
+        The words that fire the laser (`DEFAULT_FIRING` when not given); they replace the
+        defaults.
+    """
     path = str(path)
-    lexer = _Lexer(path)
+    fire = firing_spec(DEFAULT_FIRING if firing is None else firing)
+    lexer = _Lexer(path, fire)
     newline = "\r\n" if "\r\n" in text else "\n"
-    trailing = text.endswith(("\n", "\r"))
-    raw_lines = text.splitlines()
+    trailing = text.endswith("\n")
+    # only LF ends a block (CR LF too); FF, VT, NEL, U+2028 are characters of the line
+    raw_lines = text.split("\n")
+    if trailing:
+        raw_lines.pop()
+    raw_lines = [r[:-1] if r.endswith("\r") else r for r in raw_lines]
     blocks = [lexer.block(i + 1, raw) for i, raw in enumerate(raw_lines)]
-    for b in blocks:
-        for t in b.tokens:
-            if t.kind == "ident" and t.name == "MCALL":
-                raise lexer.err(b.line, "modal subprogram calls (MCALL) are not supported")
 
-    # Modal state, block by block: motion mode, absolute/incremental, transformation,
-    # orientation mode and the word that last set each axis (None: an expression).
-    motion_g = 0
-    incremental = False
-    trafo = "none"
-    ori_mode = None
-    words: dict[str, tuple[str, float | None, int]] = {}
+    # Modal state, block by block, and the word that last set each axis (None: an expression)
+    state = ModalState()
+    words: dict[str, tuple] = {}
     orient_kind: str | None = None
-    resolved: dict[int, tuple] = {}  # motion block index -> state snapshot
-    block_state: list[tuple[str, str | None, bool]] = []
+    resolved: dict[int, tuple] = {}  # motion block index -> axis words, orientation kind
+    snapshots: list[tuple] = []  # per block: the modal state it runs in
+    changes: list[list[str]] = []
+    trafo_at: list[tuple[str, str | None]] = []
+    mcall_at: list[bool] = []
     for bi, b in enumerate(blocks):
-        for t in b.tokens:
-            if t.kind == "address" and t.name == "G":
-                g = t.value
-                if g in (0, 1, 2, 3):
-                    motion_g = int(g)
-                elif g == 90:
-                    incremental = False
-                elif g == 91:
-                    incremental = True
-            elif t.kind == "ident" and t.name in TRANSFORMATIONS:
-                trafo = (
-                    "TRAORI" if t.name == "TRAORI" else ("none" if t.name == "TRAFOOF" else t.name)
-                )
-            elif t.kind == "ident" and t.name in ORI_MODES:
-                ori_mode = t.name
-        block_state.append((trafo, ori_mode, incremental))
+        if b.kind == "firing" and any(
+            t.kind == "address" and t.name == "G" and t.value == 4 for t in b.tokens
+        ):
+            _dwell(b, state)
+        changed = state.apply(b, fire) if b.kind != "empty" else []
+        changes.append(changed)
+        snapshots.append(state.snapshot())
+        tr = state.get("transformation", "TRAFOOF")
+        tr = "TRAORI" if tr == "TRAORI" else "none" if tr == "TRAFOOF" else tr
+        trafo_at.append((tr, state.get("orientation mode")))
+        mc = state.get("modal call", "")
+        mcall_at.append(bool(mc) and any(c in str(mc) for c in DRILL_CYCLES | fire.names))
         if b.kind != "motion":
             continue
-        b.rapid = motion_g == 0
+        b.rapid = state.get("motion") == 0
+        incremental = state.get("dimensions") == 91
         own = {}
         for t in b.tokens:
             if t.kind in ("address", "assign") and t.name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES:
@@ -395,87 +488,72 @@ def parse(text: str, path: str | Path = "<string>") -> Program:
             orient_kind = "angles"
         resolved[bi] = (dict(words), orient_kind)
 
-    # Candidate holes: a rapid positioning block followed by a firing before the next
-    # motion, a barrier or a program end.
-    motion_idx = [i for i, b in enumerate(blocks) if b.kind == "motion"]
-    spans = {}  # motion index -> body indices
-    is_hole = {}
-    for k, mi in enumerate(motion_idx):
-        nxt = motion_idx[k + 1] if k + 1 < len(motion_idx) else len(blocks)
-        body = []
-        for j in range(mi + 1, nxt):
-            if _is_terminator(blocks[j]) or _barrier(blocks[j]):
-                break
+    # Holes: a G0 positioning block followed by firing blocks (blank and comment lines
+    # between them belong to the hole), or any positioning block of an MCALL region.
+    n_blocks = len(blocks)
+    spans: dict[int, list[int]] = {}
+    for mi, b in enumerate(blocks):
+        if b.kind != "motion":
+            continue
+        body, fired = [], False
+        j = mi + 1
+        while j < n_blocks and blocks[j].kind in ("empty", "firing"):
+            fired |= blocks[j].kind == "firing"
             body.append(j)
-        spans[mi] = body
-        is_hole[mi] = blocks[mi].rapid and any(blocks[j].kind == "action" for j in body)
-    hole_motions = [mi for mi in motion_idx if is_hole[mi]]
-    if not hole_motions:
+            j += 1
+        if b.rapid and _is_positioning(b) and (fired or mcall_at[mi]):
+            spans[mi] = body
+    if not spans:
         raise NCError(
             "no holes found (a hole is a G0 positioning block followed by a firing block: "
-            "dwell G4, M/H function or subprogram call)",
+            f"one of {', '.join(fire.words)}; see [nc] firing)",
             path=path,
         )
-    first = hole_motions[0]
-    last = hole_motions[-1]
+    hole_motions = sorted(spans)
+    first, last = hole_motions[0], hole_motions[-1]
     region_end = (spans[last][-1] + 1) if spans[last] else last + 1
-    header_end, footer_start = first, region_end
-
-    for j in range(first, region_end):
-        why = _barrier(blocks[j])
-        if why:
-            raise lexer.err(blocks[j].line, f"{why} inside the hole region is not supported")
-        if _is_terminator(blocks[j]):
-            raise lexer.err(blocks[j].line, "program end inside the hole region")
 
     holes: list[Hole] = []
     layout: list = []
     group = -1
-    prev_was_hole = False
-    trafo0, ori0, _ = block_state[first]
-    for mi in [m for m in motion_idx if first <= m < region_end]:
-        b = blocks[mi]
-        if is_hole[mi]:
-            if not prev_was_hole:
+    j = first
+    trafo0 = trafo_at[first]
+    while j < region_end:
+        if j in spans:
+            b = blocks[j]
+            if trafo_at[j] != trafo0:
+                raise lexer.err(
+                    b.line,
+                    f"this hole runs under {trafo_at[j][0]} {trafo_at[j][1] or ''}".rstrip()
+                    + f", the first under {trafo0[0]} {trafo0[1] or ''}".rstrip()
+                    + ": holes under different transformations in one program are not supported "
+                    "(split the program)",
+                )
+            if not layout or layout[-1][0] != "group":
                 group += 1
                 layout.append(("group", group))
-            w, kind = resolved[mi]
-            hw, hv = {}, {}
-            needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
-            if kind is None:
-                raise lexer.err(b.line, "hole has no tool orientation (B C or A3 B3 C3)")
-            for name in needed:
-                if name not in w:
-                    raise lexer.err(b.line, f"hole: axis {name} was never programmed")
-                text_, value, line_, flag = w[name]
-                if value is None:
-                    own_here = line_ == b.line
-                    what = (
-                        "incremental coordinate"
-                        if flag == "IC"
-                        else "R-parameter expression"
-                        if own_here
-                        else "value from an expression"
-                    )
-                    where = "" if own_here else f" (set at line {line_})"
-                    raise lexer.err(
-                        b.line, f"hole coordinate {text_!r}{where}: {what} is not supported"
-                    )
-                hw[name], hv[name] = text_, value
-            if kind == "vector" and trafo0 != "TRAORI":
-                raise lexer.err(b.line, "tool vector A3/B3/C3 needs TRAORI")
-            holes.append(Hole(len(holes), group, mi, spans[mi], hw, hv, kind))
-            prev_was_hole = True
-        else:
-            layout.append(("separator", Separator([mi, *spans[mi]])))
-            prev_was_hole = False
-    # Blocks between a separator's end and the next motion that spans[] cut short cannot
-    # exist inside the region (barriers and terminators were refused above).
-
+            h = _hole(lexer, blocks, j, spans[j], resolved[j], group, trafo0[0], snapshots[j])
+            h.index = len(holes)
+            holes.append(h)
+            j = (spans[j][-1] + 1) if spans[j] else j + 1
+            continue
+        k = j
+        while k < region_end and k not in spans:
+            k += 1
+        items = list(range(j, k))
+        # the reason a planner acts on: the first state change, else the first motion
+        real = [i for i in items if blocks[i].kind != "empty"] or items
+        first_real = next((i for i in real if blocks[i].kind == "state"), real[0])
+        why = _why(blocks[first_real], changes[first_real], fire)
+        for i in items:
+            if _is_terminator(blocks[i]):
+                raise lexer.err(blocks[i].line, "program end inside the hole region")
+        layout.append(("separator", Separator(items, why)))
+        j = k
     # where the machine is when the first hole's move starts: the last header motion
-    before = [mi for mi in motion_idx if mi < first]
+    before = [mi for mi in resolved if mi < first]
     approach = None
-    if before and block_state[before[-1]][0] == trafo0:
+    if before and trafo_at[before[-1]] == trafo0:
         w, kind = resolved[before[-1]]
         needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
         if kind is not None and all(k in w and w[k][1] is not None for k in needed):
@@ -494,14 +572,15 @@ def parse(text: str, path: str | Path = "<string>") -> Program:
         ]
         if diffs:
             step = Counter(diffs).most_common(1)[0][0]
+    ori0 = trafo0[1]
     prog = Program(
         path=path,
         blocks=blocks,
         holes=holes,
         layout=layout,
-        header_end=header_end,
-        footer_start=footer_start,
-        transformation="TRAORI" if trafo0 == "TRAORI" else "none",
+        header_end=first,
+        footer_start=region_end,
+        transformation="TRAORI" if trafo0[0] == "TRAORI" else "none",
         orientation_mode=ori0 or "ORIWKS",
         orientation_mode_written=ori0 is not None,
         numbered=numbered,
@@ -510,20 +589,104 @@ def parse(text: str, path: str | Path = "<string>") -> Program:
         newline=newline,
         trailing_newline=trailing,
         approach_state=approach,
+        firing_words=fire.words,
     )
     _warn(prog)
     return prog
 
 
+def _hole(lexer, blocks, mi, body, res, group, trafo, snapshot) -> Hole:
+    b = blocks[mi]
+    w, kind = res
+    frames = ModalState.frames_of(snapshot)
+    if kind is None:
+        # 3-axis and 3+2 drilling: the rotary axes stay where they are
+        if frames:
+            raise lexer.err(
+                b.line,
+                "hole without rotary words under a frame rotation ("
+                + "; ".join(frames)
+                + ") is not supported: write B and C (or A3 B3 C3) in its block",
+            )
+        kind = "angles"
+        w = {**w}
+        for a in ANGLE_AXES:
+            w.setdefault(a, (f"{a}0", 0.0, b.line, "implicit"))
+    hw, hv = {}, {}
+    needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
+    for name in needed:
+        if name not in w:
+            raise lexer.err(b.line, f"hole: axis {name} was never programmed")
+        text_, value, line_, flag = w[name]
+        if value is None:
+            own_here = line_ == b.line
+            what = (
+                "incremental coordinate"
+                if flag == "IC"
+                else "R-parameter expression"
+                if own_here
+                else "value from an expression"
+            )
+            where = "" if own_here else f" (set at line {line_})"
+            raise lexer.err(b.line, f"hole coordinate {text_!r}{where}: {what} is not supported")
+        hw[name], hv[name] = text_, value
+    if kind == "vector" and trafo != "TRAORI":
+        raise lexer.err(b.line, "tool vector A3/B3/C3 needs TRAORI")
+    implicit = tuple(a for a in ANGLE_AXES if w[a][3] == "implicit") if kind == "angles" else ()
+    return Hole(-1, group, mi, body, hw, hv, kind, state=snapshot, implicit=implicit)
+
+
+def _dwell(blk: Block, state: ModalState) -> None:
+    """The dwell of a G4 block [s]: F seconds, F=R1 with R1's value, S revolutions at the
+    programmed speed; otherwise unknown (``dwell_known`` False)."""
+    for t in blk.tokens:
+        if t.kind == "address" and t.name == "F":
+            blk.dwell_s, blk.dwell_known = float(t.value), True
+            return
+        if t.kind == "assign" and t.name == "F":
+            r = state.r.get(t.arg.strip().upper()) if t.arg else None
+            if t.value is not None:
+                blk.dwell_s, blk.dwell_known = float(t.value), True
+            elif r is not None:
+                blk.dwell_s, blk.dwell_known = float(r), True
+            else:
+                blk.dwell_known = False
+            return
+        if t.kind == "address" and t.name == "S":
+            speed = state.get("speed")
+            if speed:
+                blk.dwell_s, blk.dwell_known = 60.0 * float(t.value) / float(speed), True
+            else:
+                blk.dwell_known = False
+            return
+    blk.dwell_known = False
+
+
 def _warn(prog: Program) -> None:
+    if prog.firing_unknown:
+        prog.warnings.append(
+            f"{prog.firing_unknown} hole(s) dwell for a time the program does not say (G4 F=R.. "
+            "with the R parameter not set in the header, G4 S.. without a speed, G4 P..): their "
+            "firing time is unknown, not counted"
+        )
+    implicit = [h for h in prog.holes if h.implicit]
+    if implicit:
+        prog.warnings.append(
+            f"{len(implicit)} hole(s) without rotary words (3-axis or 3+2 drilling): the rotary "
+            "axes keep where they are (0 where never programmed)"
+        )
     keys = Counter(h.key() for h in prog.holes)
     dups = [k for k, c in keys.items() if c > 1]
     if dups:
         n = sum(keys[k] for k in dups)
         prog.warnings.append(f"{n} holes share {len(dups)} positions (duplicate holes)")
     for kind, item in prog.layout:
-        if kind == "separator":
-            b = prog.blocks[item.blocks[0]]
+        motions = (
+            [] if kind == "group" else [i for i in item.blocks if prog.blocks[i].kind == "motion"]
+        )
+        if kind == "separator" and motions:
+            # its first move starts from the group's last hole, which the re-ordering changes
+            b = prog.blocks[motions[0]]
             written = {t.name for t in b.tokens if t.kind in ("address", "assign")}
             missing = [a for a in ("X", "Y", "Z") if a not in written]
             if missing:
@@ -533,14 +696,6 @@ def _warn(prog: Program) -> None:
                 )
     for b in prog.blocks:
         for t in b.tokens:
-            if (
-                t.kind == "address"
-                and t.name == "S"
-                and any(u.name == "G" and u.value == 4 for u in b.tokens if u.kind == "address")
-            ):
-                prog.warnings.append(
-                    f"line {b.line}: dwell in spindle revolutions ({t.text}) not counted"
-                )
             if t.mode in ("ACP", "ACN"):
                 prog.warnings.append(
                     f"line {b.line}: {t.text} forces a direction of rotation; "
@@ -555,8 +710,9 @@ def _decode(data: bytes) -> tuple[str, str]:
         return data.decode("latin-1"), "latin-1"
 
 
-def read(path: str | Path) -> Program:
-    """Read a Sinumerik program file; `NCError` (file, line, reason) for what is refused."""
+def read(path: str | Path, firing=None) -> Program:
+    """Read a Sinumerik program file; `NCError` (file, line, reason) for what is refused.
+    ``firing``: the words that fire the laser (see `parse`)."""
     p = Path(path)
     try:
         data = p.read_bytes()
@@ -567,7 +723,7 @@ def read(path: str | Path) -> Program:
     if b"\x00" in data:
         raise NCError("not a text file (NUL byte)", path=p)
     text, enc = _decode(data)
-    prog = parse(text, p)
+    prog = parse(text, p, firing)
     prog.encoding = enc
     return prog
 
@@ -576,23 +732,21 @@ def read(path: str | Path) -> Program:
 # Writing
 # --------------------------------------------------------------------------------------
 def _motion_text(prog: Program, hole: Hole) -> str:
-    """The hole's positioning block with every axis explicit and G0 written."""
+    """The hole's positioning block with G0 and every axis explicit: its own words in their
+    order, the axes it did not write (modal values) after them."""
     b = prog.blocks[hole.motion]
     axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
-    parts = []
-    has_g0 = False
+    parts, own = [], set()
     for t in b.tokens:
         if t.kind == "address" and t.name == "N":
             continue
         if t.kind in ("address", "assign") and t.name in axis_names:
-            continue
-        if t.kind == "address" and t.name == "G" and t.value == 0:
-            has_g0 = True
+            own.add(t.name)
         parts.append(t.text)
-    if not has_g0:
+    if not any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens):
         parts.insert(0, "G0")
     order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else ANGLE_AXES)
-    parts += [hole.words[a] for a in order]
+    parts += [hole.words[a] for a in order if a not in own and a not in hole.implicit]
     return " ".join(parts)
 
 
@@ -623,20 +777,31 @@ def format_program(prog: Program, order) -> str:
     for b in prog.footer:
         out_blocks.append((b, None))
 
+    # N numbers stay where they were and the blocks move: the i-th block written takes the
+    # i-th block's number (header and footer untouched, ascending where the input was);
+    # where numbered and unnumbered blocks would trade places, the program is renumbered
+    positional = all(
+        (ob.number is None) == (ib.number is None)
+        for (ob, _), ib in zip(out_blocks, prog.blocks, strict=True)
+    )
     lines = []
     n = prog.number_start
-    for b, body in out_blocks:
-        if body is None and (not prog.numbered or b.number is None):
-            lines.append(b.text)
-            continue
+    for pos, (b, body) in enumerate(out_blocks):
         number = None
-        if prog.numbered and b.number is not None:
+        if positional:
+            number = prog.blocks[pos].number
+            if body is None and number == b.number:
+                lines.append(b.text)
+                continue
+        elif prog.numbered and b.number is not None:
             number = n
             n += prog.number_step
+        if body is None and number is None and (not prog.numbered or b.number is None):
+            lines.append(b.text)
+            continue
         if body is None:
-            a, e = b.number_span
-            text_wo = (b.text[:a] + b.text[e:]).strip()
-            code, comment = _split_comment(text_wo)
+            # what stands before the number is the prefix (blanks, block skip): not the body
+            code, comment = _split_comment(b.text[b.number_span[1] :].strip())
             lines.append(_with_number(b.prefix, number, code.strip(), comment))
         else:
             lines.append(_with_number(b.prefix, number, body, b.comment))

@@ -46,20 +46,25 @@ def _motion_words(prog: Program, h) -> tuple:
 
 def _signature(prog: Program, h) -> tuple:
     body = tuple(prog.blocks[j].body for j in h.body)
-    return (h.orientation, h.key(), _motion_words(prog, h), body)
+    return (h.orientation, h.key(), _motion_words(prog, h), body, h.state)
 
 
-def verify(original, reordered) -> VerifyReport:
+def verify(original, reordered, firing=None) -> VerifyReport:
     """Check that ``reordered`` is ``original`` with holes re-ordered within their groups.
 
     Parameters
     ----------
     original, reordered : Program or HoleList (or paths to read)
+    firing : iterable of str, optional
+        The firing words to read paths with (default: the original's, or `DEFAULT_FIRING`).
 
     Checks: the same header, separators and footer (block for block, N numbers aside); the
     same groups in the same order; in every group the same multiset of holes, a hole being its
-    resolved pose (every axis, modal values included), its positioning block's other words
-    and its firing blocks verbatim; the same transformation and orientation mode.
+    resolved pose (every axis, modal values included), its positioning block's other words,
+    its firing blocks verbatim and the control's modal state it fires in (`ModalState`:
+    units, frames, transformation, tool, offset, M functions, path and acceleration modes,
+    feed, R parameters, every word not understood); the same transformation and orientation
+    mode.
 
     Raises
     ------
@@ -68,8 +73,14 @@ def verify(original, reordered) -> VerifyReport:
     """
     from . import read
 
-    a = read(original) if not isinstance(original, (Program, HoleList)) else original
-    b = read(reordered) if not isinstance(reordered, (Program, HoleList)) else reordered
+    a = read(original, firing=firing) if not isinstance(original, (Program, HoleList)) else original
+    if firing is None and isinstance(a, Program):
+        firing = a.firing_words or None
+    b = (
+        read(reordered, firing=firing)
+        if not isinstance(reordered, (Program, HoleList))
+        else reordered
+    )
     where = getattr(b, "path", None)
 
     def fail(msg: str) -> VerificationError:
@@ -117,5 +128,6 @@ def verify(original, reordered) -> VerifyReport:
                 raise fail(f"group {g + 1}: the hole at line {line} is not in the original")
             raise fail(f"group {g + 1} holds other holes")
     checks = ("transformation and orientation mode", "header", "footer", "separators",
-              "groups", "hole poses", "positioning words", "firing blocks")  # fmt: skip
+              "groups", "hole poses", "positioning words", "firing blocks",
+              "modal state of every hole")  # fmt: skip
     return VerifyReport(a.n_holes, len(a.groups), len(b.blocks), checks)

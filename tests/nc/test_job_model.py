@@ -1,0 +1,272 @@
+"""The program as the control runs it: real CAM shapes in, holes re-ordered only within a
+stretch of one modal state, and a verify that proves the same job by the model."""
+
+import json
+import random
+import re
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from holeseq import Machine, MachineFileError, NCError, VerificationError, nc
+from holeseq.cli import main
+from holeseq.nc.sinumerik import format_program, parse
+
+from ..helpers import DATA
+
+PROGRAMS = DATA / "programs"
+EXPECTED = json.loads((PROGRAMS / "expected.json").read_text())
+HEAD = "G90\nTRAORI\nORIWKS\n"
+
+
+def shuffled_within_groups(prog, seed):
+    rng = random.Random(seed)
+    order = []
+    for g in prog.groups:
+        members = g.tolist()
+        rng.shuffle(members)
+        order += members
+    return order
+
+
+# -- the corpus ---------------------------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_cam_programs_read_reorder_and_verify(name, tmp_path):
+    exp = EXPECTED[name]
+    p = nc.read(PROGRAMS / name)
+    assert p.n_holes == exp["holes"]
+    assert [len(g) for g in p.groups] == exp["groups"]
+    assert p.firing_time_s == pytest.approx(exp["firing_time_s"])
+    assert p.firing_unknown == exp["firing_unknown"]
+    assert p.transformation == exp["transformation"]
+    out = tmp_path / name
+    for seed in range(3):
+        order = shuffled_within_groups(p, seed)
+        rep = nc.write(p, order, out)
+        assert (rep.holes, rep.groups) == (p.n_holes, len(p.groups))
+        q = nc.read(out)
+        np.testing.assert_array_equal(q.poses(), p.poses()[order])
+        # header and footer intact, every comment kept
+        a, b = (PROGRAMS / name).read_text(), out.read_text()
+        assert sorted(re.findall(r";.*", a)) == sorted(re.findall(r";.*", b))
+
+
+def test_several_traori_sections_are_several_stretches():
+    p = nc.read(PROGRAMS / "nx_two_tools.mpf")
+    ((_, sep),) = [item for item in p.layout if item[0] == "separator"]
+    texts = [p.blocks[i].text for i in sep.blocks]
+    assert texts == ["N200 G0 Z60", "N210 M9", "N220 TRAFOOF", 'N230 T="LASER2" M6',
+                     "N240 TRAORI", "N250 M8"]  # fmt: skip
+    assert sep.reason == "line 25: M9 switches the assist gas — holes are not moved across it"
+
+
+def test_mcall_positions_are_holes_and_stay_in_their_region():
+    p = nc.read(PROGRAMS / "mcall_3axis.mpf")
+    assert [g.tolist() for g in p.groups] == [[0, 1, 2, 3], [4, 5, 6]]
+    assert all(h.body == [] for h in p.holes)
+    # holes of the first MCALL region moved into the second: not the same job
+    text = (PROGRAMS / "mcall_3axis.mpf").read_text()
+    b = parse(text.replace("X20 Y10\n", "X60 Y11\n").replace("X60 Y10\n", "X20 Y10\n"), "b.mpf")
+    with pytest.raises(VerificationError, match="not the same job"):
+        nc.verify(p, b)
+
+
+def test_holes_without_rotary_words_keep_the_rotary_axes_and_are_written_so():
+    p = nc.read(PROGRAMS / "mcall_3axis.mpf")
+    np.testing.assert_array_equal(p.programmed()[:, 3:], 0.0)
+    text = format_program(p, [3, 2, 1, 0, 4, 5, 6])
+    moves = [ln for ln in text.splitlines() if ln.startswith("G0 X")]
+    assert moves[1] == "G0 X10 Y30 Z50" and not any(re.search(r" [BC]", ln) for ln in moves)
+
+
+# -- the wrong jobs that used to be marked verified -----------------------------------------
+@pytest.mark.parametrize(
+    ("between", "first_group"),
+    [
+        ("G0 Z60\nCYCLE800(1,\"TC1\",0,57,0,0,0,30,0)\n", 2),  # a swivel after a retract
+        ("M8\n", 2), ("M9\n", 2), ("M3\n", 2), ("M5\n", 2), ("T2\nM6\n", 2),
+        ("G60\n", 2), ("BRISK\n", 2), ("G70\n", 2), ("AROT RPL=30\n", 2), ("D2\n", 2),
+        ("M0\n", 2), ("M1\n", 2), ("L100\n", 2),
+    ],
+)  # fmt: skip
+def test_state_changes_between_holes_are_never_moved(between, first_group):
+    body = ("G0 X0 Y0 Z0 B0 C0\nM64\nG0 X1 Y0 Z0 B0 C0\nM64\n" + between
+            + "G0 X2 Y0 Z0 B0 C0\nM64\nG0 X3 Y0 Z0 B0 C0\nM64\n")  # fmt: skip
+    p = parse(HEAD + body + "G0 Z50\nM30\n", "t.mpf")
+    assert [len(g) for g in p.groups] == [first_group, 4 - first_group]
+    # moving a hole across the state change: its state differs, verify refuses
+    swapped = body.replace("G0 X1 Y0", "G0 X9 Y0").replace("G0 X2 Y0", "G0 X1 Y0")
+    swapped = swapped.replace("G0 X9 Y0", "G0 X2 Y0")
+    q = parse(HEAD + swapped + "G0 Z50\nM30\n", "q.mpf")
+    with pytest.raises(VerificationError, match="not the same job: group 1"):
+        nc.verify(p, q)
+
+
+def test_approach_with_gas_on_and_final_retract_with_gas_off_are_not_holes():
+    text = HEAD + ("G0 X0 Y0 Z50 B0 C0\nM8\nG0 X1 Y0 Z0 B0 C0\nM64\nG0 X2 Y0 Z0 B0 C0\nM64\n"
+                   "G0 Z50\nM9\nM30\n")  # fmt: skip
+    p = parse(text, "t.mpf")
+    assert p.n_holes == 2 and p.lines == [6, 8]
+    assert [b.text for b in p.header][-2:] == ["G0 X0 Y0 Z50 B0 C0", "M8"]
+    assert [b.text for b in p.footer] == ["G0 Z50", "M9", "M30"]
+
+
+@pytest.mark.parametrize("ch", ["\x0c", "\x0b", "\x85", "\u2028", "\u2029", "\x1c"])
+def test_control_characters_inside_a_comment_do_not_end_the_block(ch):
+    text = HEAD + f"G0 X0 Y0 Z0 B0 C0 ; a{ch}M0 X99 Y99 Z99\nM64\nG0 X1 Y0 Z0 B0 C0\nM64\nM30\n"
+    p = parse(text, "t.mpf")
+    assert p.n_holes == 2 and len(p.blocks) == 8
+    out = format_program(p, [1, 0])
+    assert f"; a{ch}M0 X99 Y99 Z99\n" in out and out.count("\n") == 8
+    assert parse(out, "o.mpf").n_holes == 2
+
+
+@pytest.mark.parametrize(
+    ("word", "msg"),
+    [("XNAN", "X value 'NAN' is not a number"), ("BINF", "B value 'INF' is not a number"),
+     ("CInfinity", "C value 'Infinity' is not a number"), ("X=NAN", "X value 'NAN' is not finite"),
+     ("Y=-INF", "Y value '-INF' is not finite")],
+)  # fmt: skip
+def test_not_a_number_where_a_number_belongs(word, msg):
+    with pytest.raises(NCError, match=re.escape(f"t.mpf:4: {msg}")):
+        parse(HEAD + f"G0 Z0 {word}\nM64\nM30\n", "t.mpf")
+
+
+# -- real programs that used to be refused -------------------------------------------------
+def test_punch_tape_header_and_declarations():
+    text = ("%_N_PART_MPF\n;$PATH=/_N_MPF_DIR\nN5 DEF REAL A, B\nN6 DEF INT K=3\n"
+            "N10 TRAORI\nN20 G0 X0 Y0 Z0 B0 C0\nN30 M64\nN40 G0 X1 Y0 Z0 B0 C0\nN50 M64\nN60 M30\n")  # fmt: skip
+    p = parse(text, "t.mpf")
+    assert p.n_holes == 2 and p.header_end == 5
+    assert format_program(p, [0, 1]) == text
+
+
+def test_block_skipped_firing_block_round_trips_in_a_numbered_program():
+    text = "N10 TRAORI\nN20 G0 X0 Y0 Z0 B0 C0\n/N30 M64\nN40 G0 X1 Y0 Z0 B0 C0\nN50 M64\nN60 M30\n"
+    p = parse(text, "t.mpf")
+    out = format_program(p, [1, 0])
+    assert out.splitlines()[4] == "/N50 M64"
+    nc.verify(p, parse(out, "o.mpf"))
+
+
+@pytest.mark.parametrize(
+    ("dwell", "seconds", "unknown"),
+    [("G4 F0.5", 0.5, 0), ("G4 F=R1", 0.25, 0), ("G4 F=R7", 0.0, 1), ("G4 S3", 0.18, 0),
+     ("G4 P500", 0.0, 1)],
+)  # fmt: skip
+def test_dwell_times(dwell, seconds, unknown):
+    p = parse(HEAD + f"R1=0.25\nS1000 M3\nG0 X0 Y0 Z0 B0 C0\n{dwell}\nM30\n", "t.mpf")
+    assert p.firing_time_s == pytest.approx(seconds) and p.firing_unknown == unknown
+    assert any("not counted" in w for w in p.warnings) == bool(unknown)
+
+
+def test_unknown_firing_time_is_unknown_in_the_summary(tmp_path):
+    from holeseq.optimize import estimate, optimize
+
+    p = nc.read(PROGRAMS / "dwell_unknown.mpf")
+    s = optimize(p, Machine.default(), time_limit=0.5, quiet=True).summary
+    assert s["firing_unknown_holes"] == 1 and s["original_cycle_s"] is None
+    assert s["optimized_cycle_s"] is None and s["firing_time_s"] == pytest.approx(0.4)
+    assert estimate(p, Machine.default())["cycle_s"] is None
+
+
+def test_writer_keeps_each_positioning_block_s_own_words_in_their_order():
+    p = parse(HEAD + "G0 C5 B10 Z0 Y2 X1\nM64\nG0 Y3\nM64\nM30\n", "t.mpf")
+    lines = format_program(p, [1, 0]).splitlines()
+    assert lines[3:7] == ["G0 Y3 X1 Z0 B10 C5", "M64", "G0 C5 B10 Z0 Y2 X1", "M64"]
+
+
+# -- what fires is configurable -------------------------------------------------------------
+def test_firing_words_from_the_machine_file_and_the_command_line(tmp_path, capsys):
+    f = tmp_path / "p.mpf"
+    f.write_text(HEAD + "G0 X0 Y0 Z0 B0 C0\nPERCUSS(3)\nG0 X1 Y0 Z0 B0 C0\nPERCUSS(3)\nM30\n")
+    m = tmp_path / "m.toml"
+    m.write_text(Machine.default().to_toml() + '\n[nc]\nfiring = ["PERCUSS", "G4"]\n')
+    assert Machine.from_toml(m).firing == ("PERCUSS", "G4")
+    assert main(["inspect", str(f), "--json"]) == 2  # no firing word by default: no holes
+    assert "no holes found" in capsys.readouterr().err
+    assert main(["inspect", str(f), "--json", "--machine", str(m)]) == 0
+    assert json.loads(capsys.readouterr().out)["holes"] == 2
+    assert main(["inspect", str(f), "--json", "--firing", "PERCUSS"]) == 0
+    assert json.loads(capsys.readouterr().out)["holes"] == 2
+    out = tmp_path / "o.mpf"
+    assert main(["optimize", str(f), "--machine", str(m), "-o", str(out), "--quiet",
+                 "--time-limit", "0.2"]) == 0  # fmt: skip
+    m.write_text(Machine.default().to_toml() + '\n[nc]\nfiring = ["M64", "1X"]\n')
+    with pytest.raises(MachineFileError, match=r"nc.firing: firing word '1X' is not G4"):
+        Machine.from_toml(m)
+
+
+# -- a property: every hole fires in the state it had ------------------------------------------
+# A small simulation of the control's modal state written for this test (not the reader's):
+# each state word sets its group; a frame word replaces (TRANS/ROT) or adds (A-forms).
+SIM_GROUPS = {"M8": "gas", "M9": "gas", "G60": "path", "G64": "path", "SOFT": "acc",
+              "BRISK": "acc", "D1": "offset", "D2": "offset", "G70": "units", "G71": "units",
+              "TRAORI": "trafo", "TRAFOOF": "trafo"}  # fmt: skip
+
+
+def simulate(text: str) -> dict:
+    """Hole (its X) -> the state when it fires."""
+    state, frame, seen, x = {}, [], {}, None
+    for line in text.split("\n"):
+        code = line.split(";")[0].strip()
+        if not code:
+            continue
+        if code.startswith("G0 X"):
+            x = float(code.split()[1][1:])
+            continue
+        if code in ("M64", "M65") or code.startswith("G4"):
+            seen.setdefault(x, (tuple(sorted(state.items())), tuple(frame)))
+            continue
+        word = code.split()[0]
+        if word in ("TRANS", "ROT"):
+            frame = [code]
+        elif word in ("ATRANS", "AROT"):
+            frame = [*frame, code]
+        elif word in SIM_GROUPS:
+            state[SIM_GROUPS[word]] = word
+        x = None
+    return seen
+
+
+STATE_CHANGES = ["M8", "M9", "G60", "G64", "SOFT", "BRISK", "D1", "D2", "G70", "G71",
+                 "TRANS X5", "ROT Z10", "AROT Z5", "ATRANS Y2", "TRAFOOF\nTRAORI"]  # fmt: skip
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(st.just("hole"), st.just("hole"), st.sampled_from(STATE_CHANGES)),
+                min_size=2, max_size=30), st.integers(0, 10_000))  # fmt: skip
+def test_every_hole_fires_in_the_state_it_had(items, seed):
+    rng = random.Random(seed)
+    lines, k = [], 0
+    for it in items:
+        if it == "hole":
+            k += 1
+            fire = rng.choice(["M64\nG4 F0.1\nM65", "M64", "G4 F0.2", "M64\nSTOPRE\nM65"])
+            lines.append(f"G0 X{k} Y{rng.randint(-9, 9)} Z0 B{rng.randint(0, 40)} C0\n{fire}")
+        else:
+            lines.append(it)
+    if k == 0:
+        return
+    text = HEAD + "\n".join(lines) + "\nG0 Z50\nM30\n"
+    p = parse(text, "p.mpf")
+    assert p.n_holes == k
+    out = format_program(p, shuffled_within_groups(p, seed))
+    nc.verify(p, parse(out, "o.mpf"))
+    assert simulate(out) == simulate(text)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from([*list("XYZBCGMNFTDRH0123456789.-= ;\n/"), "\x0c", "\x85",
+                                 "\u2028", "M8\n", "M64\n", "G0 ", "TRAORI\n", "CYCLE800()",
+                                 "MCALL ", "CYCLE82(1)", "G4 F=R1", "NAN", "%"]),
+                max_size=60).map("".join))  # fmt: skip
+def test_fuzzed_programs_raise_only_nc_errors_and_verify(text):
+    try:
+        p = parse(text, "fuzz.mpf")
+    except NCError:
+        return
+    q = parse(format_program(p, shuffled_within_groups(p, 0)), "fuzz2.mpf")
+    nc.verify(p, q)
