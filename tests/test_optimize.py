@@ -150,7 +150,7 @@ def test_interrupt_writes_best_so_far(part, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(opt, "solve", interrupted)
     out = tmp_path / "o.mpf"
     code, _, err = run(capsys, "optimize", part, "-o", out, "--quiet")
-    assert code == 0 and "interrupted" in err and out.exists()
+    assert code == 130 and "interrupted" in err and out.exists()
     assert len(calls) == 1  # the second group keeps the program's order
     nc.verify(nc.read(part), nc.read(out))
 
@@ -164,9 +164,8 @@ def test_interrupt_before_any_order(part, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(opt, "candidate_times", boom)
     monkeypatch.setattr(opt, "time_matrix", boom)
     out = tmp_path / "o.mpf"
-    with pytest.raises(SystemExit) as e:
-        main(["optimize", str(part), "-o", str(out)])
-    assert e.value.code == 130 and not out.exists()
+    assert main(["optimize", str(part), "-o", str(out)]) == 130
+    assert not out.exists() and "nothing written" in capsys.readouterr().err
 
 
 def test_csv_hole_list(tmp_path, capsys):

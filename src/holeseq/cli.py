@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -10,7 +11,8 @@ import click
 
 from . import __version__, nc
 from .controllers import CONTROLLERS as CONTROLLER_NAMES
-from .errors import HoleseqError, InputError
+from .errors import INTERRUPTS, HoleseqError, InputError, is_interrupt
+from .files import OutputSet
 from .machine import AXES, Machine
 
 WCS = ("x", "y", "z", "b", "c")
@@ -67,6 +69,17 @@ def _read_job(program: str, machine: Machine, firing: str | None):
 def _secs(v: float | None) -> str:
     """A time [s] for a table; "unknown" where the program does not say (a dwell of G4 F=R9)."""
     return "unknown" if v is None else f"{v:.2f}"
+
+
+def _finite(data):
+    """``data`` with every non-finite float as None (JSON has no NaN): unknown is null."""
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data
 
 
 def _echo_json(data: dict) -> None:
@@ -353,6 +366,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 @click.option("--seed", default=0, show_default=True, help="Seed of the randomised searches.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
 @click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
+@click.option("--force", is_flag=True, help="Replace read-only output files too.")
 @_program_controller_option
 @click.option(
     "--time-optimal",
@@ -378,16 +392,20 @@ def optimize(
     controller,
     time_optimal,
     firing,
+    force,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
     from .optimize import optimize as run
 
+    # every output checked before any work: none is an input or another output, every folder
+    # is writable, no read-only file or special file is replaced (files.OutputSet)
+    inputs = {"machine file": machine_path}
+    if not overwrite_input:
+        inputs["input program"] = program
+    outputs = OutputSet({"-o": output, "--json": json_path, "--report": report}, inputs, force)
     machine = _machine(machine_path)
     job = _read_job(program, machine, firing)
-    out = Path(output)
-    if not overwrite_input and out.exists() and out.resolve() == Path(program).resolve():
-        raise InputError(f"refusing to overwrite the input program {program!r}", path=out)
     try:
         res = run(
             job,
@@ -404,25 +422,31 @@ def optimize(
             time_optimal=time_optimal,
             controller=controller,
         )
-    except KeyboardInterrupt:
+    except INTERRUPTS as exc:
+        if not is_interrupt(exc):
+            raise
         click.echo("holeseq: interrupted before any order was found; nothing written", err=True)
         raise SystemExit(130) from None
-    rep = nc.write(job, res.order, out, overwrite_input=overwrite_input)
-    s = res.summary
-    s["verified"] = True  # nc.write raises VerificationError unless verify proved it
-    s["output"] = str(out)
-    note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"
-    if json_path:
-        nc.atomic_write(json_path, json.dumps(s, indent=2, allow_nan=False) + "\n")
-    if report:
-        from .report import write_report
+    with outputs:  # all outputs or none: staged first, renamed together at the end
+        text, rep = nc.render(job, res.order)  # VerificationError unless the same job
+        outputs.stage("-o", text, getattr(job, "encoding", "utf-8"))
+        s = res.summary
+        s["verified"] = True
+        s["output"] = str(output)
+        note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"
+        if json_path:
+            outputs.stage("--json", json.dumps(_finite(s), indent=2, allow_nan=False) + "\n")
+        if report:
+            from .report import render_report
 
-        write_report(report, res, job, note)
-    if res.interrupted:
-        click.echo("holeseq: interrupted: wrote the best verified order found so far", err=True)
+            outputs.stage("--report", render_report(res, job, note))
+        outputs.commit()
     _warn_joints(s)
     if not quiet:
         _print_summary(s)
+    if res.interrupted:
+        click.echo("holeseq: interrupted: wrote the best verified order found so far", err=True)
+        raise SystemExit(130)
 
 
 def _warn_joints(d: dict) -> None:
@@ -532,6 +556,8 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
     from .validate import default_models, report_html
     from .validate import validate as run
 
+    outputs = OutputSet({"--json": json_path, "--report": report},
+                        {"machine file": machine_path, "trace": trace_path})  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     avail = default_models(machine, path_kind, linuxcnc=True)
@@ -546,10 +572,12 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
     if not v.moves:
         raise InputError("no rest-to-rest move found in the trace", path=trace_path)
     summ = {"trace": str(trace_path), "machine": machine.name, **v.summary()}
-    if json_path:
-        nc.atomic_write(json_path, json.dumps(summ, indent=2, allow_nan=False) + "\n")
-    if report:
-        nc.atomic_write(report, report_html(v, machine, str(trace_path)))
+    with outputs:
+        if json_path:
+            outputs.stage("--json", json.dumps(_finite(summ), indent=2, allow_nan=False) + "\n")
+        if report:
+            outputs.stage("--report", report_html(v, machine, str(trace_path)))
+        outputs.commit()
     groups = {k: i.size for k, i in v.groups().items()}
     click.echo(f"{len(v.moves)} moves, sampled every {v.period * 1e3:.2f} ms"
                f"{'; models timed as the noisy trace sees them' if v.noise_corrected else ''}; "
@@ -597,20 +625,20 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     from .calibrate import calibrate as run
     from .trace import read_trace
 
-    for given, what in ((machine_path, "machine file"), (trace_path, "trace")):
-        if given and Path(output).resolve() == Path(given).resolve():
-            raise InputError(f"refusing to overwrite the {what} with the calibrated machine",
-                             path=output)  # fmt: skip
+    outputs = OutputSet({"-o": output, "--json": json_path},
+                        {"machine file": machine_path, "trace": trace_path})  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     try:
         cal = run(machine, tr, controller, path=path_kind, blend=blend, fit=fit)
     except ValueError as exc:
         raise InputError(str(exc), path=trace_path) from None
-    nc.atomic_write(output, cal.machine.to_toml())
     summ = cal.summary()
-    if json_path:
-        nc.atomic_write(json_path, json.dumps(summ, indent=2, allow_nan=False) + "\n")
+    with outputs:
+        outputs.stage("-o", cal.machine.to_toml())
+        if json_path:
+            outputs.stage("--json", json.dumps(_finite(summ), indent=2, allow_nan=False) + "\n")
+        outputs.commit()
     b, a = summ["before"], summ["after"]
     click.echo(f"{controller} on {summ['moves']} moves: error {b['mean_ms']:+.2f} ± "
                f"{b['std_ms']:.2f} ms -> {a['mean_ms']:+.2f} ± {a['std_ms']:.2f} ms")  # fmt: skip
@@ -687,8 +715,27 @@ def sample_panel(holes: int, seed: int, output: str) -> None:
     click.echo(f"wrote {out} ({holes} holes)")
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM is handled like Ctrl-C: the same saving, the same cleanup
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: user errors print one line and exit 2, internal errors exit 1."""
+    """Entry point: user errors print one line and exit 2, internal errors exit 1, Ctrl-C and
+    SIGTERM exit 130."""
+    import signal
+    import threading
+
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        old = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         cli.main(args=argv, prog_name="holeseq", standalone_mode=False)
     except HoleseqError as exc:
@@ -700,12 +747,17 @@ def main(argv: list[str] | None = None) -> int:
     except click.ClickException as exc:
         exc.show()
         return 2
-    except KeyboardInterrupt:
-        click.echo("holeseq: interrupted", err=True)
-        return 130
     except BrokenPipeError:
         return 0
-    except Exception as exc:  # pragma: no cover - a bug; keep it one line for the planner
+    except SystemExit as exc:  # a command's own exit status (130 after an interrupt)
+        return exc.code if isinstance(exc.code, int) else 1
+    except BaseException as exc:
+        if is_interrupt(exc):
+            click.echo("holeseq: interrupted", err=True)
+            return 130
+        if not isinstance(exc, Exception):
+            raise  # SystemExit and the like
+        # a bug; keep it one line for the planner
         if "HOLESEQ_DEBUG" in __import__("os").environ:
             raise
         click.echo(

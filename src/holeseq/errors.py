@@ -6,12 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
+    "INTERRUPTS",
     "HoleseqError",
     "InputError",
     "MachineFileError",
     "NCError",
     "ReachError",
     "VerificationError",
+    "is_interrupt",
 ]
 
 
@@ -71,3 +73,22 @@ class ReachError(HoleseqError):
 
 class VerificationError(HoleseqError):
     """A rewritten program that is not provably the same job as the original."""
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """Ctrl-C or SIGTERM: a `KeyboardInterrupt`, or the `SystemError` CPython raises when the
+    interrupt arrived inside compiled (numba) code ("returned a result with an exception
+    set", caused by the KeyboardInterrupt)."""
+    seen = 0
+    while exc is not None and seen < 10:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        if not isinstance(exc, SystemError):
+            return False
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return False
+
+
+# what the places that handle an interrupt catch (then check with `is_interrupt`)
+INTERRUPTS = (KeyboardInterrupt, SystemError)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
+from .errors import INTERRUPTS, InputError, is_interrupt
 from .machine import Machine
 from .matrix import FULL_MATRIX_LIMIT, bound_matrix, candidate_times, pair_times, time_matrix
 from .retime import move_times, retime
@@ -225,15 +225,70 @@ def _sequence_group(
         rounds += 1
     lb = r.lower_bound
     status = r.status
-    if separate and bound and not r.interrupted:
+    interrupted = r.interrupted
+    if separate and bound and not interrupted:
         from .sequencing import lower_bound
 
         pb = Problem(C=B, start=start, end=end)
         cost = pb.order_cost(order)
         left = max(0.1, time_limit - (time.perf_counter() - t0))
-        lb = min(lower_bound(pb, order, left), cost)
-        status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
-    return order, lb, status, rounds, r.interrupted
+        try:
+            lb = min(lower_bound(pb, order, left), cost)
+        except INTERRUPTS as exc:  # the order stands, without a bound
+            if not is_interrupt(exc):
+                raise
+            lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
+        else:
+            status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
+    return order, lb, status, rounds, interrupted
+
+
+def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, n,
+               time_limit, method, seed, strategy, path, k, quiet, cache):  # fmt: skip
+    """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands):
+    (order of ``members``, bound, status, interrupted, matrix [s], search [s], large)."""
+    budget = time_limit * len(members) / n
+    sub = poses[members]
+    s_local = None
+    if prev is not None:
+        sub = np.vstack([sub, prev])
+        s_local = len(members)
+    elif g == 0 and first_hole is not None:
+        s_local = int(np.flatnonzero(members == first_hole)[0])
+    e_local = None
+    if g == n_groups - 1 and last_hole is not None:
+        e_local = int(np.flatnonzero(members == last_hole)[0])
+    tm = time.perf_counter()
+    if sub.shape[0] > FULL_MATRIX_LIMIT:
+        if e_local is not None:
+            raise InputError(f"--end is not supported in a group of more than "
+                             f"{FULL_MATRIX_LIMIT} holes")  # fmt: skip
+        o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
+        s_s, intr, large = time.perf_counter() - tm - m_s, False, True
+    else:
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+        m_s = time.perf_counter() - tm
+        ts = time.perf_counter()
+        o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
+                                             seed, strategy, path, E, B, exact)  # fmt: skip
+        s_s, large = time.perf_counter() - ts, False
+        cache.append((sub, s_local, E, B, exact))
+    free = e_local is None and (prev is not None or s_local is None)
+    if intr and free:
+        # interrupted: the best order so far, or the program's where that is faster
+        mine = (
+            np.arange(len(members))
+            if prev is None
+            else np.r_[len(members), np.arange(len(members))]
+        )
+        if (
+            order_times(machine, sub, mine, strategy, path).sum()
+            < order_times(machine, sub, o, strategy, path).sum()
+        ):
+            o = mine
+    if prev is not None:
+        o = o[o != len(members)]
+    return o, lb, st, intr, m_s, s_s, large
 
 
 def optimize(
@@ -313,46 +368,48 @@ def optimize(
     prev = approach
     cache: list = []
     large = False
+    solved_any = False
     for g, members in enumerate(groups):
-        budget = time_limit * len(members) / n
-        sub = poses[members]
-        s_local = None
-        if prev is not None:
-            sub = np.vstack([sub, prev])
-            s_local = len(members)
-        elif g == 0 and first_hole is not None:
-            s_local = int(np.flatnonzero(members == first_hole)[0])
-        e_local = None
-        if g == len(groups) - 1 and last_hole is not None:
-            e_local = int(np.flatnonzero(members == last_hole)[0])
         if interrupted:  # keep the program's order for the groups not reached
             order_parts.append(members)
             continue
-        tm = time.perf_counter()
-        if sub.shape[0] > FULL_MATRIX_LIMIT:
-            large = True
-            if e_local is not None:
-                raise InputError(f"--end is not supported in a group of more than "
-                                 f"{FULL_MATRIX_LIMIT} holes")  # fmt: skip
-            o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
-            matrix_s += m_s
-            solve_s += time.perf_counter() - tm - m_s
-            intr = False
-        else:
-            E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
-            matrix_s += time.perf_counter() - tm
-            cache.append((sub, s_local, E, B, exact))
-            ts = time.perf_counter()
-            o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
-                                                 seed, strategy, path, E, B, exact)  # fmt: skip
-            solve_s += time.perf_counter() - ts
+        try:
+            o, lb, st, intr, m_s, s_s, is_large = _one_group(
+                machine,
+                poses,
+                members,
+                g,
+                len(groups),
+                prev,
+                first_hole,
+                last_hole,
+                n,
+                time_limit,
+                method,
+                seed,
+                strategy,
+                path,
+                k,
+                quiet,
+                cache,
+            )
+        except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this group as it was
+            if not is_interrupt(exc):
+                raise
+            interrupted = True
+            order_parts.append(members)
+            continue
+        matrix_s += m_s
+        solve_s += s_s
+        large = large or is_large
+        solved_any = True
         interrupted = interrupted or intr
-        if prev is not None:
-            o = o[o != len(members)]
         order_parts.append(members[o])
-        lb_total += lb
+        lb_total += lb if np.isfinite(lb) else 0.0  # a group without a bound adds none
         statuses.append(st)
         prev = poses[members[o[-1]]]
+    if interrupted and not solved_any:
+        raise KeyboardInterrupt  # no group was sequenced: nothing to write
     order = np.concatenate(order_parts)
     walk = order if approach is None else np.concatenate([[n], order])
     optimized_moves = order_times(machine, nodes_all, walk, strategy, path)
@@ -360,8 +417,9 @@ def optimize(
     # holds for each group from where the previous one ended, so the sum is a bound
     orig = float(original_moves.sum())
     opt = float(optimized_moves.sum())
-    if opt > orig and not interrupted:
-        # never hand back a slower program: the planner's order is a valid answer too
+    if opt > orig:
+        # never hand back a slower program, interrupted or not: the planner's order is a valid
+        # answer too
         order, optimized_moves, opt = prog_order, original_moves, orig
     firing = float(job.firing_time_s)
     unknown = int(getattr(job, "firing_unknown", 0))  # holes whose dwell time is not known
@@ -397,18 +455,26 @@ def optimize(
     if time_optimal and not interrupted:
         try:
             s4 = retime(machine, nodes_all, walk, "s4", path, quiet=quiet)
-        except KeyboardInterrupt:
+        except INTERRUPTS as exc:
+            if not is_interrupt(exc):
+                raise
             res.interrupted = summary["interrupted"] = True
         else:
             res.time_optimal_move_s = s4
             summary["time_optimal_travel_s"] = float(s4.sum())
             summary["time_optimal_pct"] = 100.0 * (opt - s4.sum()) / opt if opt > 0 else 0.0
     if compare and not res.interrupted and not large:
-        res.comparison = _compare(machine, poses, approach, groups, strategy, path,
-                                  min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
-        res.comparison["planner"] = orig
-        res.comparison["best"] = opt
-        res.comparison["lower bound"] = summary["lower_bound_s"]
+        try:
+            res.comparison = _compare(machine, poses, approach, groups, strategy, path,
+                                      min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
+        except INTERRUPTS as exc:  # the order stands; the report goes without the comparison
+            if not is_interrupt(exc):
+                raise
+            res.interrupted = summary["interrupted"] = True
+        else:
+            res.comparison["planner"] = orig
+            res.comparison["best"] = opt
+            res.comparison["lower bound"] = summary["lower_bound_s"]
     if strategy == "linuxcnc":
         summary["joint_limit_warnings"] = joint_warnings(machine, nodes_all, walk)
     summary["elapsed_s"] = time.perf_counter() - t_all

@@ -7,13 +7,12 @@ path)`` and a formatter, plus `verify`, which proves that a rewrite is the same 
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import InputError, NCError
+from ..errors import InputError
+from ..files import atomic_write, check_distinct
 from . import holelist, sinumerik
 from .holelist import HoleList, read_csv
 from .program import Block, Hole, Program, Separator
@@ -33,6 +32,7 @@ __all__ = [
     "parse",
     "read",
     "read_csv",
+    "render",
     "verify",
     "write",
 ]
@@ -86,45 +86,28 @@ def format(job: Program | HoleList, order) -> str:
     return DIALECTS[job.dialect].format(job, order)
 
 
-def atomic_write(path: str | Path, text: str, encoding: str = "utf-8") -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename,
-    so that a reader never sees a partial file and a failure leaves none behind."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding=encoding, newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+def render(job: Program | HoleList, order) -> tuple[str, VerifyReport]:
+    """The text of ``job`` with its holes in ``order``, and the `VerifyReport` of `verify`
+    having proved it the same job (parsed back from the text itself)."""
+    text = format(job, order)
+    again = parse(text, job.path, job.dialect, getattr(job, "firing_words", None) or None)
+    return text, verify(job, again)
 
 
 def write(
-    job: Program | HoleList, order, path: str | Path, *, overwrite_input: bool = False
-) -> VerifyReport:
-    """Write ``job`` with its holes in ``order`` to ``path``, atomically, after proving with
-    `verify` that the text is the same job. Never overwrites the input unless asked.
+    job: Program | HoleList, order, path: str | Path, *, overwrite_input: bool = False,
+    force: bool = False,
+) -> VerifyReport:  # fmt: skip
+    """Write ``job`` with its holes in ``order`` to ``path``, atomically (`atomic_write`),
+    after proving with `verify` that the text is the same job. Never overwrites the input
+    unless asked, nor a read-only file unless ``force``.
 
     Returns
     -------
     VerifyReport
     """
-    path = Path(path)
-    src = Path(job.path)
-    if not overwrite_input and src.exists() and path.exists() and path.resolve() == src.resolve():
-        raise InputError(f"refusing to overwrite the input program {str(src)!r}", path=path)
-    text = format(job, order)
-    again = parse(text, path, job.dialect, getattr(job, "firing_words", None) or None)
-    report = verify(job, again)
-    try:
-        atomic_write(path, text, getattr(job, "encoding", "utf-8"))
-    except OSError as exc:
-        raise NCError(f"cannot write ({exc.strerror})", path=path) from None
+    if not overwrite_input:
+        check_distinct({"input program": job.path}, {"output": path})
+    text, report = render(job, order)
+    atomic_write(path, text, getattr(job, "encoding", "utf-8"), force=force)
     return report

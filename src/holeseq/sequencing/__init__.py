@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import INTERRUPTS, is_interrupt
 from .bound import held_karp_bound
 from .core import Problem, symmetric
 from .exact import exact
@@ -288,7 +289,9 @@ def solve(
     try:
         budget = time_limit * (1.0 - share) if bound else time_limit
         status = Status(METHODS[method](problem, budget, seed, inc, **options))
-    except KeyboardInterrupt:
+    except INTERRUPTS as exc:
+        if not is_interrupt(exc):
+            raise
         interrupted = True
         status = Status.TIME_LIMIT
         if inc.order is None:
@@ -300,7 +303,9 @@ def solve(
         left = max(0.05, time_limit - (time.perf_counter() - t0))
         try:
             lb = lower_bound(problem, inc.order, left)
-        except KeyboardInterrupt:  # the order stands; the bound is what was proved before
+        except INTERRUPTS as exc:  # the order stands; the bound is what was proved before
+            if not is_interrupt(exc):
+                raise
             interrupted = True
             status = Status.TIME_LIMIT
     order = inc.order
