@@ -7,19 +7,33 @@ from __future__ import annotations
 import signal
 import sys
 
+_requested = [False]
 
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt  # SIGTERM is handled like Ctrl-C
+
+def _interrupt(signum, frame) -> None:
+    _requested[0] = True  # kept: a KeyboardInterrupt raised inside a ctypes callback is lost
+    raise KeyboardInterrupt
+
+
+def _nothing_written() -> int:
+    print("holeseq: interrupted; nothing written", file=sys.stderr)
+    return 130
 
 
 def main() -> int:
-    signal.signal(signal.SIGTERM, _terminate)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, _interrupt)
     try:
         from holeseq.cli import main as cli_main
     except KeyboardInterrupt:
-        print("holeseq: interrupted; nothing written", file=sys.stderr)
-        return 130
-    return cli_main()
+        return _nothing_written()
+    if _requested[0]:
+        return _nothing_written()
+    try:
+        return cli_main()
+    except KeyboardInterrupt:  # between the import and the command's own handler
+        return _nothing_written()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -31,8 +31,8 @@ def machine(offsets: dict | None = None, c_modulo: bool = True) -> Machine:
     data = tomllib.loads(resources.files("holeseq").joinpath("data/default.toml").read_text())
     if offsets:
         data["offsets"] = offsets
-    if not c_modulo:
-        data["axes"]["C"]["modulo"] = False
+    if not c_modulo:  # a C axis with a travel of two turns
+        data["axes"]["C"].update(modulo=False, min=-360.0, max=360.0)
     return Machine.from_dict(data)
 
 

@@ -199,3 +199,48 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
         nc.verify(nc.read(part), nc.read(o))
     else:
         assert "nothing written" in err or "interrupted" in err
+
+
+# -- values and options -------------------------------------------------------------------------
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_time_limit_must_be_finite(capsys, part, tmp_path, value):
+    code, _, err = run(capsys, "optimize", part, "-o", tmp_path / "o.mpf", "--time-limit", value)
+    assert code == 2 and err.count("\n") == 1
+    assert "Invalid value for '--time-limit'" in err and not (tmp_path / "o.mpf").exists()
+
+
+@pytest.mark.parametrize("method", ["zigzag", "nn-distance"])
+def test_every_method_of_the_registry_runs(capsys, part, tmp_path, method):
+    o = tmp_path / "o.mpf"
+    code, _, err = optimize(capsys, part, "-o", o, "--method", method)
+    assert code == 0, err
+    nc.verify(nc.read(part), nc.read(o))
+
+
+def test_a_one_hole_program_gets_its_report(capsys, tmp_path):
+    f = tmp_path / "one.mpf"
+    f.write_text("TRAORI\nG0 X0 Y0 Z0 B0 C0\nM64\nM30\n")
+    code, _, err = optimize(capsys, f, "-o", tmp_path / "o.mpf", "--report", tmp_path / "r.html")
+    assert code == 0, err
+    assert err == "" and "Plotly.newPlot" in (tmp_path / "r.html").read_text()
+
+
+def test_values_beyond_any_travel_and_long_lines(capsys, tmp_path):
+    f = tmp_path / "big.mpf"
+    f.write_text("TRAORI\nG0 X0 Y0 Z0 B0 C=1EX300\nM64\nM30\n")
+    code, _, err = run(capsys, "inspect", f)
+    assert code == 2 and err == f"holeseq: error: {f}:2: C value '1EX300' is beyond any travel\n"
+    f.write_text("TRAORI\nG0 X0 Y0 Z0 B0 C0 #" + "A" * 100_000 + "\nM64\nM30\n")
+    code, _, err = run(capsys, "inspect", f)
+    assert (
+        code == 2 and err.count("\n") == 1 and len(err) < 500 and "unexpected character '#'" in err
+    )
+
+
+def test_a_utf8_byte_order_mark_is_read_and_kept(capsys, tmp_path):
+    f = tmp_path / "bom.mpf"
+    f.write_bytes(b"\xef\xbb\xbfTRAORI\nG0 X0 Y0 Z0 B0 C0\nM64\nG0 X1 Y0 Z0 B0 C0\nM64\nM30\n")
+    o = tmp_path / "o.mpf"
+    code, _, err = optimize(capsys, f, "-o", o)
+    assert code == 0, err
+    assert o.read_bytes().startswith(b"\xef\xbb\xbfTRAORI\n") and nc.read(o).n_holes == 2

@@ -38,8 +38,6 @@ max_velocity = 500.0
 max_acceleration = 10000.0
 max_jerk = 50000.0
 [axes.C]
-min = -360.0
-max = 360.0
 modulo = true
 max_velocity = 1000.0
 max_acceleration = 30000.0
@@ -96,6 +94,15 @@ def _variant(tmp_path, old, new):
         ("dz = 150.0", 'dz = "a lot"', r"offsets.dz: must be a number, got 'a lot'"),
         ("[axes.C]", "[axes.A]", r"axes.A: unknown axis 'A'"),
         ("max = 300.0", "max = 300.0\nmodulo = true", r"axes.Y.modulo: only the C axis may be modulo"),
+        # typos are errors, with the nearest known key
+        ("[axes.X]", "[controler]\n[axes.X]", r"bad.toml: controler: unknown field; did you mean 'controller'\?"),
+        ('name = "shop machine 3"', 'name = "m"\nkinematcs = "x"', r"bad.toml: kinematcs: unknown field; did you mean 'kinematics'\?"),
+        ("max_velocity = 60.0", "max_velocty = 60.0", r"axes.Y.max_velocty: unknown field; did you mean 'max_velocity'\?"),
+        ("modulo = true", "modlo = true", r"axes.C.modlo: unknown field; did you mean 'modulo'\?"),
+        ("modulo = true", "modulo = true\nmin = -360.0", r"axes.C.min: a modulo axis turns without end: no min/max"),
+        # values no machine has
+        ("max_velocity = 60.0", "max_velocity = 1e-300", r"axes.Y.max_velocity: 1e-300 is outside \[1e-06, 1e\+15\]"),
+        ("max_jerk = 5000.0", "max_jerk = 1e300", r"axes.X.max_jerk: 1e\+300 is outside"),
     ],
 )  # fmt: skip
 def test_machine_file_errors(tmp_path, old, new, match):

@@ -111,7 +111,7 @@ def test_candidates_cached_evaluator(poses):
 
 def test_candidates_limited_c_axis(poses):
     data = __import__("tomllib").loads(M.to_toml())
-    data["axes"]["C"]["modulo"] = False
+    data["axes"]["C"].update(modulo=False, min=-360.0, max=360.0)
     m2 = Machine.from_dict(data)
     T = time_matrix(m2, poses[:30], "s3", quiet=True)
     c = candidate_times(m2, poses[:30], k=3, quiet=True)

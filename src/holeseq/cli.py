@@ -11,7 +11,7 @@ import click
 
 from . import __version__, nc
 from .controllers import CONTROLLERS as CONTROLLER_NAMES
-from .errors import INTERRUPTS, HoleseqError, InputError, is_interrupt
+from .errors import INTERRUPTS, HoleseqError, InputError, is_interrupt, request_interrupt
 from .files import OutputSet
 from .machine import AXES, Machine
 
@@ -64,6 +64,13 @@ def _read_job(program: str, machine: Machine, firing: str | None):
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--firing") from None
     return nc.read(program, firing=words)
+
+
+def _finite_option(param, v):
+    """A number option that must be finite (click's ranges let nan and inf through)."""
+    if v is not None and not math.isfinite(v):
+        raise click.BadParameter(f"{v} is not a finite number", param=param)
+    return v
 
 
 def _secs(v: float | None) -> str:
@@ -350,6 +357,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
     default=30.0,
     show_default=True,
     type=click.FloatRange(min=0.1),
+    callback=lambda ctx, param, v: _finite_option(param, v),
     help="Search time [s], shared by the groups.",
 )
 @click.option(
@@ -398,6 +406,10 @@ def optimize(
     write the verified program to OUTPUT, and report before / after / bound."""
     from .optimize import optimize as run
 
+    if quiet:  # --quiet means quiet: no library warnings (matplotlib's among them) either
+        import warnings
+
+        warnings.simplefilter("ignore")
     # every output checked before any work: none is an input or another output, every folder
     # is writable, no read-only file or special file is replaced (files.OutputSet)
     inputs = {"machine file": machine_path}
@@ -665,6 +677,7 @@ def bench() -> None:
     default=10.0,
     show_default=True,
     type=click.FloatRange(min=0.1),
+    callback=lambda ctx, param, v: _finite_option(param, v),
     help="Search time per method and part [s].",
 )
 @click.option("--seed", default=0, show_default=True, help="Seed of the random Z, B, C.")
@@ -715,24 +728,23 @@ def sample_panel(holes: int, seed: int, output: str) -> None:
     click.echo(f"wrote {out} ({holes} holes)")
 
 
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt  # SIGTERM is handled like Ctrl-C: the same saving, the same cleanup
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors print one line and exit 2, internal errors exit 1, Ctrl-C and
     SIGTERM exit 130."""
     import signal
     import threading
 
-    old = None
+    old = {}
     if threading.current_thread() is threading.main_thread():
-        old = signal.signal(signal.SIGTERM, _terminate)
+        # SIGTERM is handled like Ctrl-C: the same saving, the same cleanup
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                old[sig] = signal.signal(sig, request_interrupt)
     try:
         return _main(argv)
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -744,8 +756,11 @@ def _main(argv: list[str] | None) -> int:
     except click.exceptions.Abort:
         click.echo("holeseq: interrupted", err=True)
         return 130
-    except click.ClickException as exc:
-        exc.show()
+    except click.ClickException as exc:  # a bad option or argument: one line too
+        hint = ""
+        if isinstance(exc, click.UsageError) and exc.ctx is not None:
+            hint = f" (see {exc.ctx.command_path} --help)"
+        click.echo(f"holeseq: error: {exc.format_message()}{hint}", err=True)
         return 2
     except BrokenPipeError:
         return 0

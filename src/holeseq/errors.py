@@ -13,8 +13,13 @@ __all__ = [
     "NCError",
     "ReachError",
     "VerificationError",
+    "interrupt_pending",
     "is_interrupt",
+    "request_interrupt",
 ]
+
+
+MAX_MESSAGE = 400  # characters of an error message, quoted input included
 
 
 class HoleseqError(Exception):
@@ -40,7 +45,11 @@ class HoleseqError(Exception):
         line: int | None = None,
         field: str | None = None,
     ) -> None:
-        self.message = message
+        # one line, of a readable length, whatever the input quoted in it (a 1 MB line)
+        message = " ".join(str(message).split("\n"))
+        self.message = (
+            message if len(message) <= MAX_MESSAGE else message[: MAX_MESSAGE - 3] + "..."
+        )
         self.path = None if path is None else str(path)
         self.line = line
         self.field = field
@@ -92,3 +101,20 @@ def is_interrupt(exc: BaseException) -> bool:
 
 # what the places that handle an interrupt catch (then check with `is_interrupt`)
 INTERRUPTS = (KeyboardInterrupt, SystemError)
+
+
+# Ctrl-C and SIGTERM raise KeyboardInterrupt wherever Python code runs, and also leave a flag:
+# an interrupt raised inside a callback from compiled code (numba's compiler, ctypes) is
+# swallowed there, and the flag is how the pipeline still learns of it at its next stage.
+_PENDING = [False]
+
+
+def request_interrupt(signum=None, frame=None) -> None:
+    """The signal handler of the command line (SIGINT, SIGTERM): flag, then interrupt."""
+    _PENDING[0] = True
+    raise KeyboardInterrupt
+
+
+def interrupt_pending() -> bool:
+    """True once an interrupt has been requested in this process."""
+    return _PENDING[0]

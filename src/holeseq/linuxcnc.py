@@ -117,7 +117,7 @@ def read_ini(path: str | Path) -> Machine:
         if wrapped:
             if a != "C":
                 raise MachineFileError(f"[{asec}] WRAPPED_ROTARY: only C may wrap", path=path)
-            t["modulo"] = True
+            t = {"modulo": True, **lims}  # a wrapped axis turns without end
         axes[a] = t
         world[0, i] = num(asec, "MAX_VELOCITY", str(lims["max_velocity"]))
         world[1, i] = num(asec, "MAX_ACCELERATION", str(lims["max_acceleration"]))

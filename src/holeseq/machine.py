@@ -119,6 +119,7 @@ class Machine:
 
         if not isinstance(data, dict):
             raise err("(top level)", "must be a table")
+        _known_keys(data, TOP_KEYS, "", err)
         name = data.get("name", "unnamed")
         if not isinstance(name, str):
             raise err("name", f"must be a string, got {name!r}")
@@ -152,11 +153,17 @@ class Machine:
             if not isinstance(t, dict):
                 raise err(f"axes.{a}", "must be a table")
             pre = f"axes.{a}."
+            _known_keys(t, AXIS_KEYS, pre, err)
             modulo = t.get("modulo", False)
             if not isinstance(modulo, bool):
                 raise err(pre + "modulo", f"must be true or false, got {modulo!r}")
             if modulo and a != "C":
                 raise err(pre + "modulo", "only the C axis may be modulo")
+            if modulo and ("min" in t or "max" in t):
+                raise err(
+                    pre + ("min" if "min" in t else "max"),
+                    "a modulo axis turns without end: no min/max (or modulo = false)",
+                )
             lo = number(t, "min", pre, -math.inf if modulo else None)
             hi = number(t, "max", pre, math.inf if modulo else None)
             if lo >= hi:
@@ -166,6 +173,9 @@ class Machine:
                 v = number(t, k, pre)
                 if v <= 0:
                     raise err(pre + k, f"must be > 0, got {v:g}")
+                lo_, hi_ = LIMIT_RANGE
+                if not lo_ <= v <= hi_:
+                    raise err(pre + k, f"{v:g} is outside [{lo_:g}, {hi_:g}] (mm, deg, s)")
                 lims[k] = v
             axes[a] = Axis(a, lo, hi, modulo=modulo, **lims)
         controller = _controller(data.get("controller", {}), err, number)
@@ -173,6 +183,7 @@ class Machine:
         nc_t = data.get("nc", {})
         if not isinstance(nc_t, dict):
             raise err("nc", "must be a table")
+        _known_keys(nc_t, ("firing",), "nc.", err)
         if "firing" in nc_t:
             words = nc_t["firing"]
             if not isinstance(words, list) or not all(isinstance(w, str) for w in words):
@@ -368,6 +379,26 @@ def _controller(t, err, number) -> dict:
             known = ", ".join((*CONTROLLER_FACTORS, "servo_period", "world"))
             raise err(f"controller.{k}", f"unknown field (known: {known})")
     return out
+
+
+# the keys a machine file may hold, per table (anything else is a typo: an error)
+TOP_KEYS = ("name", "kinematics", "offsets", "axes", "controller", "nc")
+AXIS_KEYS = ("min", "max", "modulo", "max_velocity", "max_acceleration", "max_jerk")
+# every axis limit [mm or deg per s, s^2, s^3] lies in this range: below it a move of a
+# millimetre would take longer than the age of the universe, above it it takes no time at all
+# in float arithmetic; either is a typo, not a machine
+LIMIT_RANGE = (1e-6, 1e15)
+
+
+def _known_keys(table: dict, known, prefix: str, err) -> None:
+    """A `MachineFileError` naming the first unknown key and the nearest known one."""
+    import difflib
+
+    for key in table:
+        if key not in known:
+            near = difflib.get_close_matches(str(key), known, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(known)})"
+            raise err(f"{prefix}{key}", f"unknown field{hint}")
 
 
 def _frozen(values) -> np.ndarray:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import INTERRUPTS, InputError, is_interrupt
+from .errors import INTERRUPTS, InputError, interrupt_pending, is_interrupt
 from .machine import Machine
 from .matrix import FULL_MATRIX_LIMIT, bound_matrix, candidate_times, pair_times, time_matrix
 from .retime import move_times, retime
@@ -207,8 +207,10 @@ def _sequence_group(
         method = "exact"  # small enough to be solved, not searched
     t0 = time.perf_counter()
     separate = E is not B
+    # zigzag and nn-distance order by the holes' poses (and the machine's axes), not by E
     r = solve(E, method, time_limit=time_limit * (0.8 if separate and bound else 1.0),
-              seed=seed, start=start, end=end, bound=bound and not separate)  # fmt: skip
+              seed=seed, start=start, end=end, bound=bound and not separate, poses=nodes,
+              machine=machine)  # fmt: skip
     order = r.order
     rounds = 0
     problem = Problem(C=E, start=start, end=end)
@@ -370,6 +372,8 @@ def optimize(
     large = False
     solved_any = False
     for g, members in enumerate(groups):
+        # an interrupt swallowed inside compiled code still stops the search here
+        interrupted = interrupted or interrupt_pending()
         if interrupted:  # keep the program's order for the groups not reached
             order_parts.append(members)
             continue
@@ -408,6 +412,7 @@ def optimize(
         lb_total += lb if np.isfinite(lb) else 0.0  # a group without a bound adds none
         statuses.append(st)
         prev = poses[members[o[-1]]]
+    interrupted = interrupted or interrupt_pending()
     if interrupted and not solved_any:
         raise KeyboardInterrupt  # no group was sequenced: nothing to write
     order = np.concatenate(order_parts)

@@ -56,13 +56,16 @@ def _static_png(res: OptimizeResult) -> bytes:
         segs = np.stack([pts[:-1], pts[1:]], axis=1)
         lc = Line3DCollection(segs, cmap=cm.viridis, norm=norm, linewidths=1.4)
         lc.set_array(np.maximum(moves, norm.vmin))
-        ax.add_collection3d(lc)
+        if segs.shape[0]:  # one hole and no approach: no move to draw
+            ax.add_collection3d(lc)
         p = res.poses
         ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=0.6, c="0.6", alpha=0.5, depthshade=False)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
+        flat = hi - lo < 1e-9  # a single point, or a flat part: give the axis some extent
+        lo, hi = np.where(flat, lo - 1.0, lo), np.where(flat, hi + 1.0, hi)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
-        ax.set_zlim(lo[2], hi[2] + 1e-9)
+        ax.set_zlim(lo[2], hi[2])
         ax.set_title(f"{title}: {moves.sum():.1f} s travel")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")

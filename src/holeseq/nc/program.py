@@ -141,6 +141,7 @@ class Program:
     dialect: str = "sinumerik"
     approach_state: tuple | None = None  # (orientation kind, axis values, line)
     firing_words: tuple[str, ...] = ()  # what was read as firing (the dialect's or [nc] firing)
+    bom: bool = False  # the file began with a UTF-8 byte-order mark (written back)
 
     # -- structure ----------------------------------------------------------------------
     @property

@@ -141,6 +141,17 @@ def _scan_parens(code: str, i: int) -> int:
     return -1
 
 
+# |coordinate| above this [mm, deg] is no machine's travel (1 km; 2778 turns): a typo, and
+# beyond float precision for the timing of a millimetre's move
+MAX_COORDINATE = 1e6
+CLIP = 80  # characters of a bad line quoted in an error
+
+
+def _clip(text: str) -> str:
+    """At most `CLIP` characters of ``text`` for an error message."""
+    return text if len(text) <= CLIP else text[: CLIP - 3] + "..."
+
+
 def _number(text: str) -> float | None:
     """A Sinumerik number (with optional ``EX`` exponent), or None if not a plain number."""
     t = text.strip().upper()
@@ -193,7 +204,7 @@ class _Lexer:
             if ch == '"':
                 j = upper.find('"', i + 1)
                 if j < 0:
-                    raise self.err(lineno, f"unterminated string {stripped[i:]!r}")
+                    raise self.err(lineno, f"unterminated string {_clip(stripped[i:])!r}")
                 tokens.append(Token("string", "", stripped[i : j + 1]))
                 i = j + 1
                 continue
@@ -206,7 +217,9 @@ class _Lexer:
                 continue
             m = _IDENT.match(upper, i)
             if not m:
-                raise self.err(lineno, f"unexpected character {stripped[i]!r} in {text.strip()!r}")
+                raise self.err(
+                    lineno, f"unexpected character {stripped[i]!r} in {_clip(text.strip())!r}"
+                )
             name = m.group(0)
             j = m.end()
             # assignment NAME=value (also NAME[..]=value)
@@ -251,7 +264,7 @@ class _Lexer:
             if j < n and upper[j] == "(":
                 end = _scan_parens(upper, j)
                 if end < 0:
-                    raise self.err(lineno, f"unbalanced parenthesis in {stripped[i:]!r}")
+                    raise self.err(lineno, f"unbalanced parenthesis in {_clip(stripped[i:])!r}")
                 tokens.append(Token("ident", name, stripped[i:end], arg=stripped[j:end]))
                 i = end
             else:
@@ -283,6 +296,8 @@ class _Lexer:
             raise self.err(lineno, f"unknown address word {text!r}")
         if not math.isfinite(value):
             raise self.err(lineno, f"{letter} value {text[1:]!r} is not finite")
+        if letter in "XYZBC" and abs(value) > MAX_COORDINATE:
+            raise self.err(lineno, f"{letter} value {_clip(text[1:])!r} is beyond any travel")
         return Token("address", letter, text, value)
 
     def _assign(self, lineno: int, name: str, text: str, arg: str) -> Token:
@@ -296,7 +311,13 @@ class _Lexer:
         if name in _NAN_INF:
             raise self.err(lineno, f"{text!r}: not a number")
         if value is not None and not math.isfinite(value):
-            raise self.err(lineno, f"{name} value {arg!r} is not finite")
+            raise self.err(lineno, f"{name} value {_clip(arg)!r} is not finite")
+        if (
+            value is not None
+            and name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES
+            and abs(value) > MAX_COORDINATE
+        ):
+            raise self.err(lineno, f"{name} value {_clip(arg)!r} is beyond any travel")
         if name in UNKNOWN_AXES:
             raise self.err(lineno, f"axis word {text!r}: axis {name} is not a machine axis")
         if value is None and name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES:
@@ -428,6 +449,9 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
     """
     path = str(path)
     fire = firing_spec(DEFAULT_FIRING if firing is None else firing)
+    bom = text.startswith("\ufeff")  # a UTF-8 byte-order mark: read past it, kept on write
+    if bom:
+        text = text[1:]
     lexer = _Lexer(path, fire)
     newline = "\r\n" if "\r\n" in text else "\n"
     trailing = text.endswith("\n")
@@ -590,6 +614,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         trailing_newline=trailing,
         approach_state=approach,
         firing_words=fire.words,
+        bom=bom,
     )
     _warn(prog)
     return prog
@@ -805,7 +830,7 @@ def format_program(prog: Program, order) -> str:
             lines.append(_with_number(b.prefix, number, code.strip(), comment))
         else:
             lines.append(_with_number(b.prefix, number, body, b.comment))
-    text = prog.newline.join(lines)
+    text = ("\ufeff" if prog.bom else "") + prog.newline.join(lines)
     if prog.trailing_newline:
         text += prog.newline
     return text
