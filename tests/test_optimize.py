@@ -259,3 +259,32 @@ def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
     )
     with pytest.raises(InputError, match="--end is not supported in a group of more than 60"):
         opt.optimize(job, Machine.default(), time_limit=1, quiet=True, end=f"hole:{len(res.order)}")
+
+
+def test_groups_share_one_search_budget(monkeypatch, tmp_path):
+    """The time limit is the whole search's: with 60 groups each gets its share of what the
+    groups before it left (less a reserve for every group's fixed cost), never the whole limit
+    again (the mechanism; the figures are bench/timelimit.py's)."""
+    import holeseq.optimize as opt
+
+    lines = ["TRAORI", "ORIWKS", "G0 X0 Y0 Z50 B0 C0"]
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        for _ in range(18):
+            x, y = rng.uniform(-50, 50, 2)
+            lines += [f"G0 X{x:.3f} Y{y:.3f} Z0 B10 C0", "M64"]
+        lines.append("G0 Z50")
+    f = tmp_path / "groups.mpf"
+    f.write_text("\n".join([*lines, "M30", ""]))
+    budgets = []
+    real = opt._sequence_group
+
+    def spy(machine, nodes, start, end, method, time_limit, *a, **k):
+        budgets.append(time_limit)
+        return real(machine, nodes, start, end, method, time_limit, *a, **k)
+
+    monkeypatch.setattr(opt, "_sequence_group", spy)
+    res = opt.optimize(nc.read(f), Machine.default(), time_limit=0.6, quiet=True)
+    assert len(budgets) == 60 and res.summary["groups"] == 60
+    assert sum(budgets) <= 0.6 - 60 * opt.GROUP_OVERHEAD_S + 60 * 1e-3 + 1e-9
+    assert max(budgets) < 0.6 / 10

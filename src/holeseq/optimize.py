@@ -33,6 +33,12 @@ from .sequencing.heuristics import polish
 
 __all__ = ["OptimizeResult", "choose_timing", "estimate", "optimize", "order_times"]
 
+# below this budget [s] a group is searched by chained 2-opt, not fast-tsp (which takes about
+# 0.09 s on any group, whatever its time limit: measured on 20-hole groups)
+BEST_MIN_S = 0.15
+# the search time a group costs besides its search: setting up its bound and search (1.8 ms
+# median, 2.7 ms mean on 21-hole groups, measured); reserved from the limit for every group
+GROUP_OVERHEAD_S = 0.003
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
 
 
@@ -205,6 +211,8 @@ def _sequence_group(
         return np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0, False
     if n <= DP_LIMIT and method == "best":
         method = "exact"  # small enough to be solved, not searched
+    elif method == "best" and time_limit < BEST_MIN_S:
+        method = "chained-2opt"  # fast-tsp spends ~0.09 s whatever its limit (measured)
     t0 = time.perf_counter()
     separate = E is not B
     # zigzag and nn-distance order by the holes' poses (and the machine's axes), not by E
@@ -233,7 +241,7 @@ def _sequence_group(
 
         pb = Problem(C=B, start=start, end=end)
         cost = pb.order_cost(order)
-        left = max(0.1, time_limit - (time.perf_counter() - t0))
+        left = max(0.005, time_limit - (time.perf_counter() - t0))
         try:
             lb = min(lower_bound(pb, order, left), cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
@@ -245,11 +253,11 @@ def _sequence_group(
     return order, lb, status, rounds, interrupted
 
 
-def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, n,
-               time_limit, method, seed, strategy, path, k, quiet, cache):  # fmt: skip
-    """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands):
-    (order of ``members``, bound, status, interrupted, matrix [s], search [s], large)."""
-    budget = time_limit * len(members) / n
+def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
+               method, seed, strategy, path, k, quiet, cache):  # fmt: skip
+    """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
+    in ``budget`` [s]: (order of ``members``, bound, status, interrupted, matrix [s], search
+    [s], large)."""
     sub = poses[members]
     s_local = None
     if prev is not None:
@@ -371,32 +379,24 @@ def optimize(
     cache: list = []
     large = False
     solved_any = False
+    holes_left = n
     for g, members in enumerate(groups):
         # an interrupt swallowed inside compiled code still stops the search here
         interrupted = interrupted or interrupt_pending()
         if interrupted:  # keep the program's order for the groups not reached
             order_parts.append(members)
             continue
+        # one budget for all groups, of search time (the matrices are not counted): each
+        # group gets its share of what the groups before it left, less every group's fixed
+        # cost (its bound's set-up), so that many small groups keep to the limit too
+        left = time_limit - solve_s - GROUP_OVERHEAD_S * (len(groups) - g)
+        budget = max(1e-3, left * len(members) / holes_left)
+        holes_left -= len(members)
         try:
             o, lb, st, intr, m_s, s_s, is_large = _one_group(
-                machine,
-                poses,
-                members,
-                g,
-                len(groups),
-                prev,
-                first_hole,
-                last_hole,
-                n,
-                time_limit,
-                method,
-                seed,
-                strategy,
-                path,
-                k,
-                quiet,
-                cache,
-            )
+                machine, poses, members, g, len(groups), prev, first_hole, last_hole, budget,
+                method, seed, strategy, path, k, quiet, cache,
+            )  # fmt: skip
         except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this group as it was
             if not is_interrupt(exc):
                 raise

@@ -300,7 +300,7 @@ def solve(
     if bound and not interrupted and status != Status.OPTIMAL and lb == -np.inf:
         # after the search: its order seeds the LP, its cost is the target of branch and
         # bound (and of the subgradient steps); not again where the method proved one
-        left = max(0.05, time_limit - (time.perf_counter() - t0))
+        left = max(0.005, time_limit - (time.perf_counter() - t0))
         try:
             lb = lower_bound(problem, inc.order, left)
         except INTERRUPTS as exc:  # the order stands; the bound is what was proved before
