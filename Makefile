@@ -10,9 +10,12 @@ STAMP := $(VENV)/.installed
 # numba's on-disk cache is keyed on each file's own source, not on the kernels it calls from
 # other files: drop it whenever any source changed since it was last checked.
 NUMBA_STAMP := .venv/.numba-stamp
-numba-cache:
+# Then compile every kernel a default run uses once (holeseq warm-up, ~35 s), so that no run
+# spends its time limit compiling.
+numba-cache: $(STAMP)
 	@if [ -n "$$(find src -name '*.py' -newer $(NUMBA_STAMP) 2>/dev/null | head -n 1)" ] || [ ! -f $(NUMBA_STAMP) ]; then \
-		find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; touch $(NUMBA_STAMP); fi
+		find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; \
+		$(BIN)/holeseq warm-up && touch $(NUMBA_STAMP); fi
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -1,6 +1,7 @@
 import itertools
 import json
 import re
+import time
 
 import numpy as np
 import pytest
@@ -276,15 +277,36 @@ def test_groups_share_one_search_budget(monkeypatch, tmp_path):
         lines.append("G0 Z50")
     f = tmp_path / "groups.mpf"
     f.write_text("\n".join([*lines, "M30", ""]))
-    budgets = []
+    budgets, took = [], []
     real = opt._sequence_group
 
     def spy(machine, nodes, start, end, method, time_limit, *a, **k):
         budgets.append(time_limit)
-        return real(machine, nodes, start, end, method, time_limit, *a, **k)
+        t0 = time.perf_counter()
+        out = real(machine, nodes, start, end, method, time_limit, *a, **k)
+        took.append(time.perf_counter() - t0)
+        return out
 
     monkeypatch.setattr(opt, "_sequence_group", spy)
     res = opt.optimize(nc.read(f), Machine.default(), time_limit=0.6, quiet=True)
     assert len(budgets) == 60 and res.summary["groups"] == 60
-    assert sum(budgets) <= 0.6 - 60 * opt.GROUP_OVERHEAD_S + 60 * 1e-3 + 1e-9
-    assert max(budgets) < 0.6 / 10
+    for g, b in enumerate(budgets):  # what is left, less the reserve, shared by the holes left
+        left = 0.6 - sum(took[:g]) - opt.GROUP_OVERHEAD_S * (60 - g)
+        assert b <= max(1e-3, left / (60 - g)) + 1e-4, g
+    assert budgets[0] == pytest.approx((0.6 - 60 * opt.GROUP_OVERHEAD_S) / 60)  # not 0.6 / 60
+
+
+def test_the_summary_says_what_stopped_the_search(tmp_path):
+    """Groups small enough to be solved exactly stop by themselves: stopped_by "search", and
+    the same order every run; a run the clock ended says "time-limit"."""
+    f = tmp_path / "small.mpf"
+    f.write_text(panel_program(PanelSpec(holes=24, seed=4), name="S"))
+    job = nc.read(f)
+    runs = [optimize(job, Machine.default(), time_limit=2, seed=1, quiet=True) for _ in range(2)]
+    assert all(r.summary["stopped_by"] == "search" for r in runs)
+    assert np.array_equal(runs[0].order, runs[1].order)
+    big = tmp_path / "big.mpf"
+    big.write_text(panel_program(PanelSpec(holes=400, seed=4), name="B"))
+    r = optimize(nc.read(big), Machine.default(), time_limit=0.3, method="chained-2opt",
+                 quiet=True)  # fmt: skip
+    assert r.summary["stopped_by"] == "time-limit" and "time-limit" in r.summary["status"]

@@ -660,6 +660,15 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     click.echo(f"wrote {output}")
 
 
+@cli.command("warm-up")
+def warm_up_command() -> None:
+    """Compile the numerical kernels once (about 25 s on a fresh install, seconds after), so
+    that the first real run does not spend its time compiling; `make` does it for you."""
+    from .optimize import warm_up
+
+    click.echo(f"holeseq: kernels ready in {warm_up():.1f} s")
+
+
 # -- bench ----------------------------------------------------------------------------------
 @cli.group()
 def bench() -> None:

@@ -450,6 +450,13 @@ def optimize(
         "solve_s": solve_s,
         "method": method,
         "status": [s.value for s in statuses],
+        # what ended the search: the clock (results may differ run to run), or the methods
+        # themselves (converged or proven optimal: the same seed gives the same order)
+        "stopped_by": "interrupt"
+        if interrupted
+        else "time-limit"
+        if any(st == Status.TIME_LIMIT for st in statuses)
+        else "search",
         "interrupted": interrupted,
         "verified": False,
         "output": None,
@@ -554,3 +561,29 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
             else {}
         ),
     }
+
+
+def warm_up(quiet: bool = True) -> float:
+    """Compile (or load from numba's on-disk cache) every kernel a default run uses: the
+    timing kernels of the three controller paths (s1 joint, s3 on the great circle and with
+    axis-interpolated angles), the matrices, the sequencers and the LP bound. On a cold cache
+    this takes about 25 s once (measured, 2 cores); afterwards a few seconds at most. `make`
+    runs it after every install; ``holeseq warm-up`` runs it by hand. Returns the seconds."""
+    from .nc import parse
+    from .sample import PanelSpec, panel_program
+
+    t0 = time.perf_counter()
+    # groups above EXACT_MATRIX_LIMIT holes take the bound-matrix path: 300 holes, two groups
+    text = panel_program(PanelSpec(holes=300, seed=0), name="WARM")
+    machine = Machine.default()
+    # no transformation: G0 moves every axis on its own (s1)
+    plain = "".join(
+        ln for ln in text.splitlines(keepends=True)
+        if not ln.rstrip().endswith((" TRAORI", " TRAFOOF", " ORIWKS"))
+    )  # fmt: skip
+    for prog in (text, text.replace("ORIWKS", "ORIAXES"), plain):
+        optimize(parse(prog, "warm-up.mpf"), machine, time_limit=0.5, quiet=quiet)
+    from .sequencing import lp_warm_up
+
+    lp_warm_up()
+    return time.perf_counter() - t0
