@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -416,8 +417,10 @@ def optimize(
     if not overwrite_input:
         inputs["input program"] = program
     outputs = OutputSet({"-o": output, "--json": json_path, "--report": report}, inputs, force)
+    t_read = time.perf_counter()
     machine = _machine(machine_path)
     job = _read_job(program, machine, firing)
+    read_s = time.perf_counter() - t_read
     try:
         res = run(
             job,
@@ -439,10 +442,14 @@ def optimize(
             raise
         click.echo("holeseq: interrupted before any order was found; nothing written", err=True)
         raise SystemExit(130) from None
+    t_write = time.perf_counter()
     with outputs:  # all outputs or none: staged first, renamed together at the end
         text, rep = nc.render(job, res.order)  # VerificationError unless the same job
         outputs.stage("-o", text, getattr(job, "encoding", "utf-8"))
         s = res.summary
+        s["read_s"] = read_s
+        # rendering, verifying and staging the program (the JSON and report after it)
+        s["write_s"] = time.perf_counter() - t_write
         s["verified"] = True
         s["output"] = str(output)
         note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"

@@ -236,12 +236,14 @@ def _sequence_group(
     lb = r.lower_bound
     status = r.status
     interrupted = r.interrupted
+    bound_s = r.bound_s
     if separate and bound and not interrupted:
         from .sequencing import lower_bound
 
         pb = Problem(C=B, start=start, end=end)
         cost = pb.order_cost(order)
         left = max(0.005, time_limit - (time.perf_counter() - t0))
+        tb = time.perf_counter()
         try:
             lb = min(lower_bound(pb, order, left), cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
@@ -250,14 +252,15 @@ def _sequence_group(
             lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
         else:
             status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
-    return order, lb, status, rounds, interrupted
+        bound_s += time.perf_counter() - tb
+    return order, lb, status, bound_s, interrupted
 
 
 def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
                method, seed, strategy, path, k, quiet, cache):  # fmt: skip
     """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
     in ``budget`` [s]: (order of ``members``, bound, status, interrupted, matrix [s], search
-    [s], large)."""
+    [s], large, of the search the bound's [s])."""
     sub = poses[members]
     s_local = None
     if prev is not None:
@@ -274,13 +277,13 @@ def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole
             raise InputError(f"--end is not supported in a group of more than "
                              f"{FULL_MATRIX_LIMIT} holes")  # fmt: skip
         o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
-        s_s, intr, large = time.perf_counter() - tm - m_s, False, True
+        s_s, intr, large, b_s = time.perf_counter() - tm - m_s, False, True, 0.0
     else:
         E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
-        o, lb, st, _, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
-                                             seed, strategy, path, E, B, exact)  # fmt: skip
+        o, lb, st, b_s, intr = _sequence_group(machine, sub, s_local, e_local, method, budget,
+                                               seed, strategy, path, E, B, exact)  # fmt: skip
         s_s, large = time.perf_counter() - ts, False
         cache.append((sub, s_local, E, B, exact))
     free = e_local is None and (prev is not None or s_local is None)
@@ -298,7 +301,7 @@ def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole
             o = mine
     if prev is not None:
         o = o[o != len(members)]
-    return o, lb, st, intr, m_s, s_s, large
+    return o, lb, st, intr, m_s, s_s, large, b_s
 
 
 def optimize(
@@ -380,6 +383,7 @@ def optimize(
     large = False
     solved_any = False
     holes_left = n
+    bound_s = 0.0
     for g, members in enumerate(groups):
         # an interrupt swallowed inside compiled code still stops the search here
         interrupted = interrupted or interrupt_pending()
@@ -393,7 +397,7 @@ def optimize(
         budget = max(1e-3, left * len(members) / holes_left)
         holes_left -= len(members)
         try:
-            o, lb, st, intr, m_s, s_s, is_large = _one_group(
+            o, lb, st, intr, m_s, s_s, is_large, b_s = _one_group(
                 machine, poses, members, g, len(groups), prev, first_hole, last_hole, budget,
                 method, seed, strategy, path, k, quiet, cache,
             )  # fmt: skip
@@ -405,6 +409,7 @@ def optimize(
             continue
         matrix_s += m_s
         solve_s += s_s
+        bound_s += b_s
         large = large or is_large
         solved_any = True
         interrupted = interrupted or intr
@@ -448,6 +453,7 @@ def optimize(
         "time_optimal_pct": None,
         "matrix_s": matrix_s,
         "solve_s": solve_s,
+        "bound_s": bound_s,  # of solve_s: the lower bounds' seconds
         "method": method,
         "status": [s.value for s in statuses],
         # what ended the search: the clock (results may differ run to run), or the methods

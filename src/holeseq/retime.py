@@ -76,7 +76,7 @@ def move_times(
     parts = np.array_split(np.arange(1, ii.size), workers * 8)
     jobs = [(machine, p[ii[s]], p[jj[s]], strategy, path) for s in parts]
     ctx = multiprocessing.get_context("spawn")  # numba's threads do not survive fork
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
     try:
         for s, r in zip(parts, ex.map(_chunk, jobs), strict=True):
             out[s] = r
@@ -87,6 +87,15 @@ def move_times(
     ex.shutdown()
     bar.close()
     return out
+
+
+def _worker_init() -> None:
+    """Ctrl-C and SIGTERM are the parent's to handle (it keeps what it has and stops the
+    pool): a worker ignores them rather than print a traceback each."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def retime(

@@ -89,6 +89,8 @@ class SequenceResult:
         Ctrl-C ended the search.
     problems : list of str
         What an infeasible order breaks.
+    bound_s : float
+        Of ``elapsed_s``, the seconds spent on the lower bound after the search.
     """
 
     order: np.ndarray
@@ -100,6 +102,7 @@ class SequenceResult:
     elapsed_s: float
     interrupted: bool = False
     problems: list[str] = field(default_factory=list)
+    bound_s: float = 0.0
 
 
 def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t0, seed=0):
@@ -301,6 +304,7 @@ def solve(
         # after the search: its order seeds the LP, its cost is the target of branch and
         # bound (and of the subgradient steps); not again where the method proved one
         left = max(0.005, time_limit - (time.perf_counter() - t0))
+        tb = time.perf_counter()
         try:
             lb = lower_bound(problem, inc.order, left)
         except INTERRUPTS as exc:  # the order stands; the bound is what was proved before
@@ -308,6 +312,9 @@ def solve(
                 raise
             interrupted = True
             status = Status.TIME_LIMIT
+        bound_s = time.perf_counter() - tb
+    else:
+        bound_s = 0.0
     order = inc.order
     if problem.violations(order):
         # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised
@@ -334,4 +341,5 @@ def solve(
         elapsed_s=time.perf_counter() - t0,
         interrupted=interrupted,
         problems=problems,
+        bound_s=bound_s,
     )
