@@ -11,6 +11,7 @@ import numpy as np
 import ruckig
 
 from holeseq import Machine
+from holeseq.cli import main
 from holeseq.tsplib import euc2d_matrix, read_tsplib
 
 DATA = Path(__file__).parent / "data"
@@ -65,3 +66,10 @@ def ruckig_duration(L, V, A, J, dofs=1):
     traj = ruckig.Trajectory(dofs)
     assert ruckig.Ruckig(dofs).calculate(inp, traj) == ruckig.Result.Working
     return traj.duration
+
+
+def run(capsys, *args):
+    """The holeseq command with ``args`` (anything str() takes): (exit code, stdout, stderr)."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err

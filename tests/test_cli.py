@@ -3,13 +3,8 @@ import json
 import pytest
 
 from holeseq import __version__
-from holeseq.cli import main
 
-
-def run(capsys, *args):
-    code = main(list(args))
-    out = capsys.readouterr()
-    return code, out.out, out.err
+from .helpers import run
 
 
 def test_version(capsys):

@@ -13,11 +13,10 @@ import time
 import pytest
 
 from holeseq import InputError, nc
-from holeseq.cli import main
 from holeseq.files import OutputSet, atomic_write
 from holeseq.sample import PanelSpec, panel_program
 
-from .helpers import DATA
+from .helpers import DATA, run
 
 
 @pytest.fixture
@@ -25,12 +24,6 @@ def part(tmp_path):
     f = tmp_path / "part.mpf"
     f.write_text(panel_program(PanelSpec(holes=40, seed=1), name="PART"))
     return f
-
-
-def run(capsys, *args):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def optimize(capsys, part, *args):

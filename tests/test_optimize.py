@@ -11,7 +11,7 @@ from holeseq.cli import main
 from holeseq.optimize import choose_timing, estimate, optimize
 from holeseq.sample import PanelSpec, panel_program
 
-from .helpers import TSPLIB
+from .helpers import TSPLIB, run
 
 KEYS = {
     "holes", "groups", "strategy", "path", "original_travel_s", "optimized_travel_s",
@@ -26,12 +26,6 @@ def part(tmp_path):
     f = tmp_path / "part.mpf"
     f.write_text(panel_program(PanelSpec(holes=150, seed=1), name="PART"))
     return f
-
-
-def run(capsys, *args):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_end_to_end(capsys, part, tmp_path):
