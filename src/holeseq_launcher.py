@@ -15,12 +15,21 @@ def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(u) -> None:
+    """An interrupt raised inside a callback from compiled code cannot propagate; Python would
+    print its traceback as "Exception ignored": the flag above keeps it instead."""
+    if isinstance(u.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(u)
+
+
 def _nothing_written() -> int:
     print("holeseq: interrupted; nothing written", file=sys.stderr)
     return 130
 
 
 def main() -> int:
+    sys.unraisablehook = _unraisable
     for sig in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(sig) is not signal.SIG_IGN:
             signal.signal(sig, _interrupt)

@@ -12,7 +12,14 @@ import click
 
 from . import __version__, nc
 from .controllers import CONTROLLERS as CONTROLLER_NAMES
-from .errors import INTERRUPTS, HoleseqError, InputError, is_interrupt, request_interrupt
+from .errors import (
+    INTERRUPTS,
+    HoleseqError,
+    InputError,
+    is_interrupt,
+    quiet_unraisable,
+    request_interrupt,
+)
 from .files import OutputSet
 from .machine import AXES, Machine
 
@@ -751,6 +758,7 @@ def main(argv: list[str] | None = None) -> int:
     import threading
 
     old = {}
+    hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable
     if threading.current_thread() is threading.main_thread():
         # SIGTERM is handled like Ctrl-C: the same saving, the same cleanup
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -761,6 +769,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        sys.unraisablehook = hook
 
 
 def _main(argv: list[str] | None) -> int:

@@ -3,6 +3,7 @@ the value (the CLI prints ``str(err)`` and exits with status 2)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 __all__ = [
@@ -15,6 +16,7 @@ __all__ = [
     "VerificationError",
     "interrupt_pending",
     "is_interrupt",
+    "quiet_unraisable",
     "request_interrupt",
 ]
 
@@ -113,6 +115,15 @@ def request_interrupt(signum=None, frame=None) -> None:
     """The signal handler of the command line (SIGINT, SIGTERM): flag, then interrupt."""
     _PENDING[0] = True
     raise KeyboardInterrupt
+
+
+def quiet_unraisable(u) -> None:
+    """`sys.unraisablehook` of the command line: an interrupt that landed in a callback from
+    compiled code is kept by the flag, not printed as "Exception ignored" with a traceback."""
+    if isinstance(u.exc_value, KeyboardInterrupt):
+        _PENDING[0] = True
+        return
+    sys.__unraisablehook__(u)
 
 
 def interrupt_pending() -> bool:
