@@ -166,9 +166,11 @@ def test_output_set_writes_all_or_none(tmp_path):
 
 
 # -- interrupts: SIGINT or SIGTERM at any moment -----------------------------------------------
-@pytest.mark.parametrize(("sig", "after"), [(signal.SIGTERM, 0.5), (signal.SIGINT, 3.0),
-                                            (signal.SIGTERM, 6.0)])  # fmt: skip
-def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, sig, after):
+@pytest.mark.parametrize(("sig", "after", "extra"), [
+    (signal.SIGTERM, 0.5, ()), (signal.SIGINT, 3.0, ()), (signal.SIGTERM, 6.0, ()),
+    (signal.SIGINT, 9.0, ("--time-optimal", "--report")),  # s4 workers, the report
+])  # fmt: skip
+def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, sig, after, extra):
     """Whenever the signal comes (start-up, matrix, search, writing): exit 130, no temporary
     file left, and either no output at all or a verified program no slower than the input
     with a complete JSON summary (null where unknown)."""
@@ -176,7 +178,9 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
     part.write_text(panel_program(PanelSpec(holes=300, seed=3), name="PART"))
     o, js = tmp_path / "o.mpf", tmp_path / "s.json"
     cmd = [sys.executable, "-m", "holeseq_launcher", "optimize", str(part), "-o", str(o),
-           "--json", str(js), "--time-limit", "20", "--quiet"]  # fmt: skip
+           "--json", str(js), "--time-limit", "20" if not extra else "2", "--quiet"]  # fmt: skip
+    if extra:
+        cmd += [extra[0], extra[1], str(tmp_path / "r.html")]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(after)
     proc.send_signal(sig)
@@ -184,7 +188,8 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "internal error" not in err
     left = sorted(p.name for p in tmp_path.iterdir())
-    assert left in (["part.mpf"], ["o.mpf", "part.mpf", "s.json"])
+    written = ["o.mpf", "part.mpf", *(["r.html"] if extra else []), "s.json"]
+    assert left in (["part.mpf"], written)
     if o.exists():
         s = json.loads(js.read_text())
         assert s["verified"] is True and s["interrupted"] is True
