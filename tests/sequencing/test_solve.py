@@ -305,3 +305,17 @@ def test_ctrl_c_during_the_bound(monkeypatch):
     r = seq.solve(C, "two-opt", time_limit=5)
     assert r.interrupted and r.status == Status.TIME_LIMIT
     assert sorted(r.order.tolist()) == list(range(40)) and np.isnan(r.lower_bound)
+
+
+def test_unknown_options_are_errors():
+    C, _ = random_costs(8, 0)
+    with pytest.raises(
+        ValueError,
+        match=r"method 'chained-2opt' has no option 'max_kick' \(its options: max_kicks\)",
+    ):
+        solve(C, "chained-2opt", time_limit=1, max_kick=3)
+    with pytest.raises(
+        ValueError, match=r"method 'best' has no option 'seeds' \(its options: none\)"
+    ):
+        solve(C, "best", time_limit=1, seeds=3)
+    assert solve(C, "chained-2opt", time_limit=np.inf, max_kicks=3).cost > 0

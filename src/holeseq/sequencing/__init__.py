@@ -175,6 +175,19 @@ def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float
     return lb
 
 
+def _check_options(method: str, options: dict) -> None:
+    """`ValueError` for an option ``method`` does not take (a misspelt ``max_kick`` would
+    otherwise be swallowed by the methods' ``**_``)."""
+    import inspect
+
+    params = inspect.signature(METHODS[method]).parameters.values()
+    known = [p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    for name in options:
+        if name not in known:
+            listed = ", ".join(known) if known else "none"
+            raise ValueError(f"method {method!r} has no option {name!r} (its options: {listed})")
+
+
 def _forbidden(forbidden, n: int) -> np.ndarray | None:
     if forbidden is None:
         return None
@@ -252,6 +265,7 @@ def solve(
     t0 = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    _check_options(method, options)
     if hasattr(cost, "neighbors") and hasattr(cost, "times"):  # CandidateTimes: a large part
         return _solve_candidates(cost, method, time_limit, start, end, closed, forbidden, t0, seed)
     C = np.asarray(cost, dtype=np.float64)
