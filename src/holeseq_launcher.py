@@ -23,12 +23,18 @@ def _unraisable(u) -> None:
     sys.__unraisablehook__(u)
 
 
-def _nothing_written() -> int:
-    print("holeseq: interrupted; nothing written", file=sys.stderr)
-    return 130
+def _exit_interrupted(message: str = "holeseq: interrupted; nothing written") -> None:
+    """Exit 130 at once (a half-done import may leave a second KeyboardInterrupt pending in
+    the interpreter's shutdown, which would end the process by SIGINT instead)."""
+    import os
+
+    print(message, file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(130)
 
 
-def main() -> int:
+def main() -> int | None:
     sys.unraisablehook = _unraisable
     for sig in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(sig) is not signal.SIG_IGN:
@@ -36,13 +42,13 @@ def main() -> int:
     try:
         from holeseq.cli import main as cli_main
     except KeyboardInterrupt:
-        return _nothing_written()
+        _exit_interrupted()
     if _requested[0]:
-        return _nothing_written()
+        _exit_interrupted()
     try:
         return cli_main()
-    except KeyboardInterrupt:  # between the import and the command's own handler
-        return _nothing_written()
+    except KeyboardInterrupt:  # after the command's own handling: what it wrote stands
+        _exit_interrupted("holeseq: interrupted")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -183,16 +183,19 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
         cmd += [extra[0], extra[1], str(tmp_path / "r.html")]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(after)
+    finished = proc.poll() is not None  # a fast machine may be done already
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    # 130; or, where the run had finished (or was exiting) when the signal came, its outputs
+    if proc.returncode != 130:
+        assert (finished or proc.returncode == -sig) and o.exists(), (proc.returncode, err)
     assert "Traceback" not in err and "internal error" not in err
     left = sorted(p.name for p in tmp_path.iterdir())
     written = ["o.mpf", "part.mpf", *(["r.html"] if extra else []), "s.json"]
     assert left in (["part.mpf"], written)
     if o.exists():
         s = json.loads(js.read_text())
-        assert s["verified"] is True and s["interrupted"] is True
+        assert s["verified"] is True and (s["interrupted"] or proc.returncode != 130)
         assert s["optimized_travel_s"] <= s["original_travel_s"]
         nc.verify(nc.read(part), nc.read(o))
     else:

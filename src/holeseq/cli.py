@@ -16,6 +16,7 @@ from .errors import (
     INTERRUPTS,
     HoleseqError,
     InputError,
+    interrupt_pending,
     is_interrupt,
     quiet_unraisable,
     request_interrupt,
@@ -454,6 +455,7 @@ def optimize(
         text, rep = nc.render(job, res.order)  # VerificationError unless the same job
         outputs.stage("-o", text, getattr(job, "encoding", "utf-8"))
         s = res.summary
+        s["interrupted"] = bool(s["interrupted"] or interrupt_pending())
         s["read_s"] = read_s
         # rendering, verifying and staging the program (the JSON and report after it)
         s["write_s"] = time.perf_counter() - t_write
@@ -470,7 +472,7 @@ def optimize(
     _warn_joints(s)
     if not quiet:
         _print_summary(s)
-    if res.interrupted:
+    if res.interrupted or interrupt_pending():  # also one swallowed in compiled code
         click.echo("holeseq: interrupted: wrote the best verified order found so far", err=True)
         raise SystemExit(130)
 
