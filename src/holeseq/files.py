@@ -126,6 +126,7 @@ class OutputSet:
     force: bool = False
     targets: dict[str, _Target] = field(init=False, default_factory=dict)
     committed: bool = field(init=False, default=False)
+    direct: dict = field(init=False, default_factory=dict)  # option -> (data, encoding)
 
     def __post_init__(self) -> None:
         check_distinct(self.inputs, self.outputs)
@@ -146,10 +147,8 @@ class OutputSet:
     def stage(self, option: str, data: str | bytes, encoding: str = "utf-8") -> None:
         """Write ``data`` for output ``option`` to a temporary file beside its target."""
         t = self.targets[option]
-        if t.direct is not None:
-            t.tmp = None
-            self._direct_data = getattr(self, "_direct_data", {})
-            self._direct_data[option] = (data, encoding)
+        if t.direct is not None:  # stdout or /dev/null: written at commit
+            self.direct[option] = (data, encoding)
             return
         raw = data.encode(encoding) if isinstance(data, str) else data
         fd, tmp = tempfile.mkstemp(prefix=f".{t.path.name}.", suffix=".tmp", dir=t.path.parent)
@@ -166,7 +165,7 @@ class OutputSet:
 
     def commit(self) -> None:
         """Rename every staged file into place (and write the direct ones)."""
-        for option, (data, encoding) in getattr(self, "_direct_data", {}).items():
+        for option, (data, encoding) in self.direct.items():
             raw = data.encode(encoding) if isinstance(data, str) else data
             if self.targets[option].direct == "stdout":
                 sys.stdout.flush()

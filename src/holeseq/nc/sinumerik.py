@@ -60,28 +60,12 @@ CONTROL_FLOW = {
     "GOTO", "GOTOF", "GOTOB", "GOTOC", "GOTOS", "IF", "ELSE", "ENDIF", "WHILE", "ENDWHILE",
     "FOR", "ENDFOR", "LOOP", "ENDLOOP", "REPEAT", "REPEATB", "UNTIL", "CASE", "DEFAULT",
 }  # fmt: skip
-TRANSFORMATIONS = {"TRAORI", "TRAFOOF", "TRANSMIT", "TRACYL", "TRAANG", "TRACON"}
-ORI_MODES = {"ORIWKS", "ORIMKS", "ORIAXES", "ORIVECT"}
-ORI_OTHER = {"ORIEULER", "ORIRPY", "ORIRPY2", "ORIVIRT1", "ORIVIRT2", "ORIPLANE", "ORICONCW"}
-# Words that change no motion and fire nothing: a block of only these is a "setting".
-SETTINGS = {
-    "MSG", "SOFT", "BRISK", "DRIVE", "FFWON", "FFWOF", "SUPA", "CFC", "CFTCP", "CFIN",
-    "G64", "G60", "G601", "G602", "G603", "G641", "G642", "G643", "G644", "G645", "RTLION",
-    "RTLIOF", "CPRECON", "CPRECOF", "COMPON", "COMPOF", "COMPCURV", "COMPCAD", "UPATH",
-    "SPATH", "TRANS", "ATRANS", "ROT", "AROT", "SCALE", "ASCALE", "MIRROR", "AMIRROR",
-    "DIAMOF", "DIAMON", "PTP", "CP", "STOPRE", "WAITM", "SETMS", "PAROT", "PAROTOF",
-    "TOROT", "TOROTOF", "ORIC", "ORID", "OSOF", "ORISOF", "CUT2D", "CUT3DC", "DEF", "PROC",
-    "SAVE", "DISPLON", "DISPLOF", "TOFFON", "TOFFOF", "FGROUP", "FGREF", "FNORM", "FLIN",
-    "FCUB", "G17", "G18", "G19", "G500", "G53", "G153", "G70", "G71", "G700", "G710",
-    "G40", "G41", "G42", "SBLON", "SBLOF", "EXECUTE", "G331", "G332",
-} | ORI_OTHER  # fmt: skip
 CALL_WORDS = {"CALL", "PCALL", "EXTCALL"}
 # What fires the laser when the machine file does not say (`[nc] firing` replaces it): dwells,
 # the digital outputs that usually gate the laser, H functions, the drilling cycles.
 DEFAULT_FIRING = ("G4", "M64", "M65", "H", *(f"CYCLE{k}" for k in range(81, 90)))
 _NAN_INF = {"NAN", "INF", "INFINITY"}
 TERMINATORS_M = {30, 2, 17}
-TERMINATOR_WORDS = {"RET", "M30", "M2", "M02", "M17"}
 
 
 # --------------------------------------------------------------------------------------
