@@ -169,5 +169,12 @@ def test_cli_validate_and_calibrate(capsys, tmp_path):
                  "-o", str(mf)])  # fmt: skip
     assert code == 2 and "refusing to overwrite the machine file" in capsys.readouterr().err
     assert mf.read_text() == before
+    # a read-only output is replaced only with --force
+    out.chmod(0o444)
+    args = ["calibrate", "--machine", str(INI), "--trace", str(DATA / "trace-G61.csv.gz"),
+            "--controller", "linuxcnc", "--blend", "G61", "-o", str(out)]  # fmt: skip
+    assert main(args) == 2 and "is read-only" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0 and (out.stat().st_mode & 0o777) == 0o444
+    capsys.readouterr()
     code = main(["validate", "--trace", str(DATA / "trace-G61.csv.gz"), "--models", "s9"])
     assert code == 2 and "unknown model 's9'" in capsys.readouterr().err

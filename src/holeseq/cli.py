@@ -577,7 +577,9 @@ def _with_trace_options(f):
               help="Path of s2-s4.")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
 @click.option("--report", type=click.Path(dir_okay=False), help="Write an HTML report.")
-def validate(machine_path, trace_path, columns, units, models, path_kind, json_path, report):
+@click.option("--force", is_flag=True, help="Replace read-only output files too.")
+def validate(machine_path, trace_path, columns, units, models, path_kind, json_path, report,
+             force):  # fmt: skip
     """Compare the timing models with a measured trace: per model the error of every
     rest-to-rest move, as in the thesis' Table 4.2 (all, slowest, median, fastest moves)."""
     from .trace import read_trace
@@ -585,7 +587,7 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
     from .validate import validate as run
 
     outputs = OutputSet({"--json": json_path, "--report": report},
-                        {"machine file": machine_path, "trace": trace_path})  # fmt: skip
+                        {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     avail = default_models(machine, path_kind, linuxcnc=True)
@@ -646,15 +648,16 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
               help="The calibrated machine file (TOML) to write.")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
+@click.option("--force", is_flag=True, help="Replace read-only output files too.")
 def calibrate(machine_path, trace_path, columns, units, controller, path_kind, blend, fit,
-              output, json_path):  # fmt: skip
+              output, json_path, force):  # fmt: skip
     """Fit the effective limits (or G00 factors) that make a controller model match a
     measured trace; write the machine file and report the error before and after."""
     from .calibrate import calibrate as run
     from .trace import read_trace
 
     outputs = OutputSet({"-o": output, "--json": json_path},
-                        {"machine file": machine_path, "trace": trace_path})  # fmt: skip
+                        {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     try:
