@@ -15,7 +15,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from .program import Block, Token
+from .program import AXIS_WORDS, Block, Token
 
 __all__ = ["FRAME_WORDS", "NEUTRAL", "WHAT", "Firing", "ModalState", "firing_spec"]
 
@@ -180,7 +180,7 @@ class ModalState:
     def _word(self, t: Token, toks, k: int, firing: Firing, is_dwell: bool):
         if t.kind == "address":
             name, v = t.name, t.value
-            if name in ("N", ":", "X", "Y", "Z", "B", "C"):
+            if name in ("N", ":") or name in AXIS_WORDS:
                 return None
             if name == "G":
                 grp = _G_GROUPS.get(int(v) if float(v).is_integer() else -1)
@@ -225,7 +225,7 @@ class ModalState:
             self.other.append(t.text.upper())
             return "other"
         if t.kind == "assign":
-            if t.name in ("X", "Y", "Z", "B", "C", "A3", "B3", "C3"):
+            if t.name in AXIS_WORDS:
                 return None
             if is_dwell and t.name == "F":
                 return None

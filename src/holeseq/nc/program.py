@@ -15,6 +15,7 @@ __all__ = ["Block", "Hole", "Program", "Separator", "Token"]
 LINEAR_AXES = ("X", "Y", "Z")
 ANGLE_AXES = ("B", "C")
 VECTOR_AXES = ("A3", "B3", "C3")
+AXIS_WORDS = frozenset(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)  # every word that positions
 
 
 @dataclass(frozen=True)

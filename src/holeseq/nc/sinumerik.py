@@ -35,6 +35,7 @@ from ..errors import NCError
 from .modal import FRAME_WORDS, NEUTRAL, WHAT, Firing, ModalState, firing_spec
 from .program import (
     ANGLE_AXES,
+    AXIS_WORDS,
     LINEAR_AXES,
     VECTOR_AXES,
     Block,
@@ -296,15 +297,11 @@ class _Lexer:
             raise self.err(lineno, f"{text!r}: not a number")
         if value is not None and not math.isfinite(value):
             raise self.err(lineno, f"{name} value {_clip(arg)!r} is not finite")
-        if (
-            value is not None
-            and name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES
-            and abs(value) > MAX_COORDINATE
-        ):
+        if value is not None and name in AXIS_WORDS and abs(value) > MAX_COORDINATE:
             raise self.err(lineno, f"{name} value {_clip(arg)!r} is beyond any travel")
         if name in UNKNOWN_AXES:
             raise self.err(lineno, f"axis word {text!r}: axis {name} is not a machine axis")
-        if value is None and name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES:
+        if value is None and name in AXIS_WORDS:
             if re.fullmatch(r"[+-]?[0-9.]+[0-9.EX+-]*", inner):
                 raise self.err(lineno, f"malformed number {arg!r} for {name}")
             if up.lstrip("+-") in _NAN_INF:
@@ -321,7 +318,6 @@ class _Lexer:
         if any(t.kind == "ident" and t.name in FRAME_WORDS for t in toks):
             blk.kind = "state"  # TRANS X10: axis words of a frame, not a motion
             return
-        axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
         if any(g.kind == "address" and g.name == "G" and g.value == 4 for g in toks):
             own = [t for t in toks if not (t.kind == "address" and t.name == "G" and t.value == 4)]
             dwell_only = all(
@@ -332,7 +328,7 @@ class _Lexer:
             )
             blk.kind = "firing" if (self.firing.dwell and dwell_only) else "state"
             return
-        if any(t.name in axis_names and t.kind in ("address", "assign") for t in toks):
+        if any(t.name in AXIS_WORDS and t.kind in ("address", "assign") for t in toks):
             blk.kind = "motion"
             return
         blk.kind = "firing" if all(self._fires(t, toks, k) for k, t in enumerate(toks)) else "state"
@@ -372,18 +368,20 @@ def _is_terminator(blk: Block) -> bool:
     return False
 
 
+def _other_words(blk: Block) -> list[str]:
+    """The words of ``blk`` besides its number, G0 and axis words."""
+    return [
+        t.text
+        for t in blk.tokens
+        if not (t.kind in ("address", "assign") and t.name in AXIS_WORDS)
+        and not (t.kind == "address" and t.name in ("N", ":"))
+        and not (t.kind == "address" and t.name == "G" and t.value == 0)
+    ]
+
+
 def _is_positioning(blk: Block) -> bool:
     """Nothing but G0 and axis words: a block that may move with its hole."""
-    axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
-    for t in blk.tokens:
-        if t.kind in ("address", "assign") and t.name in axis_names:
-            continue
-        if t.kind == "address" and t.name in ("N", ":"):
-            continue
-        if t.kind == "address" and t.name == "G" and t.value == 0:
-            continue
-        return False
-    return True
+    return not _other_words(blk)
 
 
 def _why(blk: Block, changed: list[str], firing: Firing) -> str:
@@ -394,14 +392,8 @@ def _why(blk: Block, changed: list[str], firing: Firing) -> str:
                 f"line {blk.line}: a feed motion (not G0) is not a hole; holes are not moved "
                 "across it"
             )
-        if not _is_positioning(blk):
-            extra = [
-                t.text
-                for t in blk.tokens
-                if not (t.kind in ("address", "assign") and t.name in
-                        set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES) | {"N", ":"})
-                and not (t.kind == "address" and t.name == "G" and t.value == 0)
-            ]  # fmt: skip
+        extra = _other_words(blk)
+        if extra:
             return (
                 f"line {blk.line}: the positioning block also holds {' '.join(extra)}; "
                 "it is not a hole and holes are not moved across it"
@@ -474,7 +466,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         incremental = state.get("dimensions") == 91
         own = {}
         for t in b.tokens:
-            if t.kind in ("address", "assign") and t.name in LINEAR_AXES + ANGLE_AXES + VECTOR_AXES:
+            if t.kind in ("address", "assign") and t.name in AXIS_WORDS:
                 if t.name in own:
                     raise lexer.err(b.line, f"axis {t.name} written twice in one block")
                 own[t.name] = t
@@ -744,12 +736,11 @@ def _motion_text(prog: Program, hole: Hole) -> str:
     """The hole's positioning block with G0 and every axis explicit: its own words in their
     order, the axes it did not write (modal values) after them."""
     b = prog.blocks[hole.motion]
-    axis_names = set(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)
     parts, own = [], set()
     for t in b.tokens:
         if t.kind == "address" and t.name == "N":
             continue
-        if t.kind in ("address", "assign") and t.name in axis_names:
+        if t.kind in ("address", "assign") and t.name in AXIS_WORDS:
             own.add(t.name)
         parts.append(t.text)
     if not any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ..errors import VerificationError
 from .holelist import HoleList
-from .program import Program
+from .program import AXIS_WORDS, Program
 
 __all__ = ["VerifyReport", "verify"]
 
@@ -34,12 +34,11 @@ class VerifyReport:
 
 
 def _motion_words(prog: Program, h) -> tuple:
-    axis = {"X", "Y", "Z", "B", "C", "A3", "B3", "C3"}
     toks = prog.blocks[h.motion].tokens
     return tuple(
         t.text.upper()
         for t in toks
-        if not (t.kind in ("address", "assign") and t.name in axis)
+        if not (t.kind in ("address", "assign") and t.name in AXIS_WORDS)
         and not (t.kind == "address" and t.name in ("N", "G") and (t.name == "N" or t.value == 0))
     )
 
