@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 # numba's on-disk cache is keyed on each file's own source, not on the kernels it calls from
 # other files: drop it whenever any source changed since it was last checked.
 NUMBA_STAMP := .venv/.numba-stamp
-# Then compile every kernel a default run uses once (holeseq warm-up, ~35 s), so that no run
+# Then compile every kernel a default run uses once (holeseq warm-up, ~40 s), so that no run
 # spends its time limit compiling.
 numba-cache: $(STAMP)
 	@if [ -n "$$(find src -name '*.py' -newer $(NUMBA_STAMP) 2>/dev/null | head -n 1)" ] || [ ! -f $(NUMBA_STAMP) ]; then \

@@ -62,6 +62,9 @@ def _firing_option(f):
     )(f)
 
 
+_force_option = click.option("--force", is_flag=True, help="Replace read-only output files too.")
+
+
 def _read_job(program: str, machine: Machine, firing: str | None):
     """The program, read with the firing words of --firing, else of the machine file."""
     from .nc.modal import firing_spec
@@ -98,8 +101,13 @@ def _finite(data):
     return data
 
 
+def _json_text(data: dict) -> str:
+    """The JSON text of a summary: indented, unknown figures null (never NaN)."""
+    return json.dumps(_finite(data), indent=2, allow_nan=False) + "\n"
+
+
 def _echo_json(data: dict) -> None:
-    click.echo(json.dumps(data, indent=2, allow_nan=False))
+    click.echo(_json_text(data), nl=False)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -383,7 +391,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
 @click.option("--seed", default=0, show_default=True, help="Seed of the randomised searches.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no table.")
 @click.option("--overwrite-input", is_flag=True, help="Allow OUTPUT to be PROGRAM itself.")
-@click.option("--force", is_flag=True, help="Replace read-only output files too.")
+@_force_option
 @_program_controller_option
 @click.option(
     "--time-optimal",
@@ -463,7 +471,7 @@ def optimize(
         s["output"] = str(output)
         note = f"verified: the same {rep.holes} holes in {rep.groups} group(s), every firing block"
         if json_path:
-            outputs.stage("--json", json.dumps(_finite(s), indent=2, allow_nan=False) + "\n")
+            outputs.stage("--json", _json_text(s))
         if report:
             from .report import render_report
 
@@ -577,7 +585,7 @@ def _with_trace_options(f):
               help="Path of s2-s4.")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
 @click.option("--report", type=click.Path(dir_okay=False), help="Write an HTML report.")
-@click.option("--force", is_flag=True, help="Replace read-only output files too.")
+@_force_option
 def validate(machine_path, trace_path, columns, units, models, path_kind, json_path, report,
              force):  # fmt: skip
     """Compare the timing models with a measured trace: per model the error of every
@@ -604,7 +612,7 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
     summ = {"trace": str(trace_path), "machine": machine.name, **v.summary()}
     with outputs:
         if json_path:
-            outputs.stage("--json", json.dumps(_finite(summ), indent=2, allow_nan=False) + "\n")
+            outputs.stage("--json", _json_text(summ))
         if report:
             outputs.stage("--report", report_html(v, machine, str(trace_path)))
         outputs.commit()
@@ -648,7 +656,7 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
               help="The calibrated machine file (TOML) to write.")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write JSON here.")
-@click.option("--force", is_flag=True, help="Replace read-only output files too.")
+@_force_option
 def calibrate(machine_path, trace_path, columns, units, controller, path_kind, blend, fit,
               output, json_path, force):  # fmt: skip
     """Fit the effective limits (or G00 factors) that make a controller model match a
@@ -668,7 +676,7 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     with outputs:
         outputs.stage("-o", cal.machine.to_toml())
         if json_path:
-            outputs.stage("--json", json.dumps(_finite(summ), indent=2, allow_nan=False) + "\n")
+            outputs.stage("--json", _json_text(summ))
         outputs.commit()
     b, a = summ["before"], summ["after"]
     click.echo(f"{controller} on {summ['moves']} moves: error {b['mean_ms']:+.2f} ± "
@@ -681,7 +689,7 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
 
 @cli.command("warm-up")
 def warm_up_command() -> None:
-    """Compile the numerical kernels once (about 25 s on a fresh install, seconds after), so
+    """Compile the numerical kernels once (about 40 s on a fresh install, seconds after), so
     that the first real run does not spend its time compiling; `make` does it for you."""
     from .optimize import warm_up
 

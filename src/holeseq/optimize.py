@@ -573,7 +573,7 @@ def warm_up(quiet: bool = True) -> float:
     """Compile (or load from numba's on-disk cache) every kernel a default run uses: the
     timing kernels of the three controller paths (s1 joint, s3 on the great circle and with
     axis-interpolated angles), the matrices, the sequencers and the LP bound. On a cold cache
-    this takes about 25 s once (measured, 2 cores); afterwards a few seconds at most. `make`
+    this takes 35-43 s once (measured, 2 cores); afterwards a few seconds at most. `make`
     runs it after every install; ``holeseq warm-up`` runs it by hand. Returns the seconds."""
     from .nc import parse
     from .sample import PanelSpec, panel_program
