@@ -48,7 +48,7 @@ class HoleseqError(Exception):
         field: str | None = None,
     ) -> None:
         # one line, of a readable length, whatever the input quoted in it (a 1 MB line)
-        message = " ".join(str(message).split("\n"))
+        message = str(message).replace("\n", " ")
         self.message = (
             message if len(message) <= MAX_MESSAGE else message[: MAX_MESSAGE - 3] + "..."
         )

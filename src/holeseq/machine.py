@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -392,8 +393,6 @@ LIMIT_RANGE = (1e-6, 1e15)
 
 def _known_keys(table: dict, known, prefix: str, err) -> None:
     """A `MachineFileError` naming the first unknown key and the nearest known one."""
-    import difflib
-
     for key in table:
         if key not in known:
             near = difflib.get_close_matches(str(key), known, n=1)
