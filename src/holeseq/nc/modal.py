@@ -107,6 +107,24 @@ class Firing:
     def address(self, t: Token) -> bool:
         return (t.name, t.value) in self.addresses or (t.name, None) in self.addresses
 
+    def fires(self, t: Token, toks: list[Token], k: int) -> bool:
+        """Whether word ``t`` (``toks[k]`` of its block) is a firing word, or one a firing
+        block may hold besides them (synchronisation, a firing call's repeat count)."""
+        if t.kind == "address":
+            if self.address(t):
+                return True
+            # L100 P3: the repeat count of a firing subprogram call
+            return t.name == "P" and k > 0 and toks[k - 1].name == "L" and self.address(toks[k - 1])
+        if t.kind == "ident":
+            if t.name in NEUTRAL or t.name in self.names:
+                return True
+            if t.name in _CALLS and k + 1 < len(toks) and toks[k + 1].kind == "string":
+                return toks[k + 1].text.strip('"').upper() in self.names  # CALL "PULSE"
+            return False
+        if t.kind == "string":
+            return k > 0 and toks[k - 1].name in _CALLS and self.fires(toks[k - 1], toks, k - 1)
+        return False
+
 
 def firing_spec(words) -> Firing:
     """A `Firing` from words such as ``["G4", "M64", "M65", "H", "CYCLE82", "L100"]``: ``G4``
@@ -178,6 +196,8 @@ class ModalState:
         return group
 
     def _word(self, t: Token, toks, k: int, firing: Firing, is_dwell: bool):
+        if firing.fires(t, toks, k):
+            return None
         if t.kind == "address":
             name, v = t.name, t.value
             if name in ("N", ":") or name in AXIS_WORDS:
@@ -194,10 +214,6 @@ class ModalState:
                 return self._set(grp, v)
             if is_dwell and name in ("F", "S", "P"):
                 return None  # the dwell's own time
-            if firing.address(t):
-                return None
-            if name == "P" and k > 0 and toks[k - 1].name == "L" and firing.address(toks[k - 1]):
-                return None  # the repeat count of a firing subprogram call
             if name == "L" or (name == "P" and any(u.name == "L" for u in toks[:k])):
                 self.other.append(t.text.upper())
                 return "other"
@@ -208,7 +224,7 @@ class ModalState:
                     return "program end"
                 grp = _M_GROUPS.get(int(v) if float(v).is_integer() else -1)
                 if grp == "tool change":
-                    self.groups["tool change"] = self.groups.get("T")
+                    self.groups["tool change"] = self.groups.get("tool")
                     return grp
                 if grp:
                     return self._set(grp, v)
@@ -240,12 +256,6 @@ class ModalState:
             return "other"
         if t.kind == "ident":
             name = t.name
-            if name in NEUTRAL or name in firing.names:
-                return None
-            nxt = toks[k + 1] if k + 1 < len(toks) else None
-            if name in _CALLS and nxt is not None and nxt.kind == "string":
-                if nxt.text.strip('"').upper() in firing.names:
-                    return None  # CALL "PULSE" where PULSE fires
             if name in ("DEF", "PROC"):
                 return "declaration"
             if name == "MCALL":
@@ -265,9 +275,6 @@ class ModalState:
             self.other.append(t.text.upper())
             return "other"
         if t.kind == "string":
-            if k > 0 and toks[k - 1].name in _CALLS:
-                if t.text.strip('"').upper() in firing.names:
-                    return None
             self.other.append(t.text.upper())
             return "other"
         return None

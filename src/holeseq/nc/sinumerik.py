@@ -61,7 +61,6 @@ CONTROL_FLOW = {
     "GOTO", "GOTOF", "GOTOB", "GOTOC", "GOTOS", "IF", "ELSE", "ENDIF", "WHILE", "ENDWHILE",
     "FOR", "ENDFOR", "LOOP", "ENDLOOP", "REPEAT", "REPEATB", "UNTIL", "CASE", "DEFAULT",
 }  # fmt: skip
-CALL_WORDS = {"CALL", "PCALL", "EXTCALL"}
 # What fires the laser when the machine file does not say (`[nc] firing` replaces it): dwells,
 # the digital outputs that usually gate the laser, H functions, the drilling cycles.
 DEFAULT_FIRING = ("G4", "M64", "M65", "H", *(f"CYCLE{k}" for k in range(81, 90)))
@@ -331,26 +330,9 @@ class _Lexer:
         if any(t.name in AXIS_WORDS and t.kind in ("address", "assign") for t in toks):
             blk.kind = "motion"
             return
-        blk.kind = "firing" if all(self._fires(t, toks, k) for k, t in enumerate(toks)) else "state"
-
-    def _fires(self, t: Token, toks: list[Token], k: int) -> bool:
-        f = self.firing
-        if t.kind == "address":
-            if f.address(t):
-                return True
-            # L100 P3: the repeat count of a firing subprogram call
-            return t.name == "P" and k > 0 and toks[k - 1].name == "L" and f.address(toks[k - 1])
-        if t.kind == "ident":
-            if t.name in NEUTRAL or t.name in f.names:
-                return True
-            if t.name in CALL_WORDS and k + 1 < len(toks) and toks[k + 1].kind == "string":
-                return toks[k + 1].text.strip('"').upper() in f.names
-            return False
-        if t.kind == "string":
-            return (
-                k > 0 and toks[k - 1].name in CALL_WORDS and self._fires(toks[k - 1], toks, k - 1)
-            )
-        return False
+        blk.kind = (
+            "firing" if all(self.firing.fires(t, toks, k) for k, t in enumerate(toks)) else "state"
+        )
 
 
 # --------------------------------------------------------------------------------------
