@@ -140,6 +140,7 @@ def inspect_data(job, machine: Machine) -> dict:
         "group_sizes": [len(g) for g in job.groups],
         "transformation": job.transformation,
         "orientation_mode": job.orientation_mode,
+        "sections": _section_runs(job.sections),
         "firing_time_s": round(job.firing_time_s, 6),
         "firing_unknown_holes": int(getattr(job, "firing_unknown", 0)),
         "other_dwell_s": round(getattr(job, "other_dwell_s", 0.0), 6),
@@ -153,6 +154,18 @@ def inspect_data(job, machine: Machine) -> dict:
         },
         "warnings": warnings,
     }
+
+
+def _section_runs(sections: list[tuple[str, str]]) -> list[dict]:
+    """Runs of groups under the same transformation and orientation mode: ``groups``
+    [first, last] (1-based)."""
+    runs: list[dict] = []
+    for g, (tr, ori) in enumerate(sections):
+        if runs and (runs[-1]["transformation"], runs[-1]["orientation_mode"]) == (tr, ori):
+            runs[-1]["groups"][1] = g + 1
+        else:
+            runs.append({"groups": [g + 1, g + 1], "transformation": tr, "orientation_mode": ori})
+    return runs
 
 
 @cli.command()
@@ -177,10 +190,21 @@ def inspect(program: str, machine_path: str | None, as_json: bool, firing: str |
 
     con = Console()
     con.print(f"[bold]{data['program']}[/bold] ({data['dialect']}), machine {machine.name!r}")
-    con.print(
-        f"{data['holes']} holes in {data['groups']} group(s) {data['group_sizes']}; "
-        f"transformation {data['transformation']}, orientation mode {data['orientation_mode']}"
-    )
+    sections = data["sections"]
+    if len(sections) == 1:
+        con.print(
+            f"{data['holes']} holes in {data['groups']} group(s) {data['group_sizes']}; "
+            f"transformation {data['transformation']}, orientation mode "
+            f"{data['orientation_mode']}"
+        )
+    else:
+        con.print(f"{data['holes']} holes in {data['groups']} group(s) {data['group_sizes']}")
+        for r in sections:
+            a, b = r["groups"]
+            con.print(
+                f"groups {a}-{b}: transformation {r['transformation']}, orientation mode "
+                f"{r['orientation_mode']}"
+            )
     unknown = data["firing_unknown_holes"]
     con.print(
         f"firing (dwell) {data['firing_time_s']:.3f} s"

@@ -25,13 +25,22 @@ import numpy as np
 from .errors import INTERRUPTS, InputError, interrupt_pending, is_interrupt
 from .machine import Machine
 from .matrix import FULL_MATRIX_LIMIT, bound_matrix, candidate_times, pair_times, time_matrix
-from .retime import move_times, retime
+from .retime import move_times
 from .sequencing import METHODS, Status, solve
 from .sequencing.core import Problem
 from .sequencing.exact import DP_LIMIT
 from .sequencing.heuristics import polish
 
-__all__ = ["OptimizeResult", "choose_timing", "estimate", "optimize", "order_times"]
+__all__ = [
+    "OptimizeResult",
+    "Timing",
+    "choose_timing",
+    "estimate",
+    "group_timings",
+    "optimize",
+    "order_times",
+    "walk_times",
+]
 
 # below this budget [s] a group is searched by chained 2-opt, not fast-tsp (which takes about
 # 0.09 s on any group, whatever its time limit: measured on 20-hole groups)
@@ -42,27 +51,49 @@ GROUP_OVERHEAD_S = 0.003
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
 
 
-def choose_timing(job) -> tuple[str, str, str]:
-    """Strategy, path and why, from the program's transformation and orientation mode.
+def choose_timing(job_or_section) -> tuple[str, str, str]:
+    """Strategy, path and why, from a section's transformation and orientation mode
+    (``(transformation, orientation_mode)``, or a job: its first section).
 
     Sinumerik G0 under TRAORI is linear interpolation: s3 on the great circle (ORIWKS,
     ORIVECT) or with axis-interpolated angles (ORIMKS, ORIAXES); without a transformation each
     axis runs on its own: s1.
     """
-    if job.transformation == "TRAORI":
-        if job.orientation_mode in ("ORIMKS", "ORIAXES"):
-            return "s3", "tcp-axes-linear", f"TRAORI with {job.orientation_mode}"
-        return "s3", "tcp-great-circle", f"TRAORI with {job.orientation_mode}"
+    if isinstance(job_or_section, tuple):
+        transformation, orientation_mode = job_or_section
+    else:
+        transformation = job_or_section.transformation
+        orientation_mode = job_or_section.orientation_mode
+    if transformation == "TRAORI":
+        if orientation_mode in ("ORIMKS", "ORIAXES"):
+            return "s3", "tcp-axes-linear", f"TRAORI with {orientation_mode}"
+        return "s3", "tcp-great-circle", f"TRAORI with {orientation_mode}"
     return "s1", "joint", "no transformation (G0 moves each axis on its own)"
 
 
-def resolve_timing(job, machine: Machine, strategy, path, controller):
-    """``(machine, strategy, path, reason, controller)`` of a job: the controller's model
-    (`holeseq.controllers`; default from the program: TRAORI -> sinumerik-traori, else
+@dataclass(frozen=True)
+class Timing:
+    """How the moves of one section are timed: the machine as its controller model sees it
+    (G00 factors applied), the strategy and path, why, and the controller model."""
+
+    machine: Machine
+    strategy: str
+    path: str
+    reason: str
+    controller: str
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        return (self.strategy, self.path, self.controller)
+
+
+def resolve_timing(job_or_section, machine: Machine, strategy, path, controller) -> Timing:
+    """The `Timing` of a section (or a job's first): the controller's model
+    (`holeseq.controllers`; default from the section: TRAORI -> sinumerik-traori, else
     sinumerik-rtliof), then ``strategy``/``path`` where given."""
     from .controllers import controller_model
 
-    auto_s, auto_p, why = choose_timing(job)
+    auto_s, auto_p, why = choose_timing(job_or_section)
     if controller is None:
         controller = "sinumerik-traori" if auto_s == "s3" else "sinumerik-rtliof"
     elif controller not in ("sinumerik-traori", "sinumerik-rtliof"):
@@ -72,7 +103,58 @@ def resolve_timing(job, machine: Machine, strategy, path, controller):
     given = strategy is not None or path is not None
     strategy = strategy or c_s
     path = "joint" if strategy == "s1" else (path or c_p)
-    return m, strategy, path, ("given" if given else why), controller
+    return Timing(m, strategy, path, "given" if given else why, controller)
+
+
+def group_timings(job, machine: Machine, strategy, path, controller) -> list[Timing]:
+    """The `Timing` of each group of ``job``: its section's, or the one given."""
+    by_section: dict = {}
+    return [
+        by_section.setdefault(sec, resolve_timing(sec, machine, strategy, path, controller))
+        for sec in job.sections
+    ]
+
+
+def _describe(timings: list[Timing]) -> dict:
+    """The summary's timing keys: one value each when every group is timed alike, else the
+    sections' values in first-seen order (joined by "+", the reasons by "; "), and
+    ``sections``: runs of groups timed alike, ``groups`` [first, last] (1-based)."""
+
+    def joined(attr: str, sep: str = "+") -> str:
+        return sep.join(dict.fromkeys(getattr(t, attr) for t in timings))
+
+    runs: list[dict] = []
+    for g, t in enumerate(timings):
+        if g and (t.key, t.reason) == (timings[g - 1].key, timings[g - 1].reason):
+            runs[-1]["groups"][1] = g + 1
+            continue
+        runs.append({"groups": [g + 1, g + 1], "strategy": t.strategy, "path": t.path,
+                     "controller": t.controller, "timing_reason": t.reason})  # fmt: skip
+    return {"strategy": joined("strategy"), "path": joined("path"),
+            "timing_reason": joined("reason", "; "), "controller": joined("controller"),
+            "sections": runs}  # fmt: skip
+
+
+def walk_times(timings: list[Timing], group_of: np.ndarray, nodes, walk, strategy=None,
+               quiet: bool = True) -> np.ndarray:  # fmt: skip
+    """Exact time of every move along ``walk`` (indices into ``nodes``), shape (len - 1,):
+    each move timed as its destination's group runs (``timings[group]``; ``group_of`` maps a
+    node to its group, shape (len(nodes),)); ``strategy`` replaces every group's (s4
+    re-timing on the same paths)."""
+    w = np.asarray(walk, dtype=np.int64)
+    if w.size < 2:
+        return np.zeros(0)
+    ids: dict = {}
+    kinds = np.array([ids.setdefault(t.key, len(ids)) for t in timings], dtype=np.int64)
+    first = {k: timings[int(np.flatnonzero(kinds == k)[0])] for k in ids.values()}
+    dest = kinds[group_of[w[1:]]]
+    out = np.empty(w.size - 1)
+    for k in np.unique(dest):
+        t = first[int(k)]
+        sel = np.flatnonzero(dest == k)
+        out[sel] = move_times(t.machine, nodes, w[sel], w[sel + 1], strategy or t.strategy,
+                              t.path, quiet=quiet)  # fmt: skip
+    return out
 
 
 def joint_warnings(machine: Machine, nodes, order, limit: int = 20) -> dict:
@@ -257,10 +339,10 @@ def _sequence_group(
 
 
 def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
-               method, seed, strategy, path, k, quiet, cache):  # fmt: skip
+               method, seed, strategy, path, k, quiet, cache, pin_end=False):  # fmt: skip
     """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
-    in ``budget`` [s]: (order of ``members``, bound, status, interrupted, matrix [s], search
-    [s], large, of the search the bound's [s])."""
+    in ``budget`` [s], its last hole kept last if ``pin_end``: (order of ``members``, bound,
+    status, interrupted, matrix [s], search [s], large, of the search the bound's [s])."""
     sub = poses[members]
     s_local = None
     if prev is not None:
@@ -271,7 +353,13 @@ def _one_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole
     e_local = None
     if g == n_groups - 1 and last_hole is not None:
         e_local = int(np.flatnonzero(members == last_hole)[0])
+    elif pin_end:
+        e_local = len(members) - 1
     tm = time.perf_counter()
+    if sub.shape[0] > FULL_MATRIX_LIMIT and pin_end:
+        # no fixed end in the sparse search: the program's order (a later group keeps an
+        # axis where this group's last hole leaves it)
+        return np.arange(len(members)), np.nan, Status.CONVERGED, False, 0.0, 0.0, True, 0.0
     if sub.shape[0] > FULL_MATRIX_LIMIT:
         if e_local is not None:
             raise InputError(f"--end is not supported in a group of more than "
@@ -347,8 +435,8 @@ def optimize(
     t_all = time.perf_counter()
     if method not in METHODS:
         raise InputError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
-    machine, strategy, path, why, controller = resolve_timing(job, machine, strategy, path,
-                                                              controller)  # fmt: skip
+    timings = group_timings(job, machine, strategy, path, controller)
+    machine, strategy, path = timings[0].machine, timings[0].strategy, timings[0].path
     poses = job.poses(machine)
     n = poses.shape[0]
     lines = getattr(job, "lines", None)
@@ -367,10 +455,11 @@ def optimize(
 
     # the planner's order, exactly timed
     nodes_all = poses if approach is None else np.vstack([poses, approach])
+    group_of = _group_of(groups, nodes_all.shape[0])
     prog_order = np.concatenate(groups)
     walk = prog_order if approach is None else np.concatenate([[n], prog_order])
     t0 = time.perf_counter()
-    original_moves = order_times(machine, nodes_all, walk, strategy, path)
+    original_moves = walk_times(timings, group_of, nodes_all, walk)
 
     order_parts: list[np.ndarray] = []
     lb_total = 0.0
@@ -396,10 +485,12 @@ def optimize(
         left = time_limit - solve_s - GROUP_OVERHEAD_S * (len(groups) - g)
         budget = max(1e-3, left * len(members) / holes_left)
         holes_left -= len(members)
+        tg = timings[g]
         try:
             o, lb, st, intr, m_s, s_s, is_large, b_s = _one_group(
-                machine, poses, members, g, len(groups), prev, first_hole, last_hole, budget,
-                method, seed, strategy, path, k, quiet, cache,
+                tg.machine, poses, members, g, len(groups), prev, first_hole, last_hole,
+                budget, method, seed, tg.strategy, tg.path, k, quiet, cache,
+                g in getattr(job, "pinned_last", ()),
             )  # fmt: skip
         except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this group as it was
             if not is_interrupt(exc):
@@ -422,7 +513,7 @@ def optimize(
         raise KeyboardInterrupt  # no group was sequenced: nothing to write
     order = np.concatenate(order_parts)
     walk = order if approach is None else np.concatenate([[n], order])
-    optimized_moves = order_times(machine, nodes_all, walk, strategy, path)
+    optimized_moves = walk_times(timings, group_of, nodes_all, walk)
     # the moves between groups go from one group's last hole to the next's first; the bound
     # holds for each group from where the previous one ended, so the sum is a bound
     orig = float(original_moves.sum())
@@ -436,10 +527,7 @@ def optimize(
     summary = {
         "holes": int(n),
         "groups": len(groups),
-        "strategy": strategy,
-        "path": path,
-        "timing_reason": why,
-        "controller": controller,
+        **_describe(timings),
         "original_travel_s": orig,
         "optimized_travel_s": opt,
         "reduction_pct": 100.0 * (orig - opt) / orig if orig > 0 else 0.0,
@@ -472,7 +560,7 @@ def optimize(
                          optimized_moves, strategy, path, machine, interrupted)  # fmt: skip
     if time_optimal and not interrupted:
         try:
-            s4 = retime(machine, nodes_all, walk, "s4", path, quiet=quiet)
+            s4 = walk_times(timings, group_of, nodes_all, walk, strategy="s4", quiet=quiet)
         except INTERRUPTS as exc:
             if not is_interrupt(exc):
                 raise
@@ -483,7 +571,7 @@ def optimize(
             summary["time_optimal_pct"] = 100.0 * (opt - s4.sum()) / opt if opt > 0 else 0.0
     if compare and not res.interrupted and not large:
         try:
-            res.comparison = _compare(machine, poses, approach, groups, strategy, path,
+            res.comparison = _compare(timings, poses, approach, groups,
                                       min(10.0, 0.2 * time_limit + 1.0), seed, cache)  # fmt: skip
         except INTERRUPTS as exc:  # the order stands; the report goes without the comparison
             if not is_interrupt(exc):
@@ -499,15 +587,17 @@ def optimize(
     return res
 
 
-def _compare(machine, poses, approach, groups, strategy, path, budget, seed, cache) -> dict:
+def _compare(timings, poses, approach, groups, budget, seed, cache) -> dict:
     """Travel times of the other methods' orders on this part, each group on its own and from
     the same start as the written order (``cache``: the groups' nodes and matrices)."""
     n = poses.shape[0]
     nodes_all = poses if approach is None else np.vstack([poses, approach])
+    group_of = _group_of(groups, nodes_all.shape[0])
     out = {}
     for name in ("zigzag", "nn-distance", "chained-2opt"):
         parts = []
-        for members, (sub, s_local, E, B, exact) in zip(groups, cache, strict=True):
+        for g, (members, (sub, s_local, E, B, exact)) in enumerate(zip(groups, cache, strict=True)):
+            machine, strategy, path = timings[g].machine, timings[g].strategy, timings[g].path
             m = len(members)
             if m == 1:
                 parts.append(members)
@@ -522,15 +612,24 @@ def _compare(machine, poses, approach, groups, strategy, path, budget, seed, cac
             parts.append(members[o])
         order = np.concatenate(parts)
         walk = order if approach is None else np.concatenate([[n], order])
-        out[name] = float(order_times(machine, nodes_all, walk, strategy, path).sum())
+        out[name] = float(walk_times(timings, group_of, nodes_all, walk).sum())
+    return out
+
+
+def _group_of(groups: list[np.ndarray], n_nodes: int) -> np.ndarray:
+    """Group of every node, shape (n_nodes,): the holes' groups; a node past the holes (the
+    approach) is only ever a move's start, its entry is 0."""
+    out = np.zeros(n_nodes, dtype=np.int64)
+    for g, members in enumerate(groups):
+        out[members] = g
     return out
 
 
 def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | None = None,
              start: str = "program", controller: str | None = None) -> dict:  # fmt: skip
     """Cycle-time estimate of the program as it stands: travel (program order) + firing."""
-    machine, strategy, path, why, controller = resolve_timing(job, machine, strategy, path,
-                                                              controller)  # fmt: skip
+    timings = group_timings(job, machine, strategy, path, controller)
+    machine, strategy = timings[0].machine, timings[0].strategy
     poses = job.poses(machine)
     machine.check_reach(poses, getattr(job, "lines", None), getattr(job, "path", None))
     approach = None
@@ -541,7 +640,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     nodes = poses if approach is None else np.vstack([poses, approach])
     order = np.concatenate(job.groups)
     walk = order if approach is None else np.concatenate([[n], order])
-    moves = order_times(machine, nodes, walk, strategy, path)
+    moves = walk_times(timings, _group_of(job.groups, nodes.shape[0]), nodes, walk)
     travel = float(moves.sum())
     firing = float(job.firing_time_s)
     unknown = int(getattr(job, "firing_unknown", 0))
@@ -549,10 +648,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     return {
         "holes": int(n),
         "groups": len(job.groups),
-        "strategy": strategy,
-        "path": path,
-        "timing_reason": why,
-        "controller": controller,
+        **_describe(timings),
         "travel_s": travel,
         "firing_time_s": firing,
         "firing_unknown_holes": unknown,

@@ -22,6 +22,18 @@ def _secs(v: float | None) -> str:
     return "unknown (a dwell time is not in the program)" if v is None else f"{v:.2f} s"
 
 
+def _timing_text(s: dict) -> str:
+    """The timing sentence: one strategy and path, or one per section of groups."""
+    sections = s.get("sections") or [{"groups": [1, s["groups"]], **s}]
+    parts = [
+        ("" if len(sections) == 1 else f"groups {r['groups'][0]}-{r['groups'][1]}: ")
+        + f"strategy <b>{_esc(r['strategy'])}</b> on path <b>{_esc(r['path'])}</b> "
+        f"({_esc(r['timing_reason'])})"
+        for r in sections
+    ]
+    return "; ".join(parts)
+
+
 def _esc(x) -> str:
     return html.escape(str(x))
 
@@ -243,8 +255,7 @@ cycle {_secs(s["original_cycle_s"])} → {_secs(s["optimized_cycle_s"])}</p>
 <h2>Machine, timing and assumptions</h2>
 <p>Machine <b>{_esc(m.name)}</b> ({_esc(m.kinematics)}), offsets
 {_esc(", ".join(f"{k} = {v:g}" for k, v in m.offsets.items()))} mm.
-Timing: strategy <b>{_esc(s["strategy"])}</b> on path <b>{_esc(s["path"])}</b>
-({_esc(s["timing_reason"])}).</p>
+Timing: {_timing_text(s)}.</p>
 <table><tr><th>axis</th><th>travel</th><th>max velocity</th><th>max acceleration</th>
 <th>max jerk</th><th>modulo</th></tr>{limits}</table>
 <ul>

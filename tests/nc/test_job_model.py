@@ -1,6 +1,7 @@
 """The program as the control runs it: real CAM shapes in, holes re-ordered only within a
 stretch of one modal state, and a verify that proves the same job by the model."""
 
+import itertools
 import json
 import random
 import re
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from holeseq import Machine, MachineFileError, NCError, VerificationError, nc
 from holeseq.cli import main
 from holeseq.nc.sinumerik import format_program, parse
+from holeseq.optimize import estimate
 
 from ..helpers import DATA
 
@@ -24,10 +26,11 @@ HEAD = "G90\nTRAORI\nORIWKS\n"
 def shuffled_within_groups(prog, seed):
     rng = random.Random(seed)
     order = []
-    for g in prog.groups:
+    for k, g in enumerate(prog.groups):
         members = g.tolist()
+        last = members.pop() if k in prog.pinned_last else None
         rng.shuffle(members)
-        order += members
+        order += members + ([] if last is None else [last])
     return order
 
 
@@ -41,6 +44,8 @@ def test_cam_programs_read_reorder_and_verify(name, tmp_path):
     assert p.firing_time_s == pytest.approx(exp["firing_time_s"])
     assert p.firing_unknown == exp["firing_unknown"]
     assert p.transformation == exp["transformation"]
+    sections = [list(x) for x in p.sections]
+    assert sections == exp.get("sections", [sections[0]] * len(p.groups))
     out = tmp_path / name
     for seed in range(3):
         order = shuffled_within_groups(p, seed)
@@ -62,6 +67,54 @@ def test_several_traori_sections_are_several_stretches():
     assert sep.reason == "line 25: M9 switches the assist gas — holes are not moved across it"
 
 
+def test_sections_of_different_modes_are_each_timed_by_their_own():
+    """5-axis holes under TRAORI ORIAXES (s3 with axis-interpolated angles), then 3-axis
+    holes without a transformation (machine axes, s1): every move timed as the section it
+    goes into runs, the approach included."""
+    from holeseq.trajectory import travel_time
+
+    p = nc.read(PROGRAMS / "two_operations_5ax_3ax.mpf")
+    m = Machine.default()
+    poses = p.poses(m)
+    # the 3-axis holes' coordinates are machine axes: B = C = 0 leaves them as written
+    np.testing.assert_allclose(poses[4:, :3], p.programmed(m)[4:, :3])
+    np.testing.assert_allclose(m.to_machine(poses[4:]), p.programmed(m)[4:], atol=1e-9)
+    approach, _ = p.approach(m)
+    walk = [approach, *poses]
+    moves = list(itertools.pairwise(walk))  # the first four into TRAORI holes
+    want = [travel_time(m, a, b, "s3", "tcp-axes-linear") for a, b in moves[:4]]
+    want += [travel_time(m, a, b, "s1", "joint") for a, b in moves[4:]]
+    est = estimate(p, m)
+    assert est["travel_s"] == pytest.approx(sum(want), rel=1e-9)
+    assert est["strategy"] == "s3+s1" and est["path"] == "tcp-axes-linear+joint"
+    assert [(r["groups"], r["strategy"], r["controller"]) for r in est["sections"]] == [
+        ([1, 1], "s3", "sinumerik-traori"), ([2, 2], "s1", "sinumerik-rtliof")]  # fmt: skip
+    # a strategy given applies to every section, each on its own path; a controller too
+    given = estimate(p, m, strategy="s2")["sections"]
+    assert [(r["strategy"], r["path"]) for r in given] == [("s2", "tcp-axes-linear"),
+                                                          ("s2", "joint")]  # fmt: skip
+    (one,) = estimate(p, m, controller="linuxcnc")["sections"]
+    assert one["groups"] == [1, 2] and one["strategy"] == "linuxcnc"
+
+
+def test_sections_of_different_modes_optimize_and_verify(tmp_path):
+    out, js = tmp_path / "o.mpf", tmp_path / "s.json"
+    src = PROGRAMS / "two_operations_5ax_3ax.mpf"
+    assert main(["optimize", str(src), "-o", str(out), "--json", str(js), "--time-limit", "1"]) == 0
+    s = json.loads(js.read_text())
+    assert s["verified"] and [r["strategy"] for r in s["sections"]] == ["s3", "s1"]
+    assert s["optimized_travel_s"] <= s["original_travel_s"]
+    assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+    q = nc.read(out)
+    assert q.sections == nc.read(src).sections
+    # a 3-axis hole moved into the TRAORI section: another job
+    text = src.read_text()
+    bad = text.replace("N90 G0 X40 Y-20 Z0 B20 C30", "N90 G0 X50 Y40 Z2")
+    bad = bad.replace("N280 G0 X50 Y40 Z2", "N280 G0 X40 Y-20 Z0 B20 C30")
+    with pytest.raises(VerificationError, match="not the same job: group 1"):
+        nc.verify(nc.read(src), parse(bad, "bad.mpf"))
+
+
 def test_mcall_positions_are_holes_and_stay_in_their_region():
     p = nc.read(PROGRAMS / "mcall_3axis.mpf")
     assert [g.tolist() for g in p.groups] == [[0, 1, 2, 3], [4, 5, 6]]
@@ -78,7 +131,9 @@ def test_holes_without_rotary_words_keep_the_rotary_axes_and_are_written_so():
     np.testing.assert_array_equal(p.programmed()[:, 3:], 0.0)
     text = format_program(p, [3, 2, 1, 0, 4, 5, 6])
     moves = [ln for ln in text.splitlines() if ln.startswith("G0 X")]
-    assert moves[1] == "G0 X10 Y30 Z50" and not any(re.search(r" [BC]", ln) for ln in moves)
+    # Z, B and C: no hole of its region writes them, so none is added (Z stays where the
+    # cycle leaves it, at its retract plane)
+    assert moves[1] == "G0 X10 Y30" and not any(re.search(r" [ZBC]", ln) for ln in moves[1:])
 
 
 # -- the wrong jobs that used to be marked verified -----------------------------------------
@@ -200,52 +255,68 @@ def test_firing_words_from_the_machine_file_and_the_command_line(tmp_path, capsy
 
 
 # -- a property: every hole fires in the state it had ------------------------------------------
-# A small simulation of the control's modal state written for this test (not the reader's):
-# each state word sets its group; a frame word replaces (TRANS/ROT) or adds (A-forms).
+# A small simulation of the control written for this test (not the reader's): each state word
+# sets its group; a frame word replaces (TRANS/ROT) or adds (A-forms); an axis is where the
+# last block that wrote it put it, until a block that re-maps or may move the axes (offset,
+# units, frame, transformation, subprogram call, swivel) leaves it somewhere not known, the
+# same for every hole that runs before the axis is written again.
 SIM_GROUPS = {"M8": "gas", "M9": "gas", "G60": "path", "G64": "path", "SOFT": "acc",
               "BRISK": "acc", "D1": "offset", "D2": "offset", "G70": "units", "G71": "units",
               "TRAORI": "trafo", "TRAFOOF": "trafo"}  # fmt: skip
+SIM_MOVES = {"D1", "D2", "G70", "G71", "TRAORI", "TRAFOOF", "TRANS", "ROT", "ATRANS", "AROT",
+             "L100", "CYCLE800"}  # fmt: skip
 
 
 def simulate(text: str) -> dict:
-    """Hole (its X) -> the state when it fires."""
-    state, frame, seen, x = {}, [], {}, None
+    """Hole (its X) -> the state when it fires: modal groups, frames, axis positions."""
+    state, frame, seen, x, pos, events = {}, [], {}, None, {}, 0
     for line in text.split("\n"):
         code = line.split(";")[0].strip()
         if not code:
             continue
-        if code.startswith("G0 X"):
-            x = float(code.split()[1][1:])
+        if code.startswith("G0 "):
+            for w in code.split()[1:]:
+                pos[w[0]] = float(w[1:])
+            x = pos["X"] if " X" in code else None
             continue
         if code in ("M64", "M65") or code.startswith("G4"):
-            seen.setdefault(x, (tuple(sorted(state.items())), tuple(frame)))
+            if x is not None:
+                seen.setdefault(x, (tuple(sorted(state.items())), tuple(frame),
+                                    tuple(sorted(pos.items()))))  # fmt: skip
             continue
-        word = code.split()[0]
+        word = code.split()[0].split("(")[0]
         if word in ("TRANS", "ROT"):
             frame = [code]
-        elif word in ("ATRANS", "AROT"):
+        elif word in ("ATRANS", "AROT", "CYCLE800"):
             frame = [*frame, code]
         elif word in SIM_GROUPS:
             state[SIM_GROUPS[word]] = word
+        if word in SIM_MOVES:
+            events += 1
+            pos = {a: ("unknown", events) for a in pos}
         x = None
     return seen
 
 
 STATE_CHANGES = ["M8", "M9", "G60", "G64", "SOFT", "BRISK", "D1", "D2", "G70", "G71",
-                 "TRANS X5", "ROT Z10", "AROT Z5", "ATRANS Y2", "TRAFOOF\nTRAORI"]  # fmt: skip
+                 "TRANS X5", "ROT Z10", "AROT Z5", "ATRANS Y2", "TRAFOOF\nTRAORI", "L100",
+                 'CYCLE800(1,"TC1",0,57,0,0,0,0,0,15)']  # fmt: skip
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.one_of(st.just("hole"), st.just("hole"), st.sampled_from(STATE_CHANGES)),
                 min_size=2, max_size=30), st.integers(0, 10_000))  # fmt: skip
 def test_every_hole_fires_in_the_state_it_had(items, seed):
+    """Holes write X (their identity) and any of Y Z B C; re-ordered within their groups, each
+    fires in the same modal state, frame and axis positions as in the input."""
     rng = random.Random(seed)
-    lines, k = [], 0
+    lines, k = ["G0 X0 Y0 Z50 B0 C0", "M8"], 0
     for it in items:
         if it == "hole":
             k += 1
             fire = rng.choice(["M64\nG4 F0.1\nM65", "M64", "G4 F0.2", "M64\nSTOPRE\nM65"])
-            lines.append(f"G0 X{k} Y{rng.randint(-9, 9)} Z0 B{rng.randint(0, 40)} C0\n{fire}")
+            axes = [f"{a}{rng.randint(-9, 40)}" for a in "YZBC" if rng.random() < 0.6]
+            lines.append(" ".join(["G0", f"X{k}", *axes]) + f"\n{fire}")
         else:
             lines.append(it)
     if k == 0:

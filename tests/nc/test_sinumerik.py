@@ -127,6 +127,14 @@ def test_traori_n_and_orimks():
     assert p.transformation == "TRAORI" and p.orientation_mode == "ORIMKS"
 
 
+def test_an_orientation_mode_change_between_holes_is_a_new_section():
+    p = prog("G0 X0 Y0 Z0 B0 C0\nM64\nORIMKS\nG0 X1 Y0 Z0 B0 C0\nM64\nTRAFOOF\n"
+             "G0 X2 Y0 Z0 B0 C0\nM64\n")  # fmt: skip
+    assert [len(g) for g in p.groups] == [1, 1, 1]
+    assert p.sections == [("TRAORI", "ORIWKS"), ("TRAORI", "ORIMKS"), ("none", "ORIMKS")]
+    assert [h.transformation for h in p.holes] == ["TRAORI", "TRAORI", "none"]
+
+
 def test_default_orientation_mode():
     p = prog("G0 X0 Y0 Z0 B0 C0\nM64\n", head="TRAORI\n")
     assert p.orientation_mode == "ORIWKS" and not p.orientation_mode_written
@@ -177,15 +185,15 @@ def test_latin1_file(tmp_path):
         ("G0 X1EX999 Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value '1EX999' is not finite"),
         ("G0 X Y0 Z0 B0 C0\n", r"t.mpf:4: address X has no value"),
         ("G0 X0 Y0 Z0 B0 C0\nM64\nG91\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: hole coordinate 'X1': incremental coordinate is not supported"),
-        ("G0 X0 Y0 Z0 B0 C0\nM64\nTRAFOOF\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: this hole runs under none ORIWKS, the first under TRAORI ORIWKS: holes under different transformations in one program are not supported"),
-        ("G0 X0 Y0 Z0 B0 C0\nM64\nORIMKS\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:7: this hole runs under TRAORI ORIMKS, the first under TRAORI ORIWKS"),
         ("G0 X0 Y0 Z0 B0 C0\nM64\nM30\nG0 X1 Y0 Z0 B0 C0\nM64\n", r"t.mpf:6: program end inside the hole region"),
         ("G0 X0 Y0 Z0 B0 C0\nM64\nG0 X=IC(2)\nM64\n", r"t.mpf:6: hole coordinate 'X=IC\(2\)'.*incremental"),
         ("G0 X0 Y0 Z0 B0 C0 A3=1\nM64\n", r"t.mpf:4: tool orientation given both as B/C and as A3/B3/C3"),
         ("G0 XNAN Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value 'NAN' is not a number"),
         ("G0 X0 Y0 Z0 BINF C0\nM64\n", r"t.mpf:4: B value 'INF' is not a number"),
         ("G0 X=-INF Y0 Z0 B0 C0\nM64\n", r"t.mpf:4: X value '-INF' is not finite"),
-        ("G0 X0 Y0 Z0\nM64\nROT Z30\nG0 X1 Y0 Z0\nM64\n", r"t.mpf:7: hole without rotary words under a frame rotation \(ROT Z30\)"),
+        ("G0 X0 Y0 Z0\nM64\nSCALE X2\nG0 X1 Y0 Z0\nM64\n", r"t.mpf:7: hole without rotary words under a frame holeseq does not compute \(SCALE X2\)"),
+        ("G0 X0 Y0 Z0\nM64\nCYCLE800(1,\"TC1\",0,64,0,0,0,30,20,0)\nG0 X1 Y0 Z0\nM64\n", r"t.mpf:7: hole without rotary words under a frame holeseq does not compute \(CYCLE800"),
+        ("G0 X0 Y0 Z0\nM64\nTRAFOOF\nCYCLE800(1,\"TC1\",0,57,0,0,0,30,0,0)\nG0 X1 Y0 Z0 B30 C0\nM64\n", r"t.mpf:8: rotary words under a swivelled plane \(CYCLE800\) without TRAORI"),
         ("G0 X0 Y0 B0 C0\nM64\n", r"t.mpf:4: hole: axis Z was never programmed"),
         ("G0 X0 Y0 Z0 B0 C0 X1\nM64\n", r"t.mpf:4: axis X written twice"),
         ('MSG("open\n', r"t.mpf:4: unbalanced parenthesis"),

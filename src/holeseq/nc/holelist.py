@@ -57,6 +57,11 @@ class HoleList:
         return [np.flatnonzero(self.group_of == g) for g in _ordered_unique(self.group_of)]
 
     @property
+    def sections(self) -> list[tuple[str, str]]:
+        """``(transformation, orientation mode)`` of each group: workpiece poses, all alike."""
+        return [(self.transformation, self.orientation_mode)] * len(self.groups)
+
+    @property
     def firing_time_s(self) -> float:
         return 0.0
 

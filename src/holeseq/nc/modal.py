@@ -15,9 +15,18 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from .frames import IDENTITY, Frame, frame_step
 from .program import AXIS_WORDS, Block, Token
 
-__all__ = ["FRAME_WORDS", "NEUTRAL", "WHAT", "Firing", "ModalState", "firing_spec"]
+__all__ = [
+    "FRAME_WORDS",
+    "NEUTRAL",
+    "REMAPS_AXES",
+    "WHAT",
+    "Firing",
+    "ModalState",
+    "firing_spec",
+]
 
 # Synchronisation words a hole's own blocks may hold: they change no state.
 NEUTRAL = frozenset({"STOPRE", "WAITM", "WAITMC", "WAITE"})
@@ -66,6 +75,14 @@ _FRAME_ADD = {"ATRANS", "AROT", "ASCALE", "AMIRROR", "CYCLE800", "PAROT", "PAROT
               "TOROTOF"}  # fmt: skip
 FRAME_WORDS = frozenset(_FRAME_SET | _FRAME_ADD)
 _CALLS = ("CALL", "PCALL", "EXTCALL")
+# changes after which the axes' last programmed values are no longer where they are, or no
+# longer mean the same place: the frame, transformation, work offset, units and tool offsets
+# re-map the coordinates; a tool change, a subprogram call or a word not understood may move
+# the axes (CYCLE800 turns the rotary axes and may retract)
+REMAPS_AXES = frozenset(
+    {"transformation", "frame", "work offset", "units", "tool", "offset", "tool change",
+     "other", "diameter programming", "tool offset"}
+)  # fmt: skip
 # what each kind of change is called in `inspect`'s reasons
 WHAT = {
     "transformation": "changes the transformation",
@@ -155,7 +172,8 @@ class ModalState:
 
     def __init__(self) -> None:
         self.groups: dict[str, object] = {"motion": 0.0, "dimensions": 90.0}
-        self.frames: list[str] = []
+        self.frames: list[str] = []  # the frame words in effect, as written
+        self.frame: Frame = IDENTITY  # and what they do, as numbers
         self.other: list[str] = []
         self.m_other: dict[float, int] = {}
         self.r: dict[str, float | None] = {}
@@ -265,6 +283,9 @@ class ModalState:
                 return None  # the cycle a MCALL makes modal: recorded with it
             if name in _IDENT_GROUPS:
                 return self._set(_IDENT_GROUPS[name], name)
+            if name in FRAME_WORDS:
+                plane = float(self.groups.get("plane", 17.0))
+                self.frame = frame_step(self.frame, name, t, toks[k + 1 :], plane)
             if name in _FRAME_SET:  # replaces the programmable frame; alone, it resets it
                 rest = " ".join(u.text.upper() for u in toks[k:])
                 self.frames = [rest] if (t.arg or len(toks) > k + 1) else []

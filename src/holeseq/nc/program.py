@@ -9,6 +9,7 @@ import numpy as np
 
 from ..kinematics import direction_to_angles
 from ..machine import Machine
+from .frames import IDENTITY, Frame
 
 __all__ = ["Block", "Hole", "Program", "Separator", "Token"]
 
@@ -78,7 +79,17 @@ class Hole:
     values: dict[str, float]
     orientation: str  # "angles" or "vector"
     state: tuple = ()  # the control's modal state the hole fires in (`ModalState.snapshot`)
-    implicit: tuple[str, ...] = ()  # rotary axes the program never wrote (3-axis drilling)
+    # the axes no hole of its group writes: they stay where the machine is and are never
+    # added to the block (3-axis and 3+2 drilling, MCALL position lists)
+    implicit: tuple[str, ...] = ()
+    never: tuple[str, ...] = ()  # rotary axes the program never wrote (taken as 0)
+    stale: tuple[str, ...] = ()  # of `implicit`, those a block before the group moved/re-mapped
+    frame: Frame = IDENTITY  # the frames the hole is programmed in (`holeseq.nc.frames`)
+    swivel_rotary: bool = False  # its rotary axes are where a CYCLE800 swivel turned them
+    # what its coordinates mean and how its move runs: "TRAORI" (workpiece coordinates) or
+    # "none" (machine axes), and the orientation mode (ORIWKS when never written)
+    transformation: str = "TRAORI"
+    orientation_mode: str = "ORIWKS"
 
     def key(self) -> tuple:
         """What identifies the hole's pose, independent of its text."""
@@ -113,10 +124,11 @@ class Program:
     footer_start : int
         Blocks ``[footer_start, len(blocks))`` are the footer.
     transformation : str
-        ``"TRAORI"`` (coordinates are workpiece coordinates) or ``"none"`` (machine axes).
+        The first hole's: ``"TRAORI"`` (coordinates are workpiece coordinates) or ``"none"``
+        (machine axes); each hole has its own (`Hole.transformation`, `sections`).
     orientation_mode : str
-        ``ORIWKS`` / ``ORIMKS`` / ``ORIAXES`` / ``ORIVECT`` (``ORIWKS`` when not written,
-        Sinumerik's usual default).
+        The first hole's: ``ORIWKS`` / ``ORIMKS`` / ``ORIAXES`` / ``ORIVECT`` (``ORIWKS``
+        when not written, Sinumerik's usual default).
     orientation_mode_written : bool
     numbered : bool
         Whether blocks carry N numbers (the writer renumbers them).
@@ -140,9 +152,12 @@ class Program:
     encoding: str = "utf-8"
     warnings: list[str] = field(default_factory=list)
     dialect: str = "sinumerik"
-    approach_state: tuple | None = None  # (orientation kind, axis values, line)
+    # (orientation kind, axis values, line, transformation, frame)
+    approach_state: tuple | None = None
     firing_words: tuple[str, ...] = ()  # what was read as firing (the dialect's or [nc] firing)
     bom: bool = False  # the file began with a UTF-8 byte-order mark (written back)
+    # groups whose last hole stays last: a later group keeps an axis where it left it
+    pinned_last: frozenset = frozenset()
 
     # -- structure ----------------------------------------------------------------------
     @property
@@ -156,6 +171,16 @@ class Program:
         for h in self.holes:
             out.setdefault(h.group, []).append(h.index)
         return [np.array(out[g], dtype=np.int64) for g in sorted(out)]
+
+    @property
+    def sections(self) -> list[tuple[str, str]]:
+        """``(transformation, orientation mode)`` of each group: how its holes' coordinates
+        are meant and how the moves into them run (a program may hold several TRAORI and
+        TRAFOOF sections; a group never spans two, the switch is a state change)."""
+        first = {}
+        for h in self.holes:
+            first.setdefault(h.group, (h.transformation, h.orientation_mode))
+        return [first[g] for g in sorted(first)]
 
     @property
     def lines(self) -> list[int]:
@@ -202,12 +227,17 @@ class Program:
         prev_c: float | None = None
         for i, h in enumerate(self.holes):
             v = h.values
-            out[i, :3] = (v["X"], v["Y"], v["Z"])
-            if h.orientation == "vector":
+            xyz = np.array((v["X"], v["Y"], v["Z"]))
+            framed = not h.frame.unknown and h.frame != IDENTITY
+            out[i, :3] = h.frame.apply(xyz) if framed else xyz
+            if h.orientation == "vector" or h.swivel_rotary:
+                if h.swivel_rotary:
+                    vec = h.frame.tool_direction()
+                else:
+                    vec = np.array((v["A3"], v["B3"], v["C3"]))
+                    vec = h.frame.total.R @ vec if framed else vec
                 try:
-                    b, c = direction_to_angles(
-                        (v["A3"], v["B3"], v["C3"]), (bax.min, bax.max), c_range, prev_c
-                    )
+                    b, c = direction_to_angles(vec, (bax.min, bax.max), c_range, prev_c)
                 except ValueError as exc:
                     from ..errors import ReachError
 
@@ -224,13 +254,26 @@ class Program:
         """Workpiece poses ``[x, y, z, b, c]`` [mm, deg] of the holes, shape (N, 5)."""
         machine = machine or Machine.default()
         p = self.programmed(machine)
-        return p if self.transformation == "TRAORI" else machine.to_workpiece(p)
+        axes = self._machine_coordinates()
+        if axes.any():
+            p[axes] = machine.to_workpiece(p[axes])
+        return p
 
     def machine_axes(self, machine: Machine | None = None) -> np.ndarray:
         """Machine axis positions ``[X, Y, Z, B, C]`` of the holes, shape (N, 5)."""
         machine = machine or Machine.default()
         p = self.programmed(machine)
-        return machine.to_machine(p) if self.transformation == "TRAORI" else p
+        tcp = ~self._machine_coordinates()
+        if tcp.any():
+            p[tcp] = machine.to_machine(p[tcp])
+        return p
+
+    def _machine_coordinates(self) -> np.ndarray:
+        """Which holes are programmed in machine axes (no transformation, no swivel), shape
+        (N,)."""
+        return np.array(
+            [h.transformation != "TRAORI" and not h.swivel_rotary for h in self.holes], dtype=bool
+        )
 
     def approach(self, machine: Machine | None = None) -> tuple[np.ndarray, int] | None:
         """Workpiece pose [mm, deg] where the machine stands before the first hole (the last
@@ -239,21 +282,20 @@ class Program:
         if self.approach_state is None:
             return None
         machine = machine or Machine.default()
-        kind, v, line = self.approach_state
+        kind, v, line, trafo, frame = self.approach_state
         p = np.empty(5)
-        p[:3] = (v["X"], v["Y"], v["Z"])
+        p[:3] = frame.apply(np.array((v["X"], v["Y"], v["Z"])))
         if kind == "vector":
             bax, cax = machine.axes["B"], machine.axes["C"]
             c_range = None if cax.modulo else (cax.min, cax.max)
             try:
-                p[3:] = direction_to_angles(
-                    (v["A3"], v["B3"], v["C3"]), (bax.min, bax.max), c_range, None
-                )
+                vec = frame.total.R @ np.array((v["A3"], v["B3"], v["C3"]))
+                p[3:] = direction_to_angles(vec, (bax.min, bax.max), c_range, None)
             except ValueError:
                 return None
         else:
             p[3:] = (v["B"], v["C"])
-        if self.transformation != "TRAORI":
+        if trafo != "TRAORI":
             p = machine.to_workpiece(p)
         return p, line
 

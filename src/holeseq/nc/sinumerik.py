@@ -17,10 +17,17 @@ block inside an ``MCALL CYCLE8x(..)`` region. Every other block stays where it i
 holes into stretches that are re-ordered separately (`Separator.reason` says why). Only LF (or
 CR LF) ends a block.
 
+Axes that no hole of a group writes stay where the machine is (never added to a block); a
+hole that writes an axis the holes before it kept where a state change left it starts a new
+group. Frames (TRANS, ROT, ATRANS, AROT, CYCLE800 axis by axis) place the holes
+(`holeseq.nc.frames`); under a CYCLE800 swivel, holes without rotary words point the tool
+along the swivelled Z.
+
 Refused (file, line and reason): control flow, labels, R-parameter expressions in a hole's
-coordinates, incremental hole coordinates, holes under different transformations in one file,
-holes without rotary words under a frame rotation, malformed numbers, unknown address words,
-NaN/inf, a program with no holes.
+coordinates, incremental hole coordinates, holes without rotary words under a frame holeseq
+does not compute (SCALE, MIRROR, PAROT, CYCLE800 in its other modes), rotary words under a
+swivel without TRAORI, malformed numbers, unknown address words, NaN/inf, a program with no
+holes.
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from collections import Counter
 from pathlib import Path
 
 from ..errors import NCError
-from .modal import FRAME_WORDS, NEUTRAL, WHAT, Firing, ModalState, firing_spec
+from .modal import FRAME_WORDS, NEUTRAL, REMAPS_AXES, WHAT, Firing, ModalState, firing_spec
 from .program import (
     ANGLE_AXES,
     AXIS_WORDS,
@@ -429,6 +436,8 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
     changes: list[list[str]] = []
     trafo_at: list[tuple[str, str | None]] = []
     mcall_at: list[bool] = []
+    # axes whose last programmed value a later block made stale (`REMAPS_AXES`): the block
+    stale: dict[str, str] = {}
     for bi, b in enumerate(blocks):
         if b.kind == "firing" and any(
             t.kind == "address" and t.name == "G" and t.value == 4 for t in b.tokens
@@ -437,6 +446,10 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         changed = state.apply(b, fire) if b.kind != "empty" else []
         changes.append(changed)
         snapshots.append(state.snapshot())
+        if b.kind == "state" and REMAPS_AXES.intersection(changed):
+            what = next((t.text for t in b.tokens if t.kind != "address" or t.name != "N"), "")
+            for a in words:
+                stale[a] = f"{what} at line {b.line}"
         tr = state.get("transformation", "TRAFOOF")
         tr = "TRAORI" if tr == "TRAORI" else "none" if tr == "TRAFOOF" else tr
         trafo_at.append((tr, state.get("orientation mode")))
@@ -468,7 +481,9 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
             orient_kind = "vector"
         elif has_ang:
             orient_kind = "angles"
-        resolved[bi] = (dict(words), orient_kind)
+        for name in (*own, *(VECTOR_AXES if has_vec else ())):
+            stale.pop(name, None)
+        resolved[bi] = (dict(words), orient_kind, frozenset(own), dict(stale), state.frame)
 
     # Holes: a G0 positioning block followed by firing blocks (blank and comment lines
     # between them belong to the hole), or any positioning block of an MCALL region.
@@ -500,21 +515,31 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
     group = -1
     j = first
     trafo0 = trafo_at[first]
+    # per group: the axes a hole left where an earlier block put them (axis -> line), so that
+    # a later hole writing one of them starts a new group (moved before it, the holes would
+    # run where that hole left the axis)
+    kept_stale: dict[str, int] = {}
+    stale_at_first: dict[str, str] = {}
     while j < region_end:
         if j in spans:
             b = blocks[j]
-            if trafo_at[j] != trafo0:
-                raise lexer.err(
-                    b.line,
-                    f"this hole runs under {trafo_at[j][0]} {trafo_at[j][1] or ''}".rstrip()
-                    + f", the first under {trafo0[0]} {trafo0[1] or ''}".rstrip()
-                    + ": holes under different transformations in one program are not supported "
-                    "(split the program)",
-                )
+            w, kind, own, stale_at, frame = resolved[j]
+            clash = [a for a in own if a in kept_stale]
+            if clash and layout and layout[-1][0] == "group":
+                a = clash[0]
+                layout.append(("separator", Separator([], (
+                    f"line {b.line}: writes {a}, which the holes before it (from line "
+                    f"{kept_stale[a]}) do not write and keep where {stale_at_first[a]} left "
+                    "it — holes are not moved across it"))))  # fmt: skip
             if not layout or layout[-1][0] != "group":
                 group += 1
                 layout.append(("group", group))
-            h = _hole(lexer, blocks, j, spans[j], resolved[j], group, trafo0[0], snapshots[j])
+                kept_stale, stale_at_first = {}, {}
+            for a, why_stale in stale_at.items():
+                if a not in own and a in w:
+                    kept_stale.setdefault(a, b.line)
+                    stale_at_first.setdefault(a, why_stale)
+            h = _hole(lexer, blocks, j, spans[j], resolved[j], group, trafo_at[j], snapshots[j])
             h.index = len(holes)
             holes.append(h)
             j = (spans[j][-1] + 1) if spans[j] else j + 1
@@ -532,14 +557,29 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
                 raise lexer.err(blocks[i].line, "program end inside the hole region")
         layout.append(("separator", Separator(items, why)))
         j = k
-    # where the machine is when the first hole's move starts: the last header motion
+    pinned = _keep_unwritten_axes(lexer, blocks, holes, resolved)
+    # where the machine is when the first hole's move starts: the last header motion, unless
+    # a block after it re-maps or may move the axes
     before = [mi for mi in resolved if mi < first]
     approach = None
-    if before and trafo_at[before[-1]] == trafo0:
-        w, kind = resolved[before[-1]]
+    if before and not any(
+        blocks[i].kind == "state" and REMAPS_AXES.intersection(changes[i])
+        for i in range(before[-1] + 1, first)
+    ):
+        # machine axes without a transformation, workpiece coordinates under TRAORI: the
+        # pose is known either way
+        w, kind, _, stale_at, frame = resolved[before[-1]]
+        trafo = "TRAORI" if trafo_at[before[-1]][0] == "TRAORI" else "none"
         needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
-        if kind is not None and all(k in w and w[k][1] is not None for k in needed):
-            approach = (kind, {k: w[k][1] for k in needed}, blocks[before[-1]].line)
+        if (
+            kind is not None
+            and (kind != "vector" or trafo == "TRAORI")
+            and not frame.unknown
+            and frame.swivel is None
+            and all(k in w and w[k][1] is not None and k not in stale_at for k in needed)
+        ):
+            approach = (kind, {k: w[k][1] for k in needed}, blocks[before[-1]].line, trafo,
+                        frame)  # fmt: skip
 
     numbered_blocks = [b for b in blocks if b.number is not None]
     nonempty = [b for b in blocks if b.kind != "empty"]
@@ -573,24 +613,18 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         approach_state=approach,
         firing_words=fire.words,
         bom=bom,
+        pinned_last=frozenset(pinned),
     )
     _warn(prog)
     return prog
 
 
-def _hole(lexer, blocks, mi, body, res, group, trafo, snapshot) -> Hole:
+def _hole(lexer, blocks, mi, body, res, group, mode, snapshot) -> Hole:
     b = blocks[mi]
-    w, kind = res
-    frames = ModalState.frames_of(snapshot)
+    trafo, ori = mode
+    w, kind, own, stale_at, frame = res
     if kind is None:
         # 3-axis and 3+2 drilling: the rotary axes stay where they are
-        if frames:
-            raise lexer.err(
-                b.line,
-                "hole without rotary words under a frame rotation ("
-                + "; ".join(frames)
-                + ") is not supported: write B and C (or A3 B3 C3) in its block",
-            )
         kind = "angles"
         w = {**w}
         for a in ANGLE_AXES:
@@ -615,8 +649,70 @@ def _hole(lexer, blocks, mi, body, res, group, trafo, snapshot) -> Hole:
         hw[name], hv[name] = text_, value
     if kind == "vector" and trafo != "TRAORI":
         raise lexer.err(b.line, "tool vector A3/B3/C3 needs TRAORI")
-    implicit = tuple(a for a in ANGLE_AXES if w[a][3] == "implicit") if kind == "angles" else ()
-    return Hole(-1, group, mi, body, hw, hv, kind, state=snapshot, implicit=implicit)
+    never = tuple(a for a in ANGLE_AXES if w[a][3] == "implicit") if kind == "angles" else ()
+    return Hole(-1, group, mi, body, hw, hv, kind, state=snapshot, never=never,
+                transformation="TRAORI" if trafo == "TRAORI" else "none",
+                orientation_mode=ori or "ORIWKS", frame=frame,
+                stale=tuple(a for a in needed if a in stale_at and a not in own))  # fmt: skip
+
+
+def _keep_unwritten_axes(lexer, blocks, holes: list[Hole], resolved) -> set[int]:
+    """The axes no hole of a group writes stay where the machine is: they are never added to
+    a hole's block (`Hole.implicit`), and where a block before the group moved or re-mapped
+    them (`Hole.stale`) they are timed at the last value programmed, or, under a CYCLE800
+    swivel, where the swivel turned them (`Hole.swivel_rotary`).
+
+    Where such an axis was last written by the holes of an earlier group, in more than one
+    value, where it stands depends on that group's order: it is written out (the value the
+    program gave it) or, when a block since re-mapped it, that group's last hole stays last
+    (the groups returned). Refused: rotary axes left where a frame holeseq does not compute
+    put them; rotary words under a swivel without TRAORI."""
+    by_group: dict[int, list[Hole]] = {}
+    for h in holes:
+        by_group.setdefault(h.group, []).append(h)
+    hole_at = {h.motion: h for h in holes}
+    pinned: set[int] = set()
+    for members in by_group.values():
+        written = set().union(*(resolved[h.motion][2] for h in members))
+        if any(h.orientation == "vector" for h in members):
+            written |= set(VECTOR_AXES)
+        for h in members:
+            axes = LINEAR_AXES + (VECTOR_AXES if h.orientation == "vector" else ANGLE_AXES)
+            kept = []
+            for a in axes:
+                if a in written:
+                    continue
+                src = resolved[h.motion][0].get(a)
+                writer = hole_at.get(src[2] - 1) if src is not None else None
+                if (
+                    writer is not None
+                    and len({x.values.get(a) for x in by_group[writer.group]}) > 1
+                ):
+                    if a not in h.stale:
+                        continue  # written out: its value is the one the program gave it
+                    pinned.add(writer.group)
+                kept.append(a)
+            h.implicit = tuple(kept)
+            h.stale = tuple(a for a in h.stale if a in h.implicit)
+            line = blocks[h.motion].line
+            rotary_kept = h.orientation == "angles" and any(
+                a in h.implicit and (a in h.stale or a in h.never) for a in ANGLE_AXES
+            )
+            if h.frame.unknown and rotary_kept:
+                raise lexer.err(line, (
+                    f"hole without rotary words under a frame holeseq does not compute "
+                    f"({h.frame.unknown}): write B and C (or A3 B3 C3) in its block, or the "
+                    "frame as TRANS/ROT/AROT or CYCLE800 axis by axis"))  # fmt: skip
+            if h.frame.swivel is not None:
+                if h.orientation == "vector" or not set(ANGLE_AXES) <= set(h.implicit):
+                    if h.transformation != "TRAORI":
+                        raise lexer.err(line, (
+                            "rotary words under a swivelled plane (CYCLE800) without TRAORI "
+                            "are not supported: the swivel's frame assumes the rotary axes "
+                            "where it turned them"))  # fmt: skip
+                else:
+                    h.swivel_rotary = True
+    return pinned
 
 
 def _dwell(blk: Block, state: ModalState) -> None:
@@ -652,11 +748,30 @@ def _warn(prog: Program) -> None:
             "with the R parameter not set in the header, G4 S.. without a speed, G4 P..): their "
             "firing time is unknown, not counted"
         )
-    implicit = [h for h in prog.holes if h.implicit]
-    if implicit:
+    never = [h for h in prog.holes if h.never]
+    if never:
         prog.warnings.append(
-            f"{len(implicit)} hole(s) without rotary words (3-axis or 3+2 drilling): the rotary "
+            f"{len(never)} hole(s) without rotary words (3-axis or 3+2 drilling): the rotary "
             "axes keep where they are (0 where never programmed)"
+        )
+    # an axis no hole of a group moves costs no time between them, except under TRAORI,
+    # where where they stand shapes every move
+    stale = [h for h in prog.holes if h.stale and not h.swivel_rotary and
+             h.transformation == "TRAORI"]  # fmt: skip
+    if stale:
+        h = stale[0]
+        prog.warnings.append(
+            f"{len(stale)} hole(s) (the first at line {prog.blocks[h.motion].line}) keep "
+            f"{' '.join(h.stale)} where a block before them left it: timed at the last value "
+            "programmed"
+        )
+    unknown = [h for h in prog.holes if h.frame.unknown]
+    if unknown:
+        h = unknown[0]
+        prog.warnings.append(
+            f"{len(unknown)} hole(s) (the first at line {prog.blocks[h.motion].line}) are "
+            f"programmed in a frame holeseq does not compute ({h.frame.unknown}): timed as if "
+            "it were not there"
         )
     keys = Counter(h.key() for h in prog.holes)
     dups = [k for k, c in keys.items() if c > 1]
@@ -805,6 +920,13 @@ def check_order(prog, order: list[int]) -> None:
             raise NCError(
                 f"order mixes holes of group {g + 1} with other groups (holes are re-ordered "
                 "only within their group)",
+                path=prog.path,
+            )
+        if g in getattr(prog, "pinned_last", ()) and chunk[-1] != int(members[-1]):
+            line = prog.blocks[prog.holes[int(members[-1])].motion].line
+            raise NCError(
+                f"order moves the hole at line {line} from the end of group {g + 1}: the next "
+                "group keeps an axis where it leaves it",
                 path=prog.path,
             )
         pos += len(members)

@@ -45,7 +45,9 @@ def _motion_words(prog: Program, h) -> tuple:
 
 def _signature(prog: Program, h) -> tuple:
     body = tuple(prog.blocks[j].body for j in h.body)
-    return (h.orientation, h.key(), _motion_words(prog, h), body, h.state)
+    # the axes it leaves where a block before its group put them: written out, they would
+    # move there
+    return (h.orientation, h.key(), _motion_words(prog, h), body, h.state, h.stale)
 
 
 def verify(original, reordered, firing=None) -> VerifyReport:
@@ -62,8 +64,8 @@ def verify(original, reordered, firing=None) -> VerifyReport:
     resolved pose (every axis, modal values included), its positioning block's other words,
     its firing blocks verbatim and the control's modal state it fires in (`ModalState`:
     units, frames, transformation, tool, offset, M functions, path and acceleration modes,
-    feed, R parameters, every word not understood); the same transformation and orientation
-    mode.
+    feed, R parameters, every word not understood); every group under the same
+    transformation and orientation mode.
 
     Raises
     ------
@@ -99,8 +101,8 @@ def verify(original, reordered, firing=None) -> VerifyReport:
                 raise fail(f"group {g + 1} holds other holes")
         return VerifyReport(a.n_holes, len(a.groups), a.n_holes, ("groups", "hole poses"))
 
-    if (a.transformation, a.orientation_mode) != (b.transformation, b.orientation_mode):
-        raise fail("transformation or orientation mode differs")
+    if a.sections != b.sections:
+        raise fail("transformation or orientation mode of a group differs")
 
     def texts(blocks):
         return [x.body for x in blocks]
