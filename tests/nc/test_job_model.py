@@ -189,6 +189,25 @@ def test_not_a_number_where_a_number_belongs(word, msg):
         parse(HEAD + f"G0 Z0 {word}\nM64\nM30\n", "t.mpf")
 
 
+def test_a_state_change_the_hole_undoes_itself_moves_with_it():
+    text = HEAD + ("G0 X0 Y0 Z50 B0 C0\nM9\n"
+                   "G0 X1 Y0 Z0 B0 C0\nM8\nM64\nG4 F0.2\nM65\nM9\n"
+                   "G0 X2 Y0 Z0 B0 C0\nM8\nM64\nG4 F0.3\nM65\nM9\n"
+                   "G0 X3 Y0 Z0 B0 C0\nM8\nM64\nM65\n"  # gas left on: not undone
+                   "G0 X4 Y0 Z0 B0 C0\nM64\nG0 Z50\nM9\nM30\n")  # fmt: skip
+    p = parse(text, "u.mpf")
+    assert p.lines == [6, 12, 22] and [len(g) for g in p.groups] == [2, 1]
+    assert [p.blocks[i].text for i in p.holes[0].body] == ["M8", "M64", "G4 F0.2", "M65", "M9"]
+    ((_, sep),) = [it for it in p.layout if it[0] == "separator"]
+    assert sep.reason.startswith("line 19: M8 switches the assist gas")
+    out = format_program(p, [1, 0, 2])
+    assert "G0 X2 Y0 Z0 B0 C0\nM8\nM64\nG4 F0.3\nM65\nM9\nG0 X1" in out
+    nc.verify(p, parse(out, "o.mpf"))
+    # the state before the first hole is not known (no M9 before it): its M8 .. M9 is no undo
+    q = parse(text.replace("B0 C0\nM9\n", "B0 C0\n", 1), "q.mpf")
+    assert q.lines[0] == 11
+
+
 # -- real programs that used to be refused -------------------------------------------------
 def test_punch_tape_header_and_declarations():
     text = ("%_N_PART_MPF\n;$PATH=/_N_MPF_DIR\nN5 DEF REAL A, B\nN6 DEF INT K=3\n"
@@ -285,6 +304,9 @@ def simulate(text: str) -> dict:
                                     tuple(sorted(pos.items()))))  # fmt: skip
             continue
         word = code.split()[0].split("(")[0]
+        if word in ("M8", "M9") and x is not None:  # a hole's own gas on/off: still its blocks
+            state["gas"] = word
+            continue
         if word in ("TRANS", "ROT"):
             frame = [code]
         elif word in ("ATRANS", "AROT", "CYCLE800"):
@@ -314,7 +336,8 @@ def test_every_hole_fires_in_the_state_it_had(items, seed):
     for it in items:
         if it == "hole":
             k += 1
-            fire = rng.choice(["M64\nG4 F0.1\nM65", "M64", "G4 F0.2", "M64\nSTOPRE\nM65"])
+            fire = rng.choice(["M64\nG4 F0.1\nM65", "M64", "G4 F0.2", "M64\nSTOPRE\nM65",
+                               "M8\nM64\nG4 F0.1\nM65\nM9", "M9\nM64\nM8"])  # fmt: skip
             axes = [f"{a}{rng.randint(-9, 40)}" for a in "YZBC" if rng.random() < 0.6]
             lines.append(" ".join(["G0", f"X{k}", *axes]) + f"\n{fire}")
         else:

@@ -22,6 +22,7 @@ __all__ = [
     "FRAME_WORDS",
     "NEUTRAL",
     "REMAPS_AXES",
+    "UNDOABLE",
     "WHAT",
     "Firing",
     "ModalState",
@@ -83,6 +84,9 @@ REMAPS_AXES = frozenset(
     {"transformation", "frame", "work offset", "units", "tool", "offset", "tool change",
      "other", "diameter programming", "tool offset"}
 )  # fmt: skip
+# changes a hole may make and undo among its own blocks (gas on .. fire .. gas off): the
+# state after them is again the one the hole started in, so it may move with them
+UNDOABLE = frozenset({"gas/coolant", "spindle"})
 # what each kind of change is called in `inspect`'s reasons
 WHAT = {
     "transformation": "changes the transformation",

@@ -39,7 +39,16 @@ from collections import Counter
 from pathlib import Path
 
 from ..errors import NCError
-from .modal import FRAME_WORDS, NEUTRAL, REMAPS_AXES, WHAT, Firing, ModalState, firing_spec
+from .modal import (
+    FRAME_WORDS,
+    NEUTRAL,
+    REMAPS_AXES,
+    UNDOABLE,
+    WHAT,
+    Firing,
+    ModalState,
+    firing_spec,
+)
 from .program import (
     ANGLE_AXES,
     AXIS_WORDS,
@@ -498,6 +507,27 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
             fired |= blocks[j].kind == "firing"
             body.append(j)
             j += 1
+        # state changes the hole undoes itself (M8 .. fire .. M9) are its own: up to the last
+        # block after which the state is again the one it started in
+        ext, k, best = list(body), j, None
+        while k < n_blocks and (
+            blocks[k].kind in ("empty", "firing")
+            or (blocks[k].kind == "state" and changes[k] and set(changes[k]) <= UNDOABLE)
+        ):
+            ext.append(k)
+            if (
+                blocks[k].kind != "empty"
+                and snapshots[k] == snapshots[mi]
+                and any(blocks[i].kind == "state" for i in ext)
+                and any(blocks[i].kind == "firing" for i in ext)
+            ):
+                best = len(ext)
+            k += 1
+        if best is not None:
+            body, fired = ext[:best], True
+            while best < len(ext) and blocks[ext[best]].kind == "empty":
+                body.append(ext[best])  # the comments after it, as after any hole
+                best += 1
         if b.rapid and _is_positioning(b) and (fired or mcall_at[mi]):
             spans[mi] = body
     if not spans:
