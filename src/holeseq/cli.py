@@ -541,7 +541,12 @@ def _print_summary(s: dict) -> None:
             if s["gap_pct"] is not None
             else "no lower bound for this timing; "
         )
-        + f"firing {s['firing_time_s']:.2f} s",
+        + f"firing {s['firing_time_s']:.2f} s"
+        + (
+            f" + unknown in {s['firing_unknown_holes']} hole(s)"
+            if s.get("firing_unknown_holes")
+            else ""
+        ),
         highlight=False,
     )
     if s.get("time_optimal_travel_s") is not None:

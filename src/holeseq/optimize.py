@@ -532,7 +532,8 @@ def optimize(
         "optimized_travel_s": opt,
         "reduction_pct": 100.0 * (orig - opt) / orig if orig > 0 else 0.0,
         "lower_bound_s": float(min(lb_total, opt)),
-        "gap_pct": 100.0 * (opt - lb_total) / lb_total if lb_total > 0 else None,
+        # the bound may exceed the order's time by rounding, never by more: the gap is >= 0
+        "gap_pct": 100.0 * max(0.0, opt - lb_total) / lb_total if lb_total > 0 else None,
         "firing_time_s": firing,
         "firing_unknown_holes": unknown,
         "original_cycle_s": None if unknown else orig + firing,

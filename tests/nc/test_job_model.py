@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from holeseq import Machine, MachineFileError, NCError, VerificationError, nc
 from holeseq.cli import main
 from holeseq.nc.sinumerik import format_program, parse
-from holeseq.optimize import estimate
+from holeseq.optimize import estimate, optimize
 
 from ..helpers import DATA
 
@@ -56,6 +56,13 @@ def test_cam_programs_read_reorder_and_verify(name, tmp_path):
         # header and footer intact, every comment kept
         a, b = (PROGRAMS / name).read_text(), out.read_text()
         assert sorted(re.findall(r";.*", a)) == sorted(re.findall(r";.*", b))
+    # and optimized: never slower, the bound below, the written program the same job
+    res = optimize(p, Machine.default(), time_limit=0.3, quiet=True)
+    s = res.summary
+    assert s["optimized_travel_s"] <= s["original_travel_s"]
+    assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+    assert (s["optimized_cycle_s"] is None) == (exp["firing_unknown"] > 0)
+    nc.verify(p, parse(format_program(p, res.order), "o.mpf"))
 
 
 def test_several_traori_sections_are_several_stretches():

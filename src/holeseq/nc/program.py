@@ -51,7 +51,7 @@ class Block:
     comment: str = ""  # the comment with the whitespace before it, e.g. "  ; hole 3"
     prefix: str = ""  # leading whitespace and block-skip slash
     dwell_s: float = 0.0
-    dwell_known: bool = True  # False: a dwell whose time the program does not say (G4 F=R9)
+    dwell_known: bool = True  # False: firing for a time the program does not say (G4 F=R9, a cycle)
     rapid: bool = False  # motion block under G0
 
     @property
@@ -86,6 +86,7 @@ class Hole:
     stale: tuple[str, ...] = ()  # of `implicit`, those a block before the group moved/re-mapped
     frame: Frame = IDENTITY  # the frames the hole is programmed in (`holeseq.nc.frames`)
     swivel_rotary: bool = False  # its rotary axes are where a CYCLE800 swivel turned them
+    modal_cycle: bool = False  # in an MCALL region: the modal cycle fires it
     # what its coordinates mean and how its move runs: "TRAORI" (workpiece coordinates) or
     # "none" (machine axes), and the orientation mode (ORIWKS when never written)
     transformation: str = "TRAORI"
@@ -195,9 +196,12 @@ class Program:
 
     @property
     def firing_unknown(self) -> int:
-        """Holes with a dwell of unknown time (``G4 F=R9`` with R9 not set, ``G4 S`` without a
-        speed, ``G4 P``): their firing time is not counted, and the cycle time is unknown."""
-        return sum(any(not self.blocks[i].dwell_known for i in h.body) for h in self.holes)
+        """Holes that fire for a time the program does not say (a drilling cycle or firing
+        subprogram, called or MCALLed; ``G4 F=R9`` with R9 not set, ``G4 S`` without a speed,
+        ``G4 P``): their firing time is not counted, and the cycle time is unknown."""
+        return sum(
+            h.modal_cycle or any(not self.blocks[i].dwell_known for i in h.body) for h in self.holes
+        )
 
     @property
     def other_dwell_s(self) -> float:

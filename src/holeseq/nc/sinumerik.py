@@ -452,6 +452,13 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
             t.kind == "address" and t.name == "G" and t.value == 4 for t in b.tokens
         ):
             _dwell(b, state)
+        elif b.kind == "firing" and any(
+            (t.kind == "ident" and t.name in fire.names)
+            or (t.kind == "address" and t.name == "L")
+            or t.kind == "string"
+            for t in b.tokens
+        ):
+            b.dwell_known = False  # a cycle or subprogram: how long it runs is not known
         changed = state.apply(b, fire) if b.kind != "empty" else []
         changes.append(changed)
         snapshots.append(state.snapshot())
@@ -570,6 +577,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
                     kept_stale.setdefault(a, b.line)
                     stale_at_first.setdefault(a, why_stale)
             h = _hole(lexer, blocks, j, spans[j], resolved[j], group, trafo_at[j], snapshots[j])
+            h.modal_cycle = mcall_at[j]
             h.index = len(holes)
             holes.append(h)
             j = (spans[j][-1] + 1) if spans[j] else j + 1
@@ -774,9 +782,9 @@ def _dwell(blk: Block, state: ModalState) -> None:
 def _warn(prog: Program) -> None:
     if prog.firing_unknown:
         prog.warnings.append(
-            f"{prog.firing_unknown} hole(s) dwell for a time the program does not say (G4 F=R.. "
-            "with the R parameter not set in the header, G4 S.. without a speed, G4 P..): their "
-            "firing time is unknown, not counted"
+            f"{prog.firing_unknown} hole(s) fire for a time the program does not say (a drilling "
+            "cycle or subprogram, G4 F=R.. with the R parameter not set in the header, G4 S.. "
+            "without a speed, G4 P..): their firing time is unknown, not counted"
         )
     never = [h for h in prog.holes if h.never]
     if never:
