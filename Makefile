@@ -33,6 +33,7 @@ demo: $(STAMP) numba-cache
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python tools/check_imports.py
 
 test: lint numba-cache
 	$(BIN)/python -m pytest

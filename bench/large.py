@@ -16,9 +16,9 @@ import resource
 import time
 
 from holeseq import Machine, nc
-from holeseq.matrix import FULL_MATRIX_LIMIT
-from holeseq.optimize import optimize
-from holeseq.sample import PanelSpec, panel_program
+from holeseq.costs.matrix import FULL_MATRIX_LIMIT
+from holeseq.fixtures.sample import PanelSpec, panel_program
+from holeseq.pipeline.optimizer import optimize
 
 
 def main() -> None:

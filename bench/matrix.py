@@ -18,14 +18,15 @@ import time
 import numpy as np
 
 from holeseq import Machine, nc
-from holeseq.matrix import candidate_times, threads, time_matrix
-from holeseq.sample import PanelSpec, panel_program
+from holeseq.costs.matrix import candidate_times, threads, time_matrix
+from holeseq.fixtures.sample import PanelSpec, panel_program
+from holeseq.machine import hole_poses
 
 THESIS_S_PER_PAIR = 0.1438
 
 
 def panel(n: int) -> np.ndarray:
-    return nc.parse(panel_program(PanelSpec(holes=n)), "panel.mpf").poses(Machine.default())
+    return hole_poses(nc.parse(panel_program(PanelSpec(holes=n)), "panel.mpf"), Machine.default())
 
 
 def warm(m: Machine) -> None:

@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from holeseq import Machine, nc, travel_time
-from holeseq.sample import PanelSpec, panel_program
+from holeseq.fixtures.sample import PanelSpec, panel_program
+from holeseq.machine import hole_poses
 
 THESIS_S_PER_TRAJECTORY = {"s3": 0.1438}  # MATLAB, thesis section 5 / issue text
 
@@ -23,7 +24,7 @@ THESIS_S_PER_TRAJECTORY = {"s3": 0.1438}  # MATLAB, thesis section 5 / issue tex
 def moves(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     """Consecutive and random hole pairs of the sample panel (real geometry)."""
     prog = nc.parse(panel_program(PanelSpec(holes=1500)), "panel.mpf")
-    poses = prog.poses(Machine.default())
+    poses = hole_poses(prog, Machine.default())
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n):
@@ -39,7 +40,8 @@ def moves(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
 def search_gap(m: Machine, pairs) -> dict:
     """How far the default s3 shape search is from a dense search on the same model."""
     from holeseq import make_path
-    from holeseq.timing import FP_ITERS, G_MIN, GRID_POINTS, SHAPE_TOL, STEP0, kernels
+    from holeseq.motion import kernels
+    from holeseq.motion.timing import FP_ITERS, G_MIN, GRID_POINTS, SHAPE_TOL, STEP0
 
     gaps = []
     for p0, p1 in pairs:

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from holeseq import Machine, nc
-from holeseq.optimize import optimize
-from holeseq.sample import PanelSpec, panel_program
+from holeseq.fixtures.sample import PanelSpec, panel_program
+from holeseq.pipeline.optimizer import optimize
 
 
 def grouped_part(groups: int, per_group: int, seed: int = 0) -> str:

@@ -1,7 +1,7 @@
 """Benchmark: strategy s4 (time-optimal LP) — what each change to the thesis' formulation
 bought, and the speed of a call, on the sample panel's moves.
 
-Rows, each adding one change (see `holeseq.timing.topp`):
+Rows, each adding one change (see `holeseq.motion.topp`):
   thesis            eq. (4.39)/(4.40), w = 0 at the ends, time by eq. (4.43)
   rest ends         path reparameterised by a smooth step (w(0) free, no singular integral)
   + SLP             jerk rows linearised again around each solution until the time settles
@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from move import moves
 
 from holeseq import Machine, make_path, travel_time
-from holeseq.timing.topp import solve_topp
+from holeseq.motion.topp import solve_topp
 
 THESIS_S_PER_TRAJECTORY = 84.6842  # MATLAB + CVX, thesis Table 4.1
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from holeseq.tsplib import euc2d_matrix, read_tsplib
+from holeseq.fixtures.tsplib import euc2d_matrix, read_tsplib
 
 DEFAULT = Path(__file__).resolve().parents[1] / "tests" / "data" / "tsplib"
 

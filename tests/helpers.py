@@ -12,7 +12,7 @@ import ruckig
 
 from holeseq import Machine
 from holeseq.cli import main
-from holeseq.tsplib import euc2d_matrix, read_tsplib
+from holeseq.fixtures.tsplib import euc2d_matrix, read_tsplib
 
 DATA = Path(__file__).parent / "data"
 # tests/data/bracket.mpf fires with a subprogram, a cycle of its own and a CALL besides M64/G4

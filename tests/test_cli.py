@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from holeseq import __version__
+from holeseq.version import __version__
 
 from .helpers import run
 

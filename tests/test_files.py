@@ -14,7 +14,7 @@ import pytest
 
 from holeseq import InputError, nc
 from holeseq.files import OutputSet, atomic_write
-from holeseq.sample import PanelSpec, panel_program
+from holeseq.fixtures.sample import PanelSpec, panel_program
 
 from .helpers import DATA, run
 
@@ -131,7 +131,7 @@ def test_read_only_outputs_are_replaced_only_with_force(capsys, part, tmp_path):
 # -- every output checked before any work; all or none ----------------------------------------
 @pytest.mark.parametrize("option", ["--json", "--report"])
 def test_a_missing_folder_fails_before_any_work(capsys, part, tmp_path, monkeypatch, option):
-    import holeseq.optimize as opt
+    import holeseq.pipeline.optimizer as opt
 
     def never(*a, **k):
         raise AssertionError("the search ran")

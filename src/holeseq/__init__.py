@@ -2,14 +2,20 @@
 
 Read a planner's NC program, estimate how long every hole-to-hole move really takes on the
 machine, re-order the holes, and write a program that is provably the same job.
+
+The packages are the pipeline's stages, in the order data flows; each imports only from the
+ones before it (``tests/test_layers.py`` holds them to it): `nc` (programs and the job model)
+-> `machine` -> `motion` (paths, timing laws) -> `costs` (matrices, candidates) ->
+`sequencing` (orders on costs) -> `pipeline` (optimize, estimate) -> `report`, `validation`
+-> `fixtures` (sample parts, benchmarks) -> `cli`. Under them all: `errors`, `files`,
+`highs`, `version`.
 """
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
-from . import nc, sequencing
-from .errors import (
+from holeseq import costs, machine, motion, nc, pipeline, sequencing
+from holeseq.costs import CandidateTimes, candidate_times, retime, time_matrix
+from holeseq.errors import (
     HoleseqError,
     InputError,
     MachineFileError,
@@ -17,20 +23,21 @@ from .errors import (
     ReachError,
     VerificationError,
 )
-from .kinematics import direction_to_angles, tool_direction
-from .machine import Axis, Machine
-from .matrix import CandidateTimes, candidate_times, time_matrix
-from .paths import PATH_KINDS, Path, make_path
-from .retime import retime
-from .scurve import SCurve, scurve_duration
-from .sequencing import SequenceResult, Status, solve
-from .timing import STRATEGIES
-from .trajectory import Trajectory, trajectory, travel_time
-
-try:
-    __version__ = version("holeseq")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+from holeseq.machine import Axis, Machine, direction_to_angles, tool_direction
+from holeseq.motion import (
+    PATH_KINDS,
+    STRATEGIES,
+    Path,
+    SCurve,
+    Trajectory,
+    make_path,
+    scurve_duration,
+    trajectory,
+    travel_time,
+)
+from holeseq.pipeline import estimate, optimize
+from holeseq.sequencing import SequenceResult, Status, solve
+from holeseq.version import __version__
 
 __all__ = [
     "PATH_KINDS",
@@ -51,9 +58,15 @@ __all__ = [
     "VerificationError",
     "__version__",
     "candidate_times",
+    "costs",
     "direction_to_angles",
+    "estimate",
+    "machine",
     "make_path",
+    "motion",
     "nc",
+    "optimize",
+    "pipeline",
     "retime",
     "scurve_duration",
     "sequencing",

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import click
 
-from . import __version__, nc
-from .controllers import CONTROLLERS as CONTROLLER_NAMES
-from .errors import (
+from holeseq import nc, pipeline, validation
+from holeseq.errors import (
     INTERRUPTS,
     HoleseqError,
     InputError,
@@ -21,8 +20,21 @@ from .errors import (
     quiet_unraisable,
     request_interrupt,
 )
-from .files import OutputSet
-from .machine import AXES, Machine
+from holeseq.files import OutputSet
+from holeseq.fixtures.sample import PanelSpec, panel_holes, panel_program
+from holeseq.fixtures.thesis import format_table, run_thesis
+from holeseq.fixtures.warmup import warm_up
+from holeseq.machine import hole_axes, hole_poses, read_ini
+from holeseq.machine.controllers import CONTROLLERS as CONTROLLER_NAMES
+from holeseq.machine.model import AXES, Machine
+from holeseq.motion.linuxcnc import joint_excess
+from holeseq.motion.trajectory import trajectory
+from holeseq.nc.modal import firing_spec
+from holeseq.report.html import render_report
+from holeseq.report.plot import plot_move
+from holeseq.validation.comparison import default_models, report_html
+from holeseq.validation.trace import read_trace
+from holeseq.version import __version__
 
 WCS = ("x", "y", "z", "b", "c")
 
@@ -49,7 +61,7 @@ def _machine(path: str | None) -> Machine:
     if path is None:
         return Machine.default()
     if str(path).lower().endswith(".ini"):
-        return Machine.from_linuxcnc_ini(path)
+        return read_ini(path)
     return Machine.from_toml(path)
 
 
@@ -67,7 +79,6 @@ _force_option = click.option("--force", is_flag=True, help="Replace read-only ou
 
 def _read_job(program: str, machine: Machine, firing: str | None):
     """The program, read with the firing words of --firing, else of the machine file."""
-    from .nc.modal import firing_spec
 
     words = machine.firing
     if firing is not None:
@@ -123,8 +134,8 @@ def cli() -> None:
 # -- inspect --------------------------------------------------------------------------------
 def inspect_data(job, machine: Machine) -> dict:
     """What `holeseq inspect` reports, as plain data."""
-    poses = job.poses(machine)
-    axes = job.machine_axes(machine)
+    poses = hole_poses(job, machine)
+    axes = hole_axes(job, machine)
     lines = getattr(job, "lines", None)
     warnings = list(job.warnings)
     for i, a, v, side, lim in machine.reach_problems(axes):
@@ -322,7 +333,6 @@ def move_data(traj) -> dict:
               help="LinuxCNC's blending mode (strategy linuxcnc).")  # fmt: skip
 def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, plot, blend) -> None:
     """Time one hole-to-hole move: duration, limiting axis and peak/limit ratios per axis."""
-    from .trajectory import trajectory
 
     machine = _machine(machine_path)
     p0, p1 = _pose(p_from, "--from"), _pose(p_to, "--to")
@@ -331,16 +341,12 @@ def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, pl
     traj = trajectory(machine, p0, p1, strategy, path_kind, dt=min(dt, 0.0005), **opts)
     data = move_data(traj)
     if strategy == "linuxcnc":
-        from .linuxcnc import joint_excess
-
         data["joint_limit_excess"] = joint_excess(machine, p0, p1, blend)
     if trace or plot:
         coarse = trajectory(machine, p0, p1, strategy, path_kind, dt=dt, **opts)
         if trace:
             coarse.to_csv(trace)
         if plot:
-            from .plot import plot_move
-
             plot_move(coarse, plot)
     if as_json:
         _echo_json(data)
@@ -445,7 +451,6 @@ def optimize(
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
-    from .optimize import optimize as run
 
     if quiet:  # --quiet means quiet: no library warnings (matplotlib's among them) either
         import warnings
@@ -462,7 +467,7 @@ def optimize(
     job = _read_job(program, machine, firing)
     read_s = time.perf_counter() - t_read
     try:
-        res = run(
+        res = pipeline.optimize(
             job,
             machine,
             strategy=strategy,
@@ -497,8 +502,6 @@ def optimize(
         if json_path:
             outputs.stage("--json", _json_text(s))
         if report:
-            from .report import render_report
-
             outputs.stage("--report", render_report(res, job, note))
         outputs.commit()
     _warn_joints(s)
@@ -573,11 +576,10 @@ def _print_summary(s: dict) -> None:
 @_firing_option
 def estimate(program, machine_path, strategy, path_kind, controller, as_json, firing) -> None:
     """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
-    from .optimize import estimate as run
 
     machine = _machine(machine_path)
     job = _read_job(program, machine, firing)
-    d = run(job, machine, strategy=strategy, path=path_kind, controller=controller)
+    d = pipeline.estimate(job, machine, strategy=strategy, path=path_kind, controller=controller)
     _warn_joints(d)
     if as_json:
         _echo_json(d)
@@ -619,9 +621,6 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
              force):  # fmt: skip
     """Compare the timing models with a measured trace: per model the error of every
     rest-to-rest move, as in the thesis' Table 4.2 (all, slowest, median, fastest moves)."""
-    from .trace import read_trace
-    from .validate import default_models, report_html
-    from .validate import validate as run
 
     outputs = OutputSet({"--json": json_path, "--report": report},
                         {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
@@ -635,7 +634,7 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
             if name not in avail:
                 raise InputError(f"--models: unknown model {name!r} (known: {', '.join(avail)})")
             chosen[name] = avail[name]
-    v = run(machine, tr, chosen)
+    v = validation.validate(machine, tr, chosen)
     if not v.moves:
         raise InputError("no rest-to-rest move found in the trace", path=trace_path)
     summ = {"trace": str(trace_path), "machine": machine.name, **v.summary()}
@@ -690,15 +689,13 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
               output, json_path, force):  # fmt: skip
     """Fit the effective limits (or G00 factors) that make a controller model match a
     measured trace; write the machine file and report the error before and after."""
-    from .calibrate import calibrate as run
-    from .trace import read_trace
 
     outputs = OutputSet({"-o": output, "--json": json_path},
                         {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
     machine = _machine(machine_path)
     tr = read_trace(trace_path, columns, units)
     try:
-        cal = run(machine, tr, controller, path=path_kind, blend=blend, fit=fit)
+        cal = validation.calibrate(machine, tr, controller, path=path_kind, blend=blend, fit=fit)
     except ValueError as exc:
         raise InputError(str(exc), path=trace_path) from None
     summ = cal.summary()
@@ -720,7 +717,6 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
 def warm_up_command() -> None:
     """Compile the numerical kernels once (about 40 s on a fresh install, seconds after), so
     that the first real run does not spend its time compiling; `make` does it for you."""
-    from .optimize import warm_up
 
     click.echo(f"holeseq: kernels ready in {warm_up():.1f} s")
 
@@ -750,7 +746,6 @@ def bench() -> None:
 def bench_thesis(data, time_limit, seed, as_json) -> None:
     """Section 5.3 / Table 5.4: TSPLIB parts with random Z, B, C, Table 5.3 limits, s3 costs;
     zig-zag, nearest neighbour (eq. 5.2), chained 2-opt, best and the lower bound."""
-    from .thesis import format_table, run_thesis
 
     rows = run_thesis(data, time_limit=time_limit, seed=seed, quiet=as_json)
     if as_json:
@@ -775,7 +770,6 @@ def sample_panel(holes: int, seed: int, output: str) -> None:
     """A combustor panel: a curved sheet with rows of film-cooling holes at compound angles
     (four angle families), in the planner's zig-zag order with firing blocks, split in two
     groups by a retract over a clamp bar."""
-    from .sample import PanelSpec, panel_holes, panel_program
 
     spec = PanelSpec(holes=holes, seed=seed)
     out = Path(output)

@@ -129,3 +129,11 @@ def quiet_unraisable(u) -> None:
 def interrupt_pending() -> bool:
     """True once an interrupt has been requested in this process."""
     return _PENDING[0]
+
+
+def check_choice(value, known, what: str, error: type[Exception] = ValueError):
+    """``value`` if it is one of ``known`` (a registry's keys), else ``error`` "unknown
+    <what> <value> (known: a, b, ...)": one message for every registry."""
+    if value not in known:
+        raise error(f"unknown {what} {value!r} (known: {', '.join(known)})")
+    return value

@@ -25,9 +25,9 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import InputError
+from holeseq.errors import HoleseqError, InputError
 
-__all__ = ["OutputSet", "atomic_write", "check_distinct"]
+__all__ = ["OutputSet", "atomic_write", "check_distinct", "read_input"]
 
 STDOUT = "-"
 
@@ -197,3 +197,16 @@ def atomic_write(path: str | Path, text: str | bytes, encoding: str = "utf-8", *
     with OutputSet({"output": path}, force=force) as out:
         out.stage("output", text, encoding)
         out.commit()
+
+
+def read_input(path: str | Path, what: str = "", error: type[HoleseqError] = InputError) -> bytes:
+    """The bytes of an input file, or one-line ``error``: "<what> not found", "cannot read
+    <what> (<reason>)" (``what`` empty: "file not found", "cannot read (<reason>)")."""
+    p = Path(path)
+    try:
+        return p.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{what or 'file'} not found", path=p) from None
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise error(f"cannot read {what + ' ' if what else ''}({reason})", path=p) from None

@@ -6,9 +6,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from holeseq import Machine, NCError, VerificationError, nc
+from holeseq.machine import approach_pose, hole_axes, hole_poses
+from holeseq.motion.trajectory import travel_time
 from holeseq.nc.frames import IDENTITY, frame_step
 from holeseq.nc.sinumerik import format_program, parse
-from holeseq.trajectory import travel_time
 
 
 def step(frame, text, plane=17.0):
@@ -85,7 +86,7 @@ def test_holes_under_a_swivel_point_the_tool_along_its_z():
     assert [len(g) for g in p.groups] == [3]
     assert all(h.swivel_rotary and h.implicit == ("B", "C") for h in p.holes)
     m = Machine.default()
-    poses = p.poses(m)
+    poses = hole_poses(p, m)
     R = Rotation.from_euler("X", 30, degrees=True).as_matrix()
     xyz = np.array([[10, 0, 2], [40, 30, 2], [-20, 35, 2]], float)
     np.testing.assert_allclose(poses[:, :3], xyz @ R.T, atol=1e-12)
@@ -116,10 +117,10 @@ def test_swivelled_holes_are_timed_in_the_swivelled_plane():
     text = three_plus_two()
     p = parse(text, "s.mpf")
     m = Machine.default()
-    from holeseq.optimize import estimate
+    from holeseq.pipeline.optimizer import estimate
 
     est = estimate(p, m, start="free")
-    poses = p.poses(m)
+    poses = hole_poses(p, m)
     want = sum(travel_time(m, poses[k], poses[k + 1], "s1", "joint") for k in range(2))
     assert est["travel_s"] == pytest.approx(want, rel=1e-12)
     # the same holes without the swivel: another time (the plane is turned)
@@ -129,7 +130,7 @@ def test_swivelled_holes_are_timed_in_the_swivelled_plane():
 
 def test_rot_under_no_transformation_turns_the_machine_axes():
     p = parse("G0 X0 Y0 Z50\nROT Z90\nG0 X100 Y0 Z0\nM64\nG0 X0 Y0 Z0\nM64\nM30\n", "r.mpf")
-    np.testing.assert_allclose(p.machine_axes()[0], [0, 100, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(hole_axes(p)[0], [0, 100, 0, 0, 0], atol=1e-12)
 
 
 def test_a_hole_writing_an_axis_the_holes_before_it_kept_starts_a_new_group():
@@ -156,9 +157,9 @@ def test_a_hole_writing_an_axis_the_holes_before_it_kept_starts_a_new_group():
 
 def test_the_approach_is_unknown_after_a_block_that_moves_the_axes():
     p = parse(three_plus_two(trafo="TRAORI"), "s.mpf")
-    assert p.approach() is None
+    assert approach_pose(p) is None
     q = parse("TRAORI\nG0 X0 Y0 Z50 B0 C0\nM8\nG0 X1 Y0 Z0 B0 C0\nM64\nM30\n", "a.mpf")
-    assert q.approach() is not None
+    assert approach_pose(q) is not None
 
 
 def test_unknown_frame_with_rotary_words_is_timed_without_it_and_says_so():
@@ -190,7 +191,7 @@ def test_an_axis_left_where_an_earlier_group_put_it_is_written_or_pins_that_grou
     bad = bad.replace("X9 Y0 Z7", "X1 Y0 Z5")
     with pytest.raises(VerificationError, match="not the same job: group 2"):
         nc.verify(q, parse(bad, "b.mpf"))
-    from holeseq.optimize import optimize
+    from holeseq.pipeline.optimizer import optimize
 
     for seed in range(3):
         res = optimize(q, Machine.default(), time_limit=0.2, seed=seed, quiet=True)

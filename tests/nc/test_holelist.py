@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from holeseq import NCError, VerificationError, nc
+from holeseq.machine import hole_poses
 from holeseq.nc.holelist import format_csv, parse_csv
 
 TEXT = "id,x,y,z,b,c,group\nA,0,0,0,0,0,0\nB,1.50,2,0,10,20,0\nC,5,5,1,0,0,1\nD,6,5,1,0,0,1\n"
@@ -13,7 +14,7 @@ def test_read(tmp_path):
     h = nc.read(f)
     assert h.n_holes == 4
     assert [g.tolist() for g in h.groups] == [[0, 1], [2, 3]]
-    np.testing.assert_array_equal(h.poses()[1], [1.5, 2, 0, 10, 20])
+    np.testing.assert_array_equal(hole_poses(h)[1], [1.5, 2, 0, 10, 20])
 
 
 def test_without_group_column_and_any_column_order():

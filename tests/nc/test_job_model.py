@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 
 from holeseq import Machine, MachineFileError, NCError, VerificationError, nc
 from holeseq.cli import main
+from holeseq.machine import approach_pose, hole_poses, programmed_coordinates
 from holeseq.nc.sinumerik import format_program, parse
-from holeseq.optimize import estimate, optimize
+from holeseq.pipeline.optimizer import estimate, optimize
 
 from ..helpers import DATA
 
@@ -52,7 +53,7 @@ def test_cam_programs_read_reorder_and_verify(name, tmp_path):
         rep = nc.write(p, order, out)
         assert (rep.holes, rep.groups) == (p.n_holes, len(p.groups))
         q = nc.read(out)
-        np.testing.assert_array_equal(q.poses(), p.poses()[order])
+        np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
         # header and footer intact, every comment kept
         a, b = (PROGRAMS / name).read_text(), out.read_text()
         assert sorted(re.findall(r";.*", a)) == sorted(re.findall(r";.*", b))
@@ -78,15 +79,15 @@ def test_sections_of_different_modes_are_each_timed_by_their_own():
     """5-axis holes under TRAORI ORIAXES (s3 with axis-interpolated angles), then 3-axis
     holes without a transformation (machine axes, s1): every move timed as the section it
     goes into runs, the approach included."""
-    from holeseq.trajectory import travel_time
+    from holeseq.motion.trajectory import travel_time
 
     p = nc.read(PROGRAMS / "two_operations_5ax_3ax.mpf")
     m = Machine.default()
-    poses = p.poses(m)
+    poses = hole_poses(p, m)
     # the 3-axis holes' coordinates are machine axes: B = C = 0 leaves them as written
-    np.testing.assert_allclose(poses[4:, :3], p.programmed(m)[4:, :3])
-    np.testing.assert_allclose(m.to_machine(poses[4:]), p.programmed(m)[4:], atol=1e-9)
-    approach, _ = p.approach(m)
+    np.testing.assert_allclose(poses[4:, :3], programmed_coordinates(p, m)[4:, :3])
+    np.testing.assert_allclose(m.to_machine(poses[4:]), programmed_coordinates(p, m)[4:], atol=1e-9)
+    approach, _ = approach_pose(p, m)
     walk = [approach, *poses]
     moves = list(itertools.pairwise(walk))  # the first four into TRAORI holes
     want = [travel_time(m, a, b, "s3", "tcp-axes-linear") for a, b in moves[:4]]
@@ -135,7 +136,7 @@ def test_mcall_positions_are_holes_and_stay_in_their_region():
 
 def test_holes_without_rotary_words_keep_the_rotary_axes_and_are_written_so():
     p = nc.read(PROGRAMS / "mcall_3axis.mpf")
-    np.testing.assert_array_equal(p.programmed()[:, 3:], 0.0)
+    np.testing.assert_array_equal(programmed_coordinates(p)[:, 3:], 0.0)
     text = format_program(p, [3, 2, 1, 0, 4, 5, 6])
     moves = [ln for ln in text.splitlines() if ln.startswith("G0 X")]
     # Z, B and C: no hole of its region writes them, so none is added (Z stays where the
@@ -244,7 +245,7 @@ def test_dwell_times(dwell, seconds, unknown):
 
 
 def test_unknown_firing_time_is_unknown_in_the_summary(tmp_path):
-    from holeseq.optimize import estimate, optimize
+    from holeseq.pipeline.optimizer import estimate, optimize
 
     p = nc.read(PROGRAMS / "dwell_unknown.mpf")
     s = optimize(p, Machine.default(), time_limit=0.5, quiet=True).summary

@@ -4,6 +4,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from holeseq import InputError, Machine, NCError, VerificationError, nc
+from holeseq.machine import hole_axes, hole_poses
 from holeseq.nc.sinumerik import DEFAULT_FIRING, format_program, parse
 
 from ..helpers import BRACKET_FIRING
@@ -33,7 +34,7 @@ def test_bracket_structure(data_dir):
 
 def test_modal_axes_resolved(data_dir):
     p = nc.read(data_dir / "bracket.mpf", firing=BRACKET_FIRING)
-    poses = p.poses()
+    poses = hole_poses(p)
     np.testing.assert_array_equal(poses[0], [10, 5, 0, 30, 0])
     np.testing.assert_array_equal(poses[1], [20, 5, 0, 30, 0])  # X only, rest modal
     np.testing.assert_array_equal(poses[2], [20, 15, 0, 45, 90])
@@ -43,13 +44,13 @@ def test_modal_axes_resolved(data_dir):
 
 def test_forms_of_axis_words():
     p = prog("G0 X=1.5 Y-2 Z=AC(3) B=10 C=DC(20)\nM64\nG0X1Y2Z3B4C5\nM64\n")
-    np.testing.assert_array_equal(p.poses()[0], [1.5, -2, 3, 10, 20])
-    np.testing.assert_array_equal(p.poses()[1], [1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(hole_poses(p)[0], [1.5, -2, 3, 10, 20])
+    np.testing.assert_array_equal(hole_poses(p)[1], [1, 2, 3, 4, 5])
 
 
 def test_exponent_numbers():
     p = prog("G0 X1.5EX2 Y0 Z0 B0 C0\nM64\n")
-    assert p.poses()[0, 0] == 150.0
+    assert hole_poses(p)[0, 0] == 150.0
 
 
 def test_acp_warns():
@@ -102,7 +103,7 @@ def test_vectors(data_dir):
     assert p.orientation_mode == "ORIVECT"
     assert p.n_holes == 3
     assert all(h.orientation == "vector" for h in p.holes)
-    poses = p.poses(Machine.default())
+    poses = hole_poses(p, Machine.default())
     np.testing.assert_allclose(poses[0, 3:], [0, 0])
     np.testing.assert_allclose(poses[1, 3:], [45, 0])
     assert abs(poses[2, 3]) == pytest.approx(90)
@@ -118,8 +119,8 @@ def test_no_traori_means_machine_axes():
     p = parse("G90\nG0 X10 Y0 Z0 B90 C0\nM64\nM30\n", "m.mpf")
     assert p.transformation == "none"
     m = Machine.default()
-    np.testing.assert_allclose(p.machine_axes(m)[0], [10, 0, 0, 90, 0])
-    np.testing.assert_allclose(m.to_machine(p.poses(m))[0], [10, 0, 0, 90, 0], atol=1e-12)
+    np.testing.assert_allclose(hole_axes(p, m)[0], [10, 0, 0, 90, 0])
+    np.testing.assert_allclose(m.to_machine(hole_poses(p, m))[0], [10, 0, 0, 90, 0], atol=1e-12)
 
 
 def test_traori_n_and_orimks():
@@ -142,13 +143,13 @@ def test_default_orientation_mode():
 
 def test_comments_and_strings():
     p = prog('MSG("a;b")\nG0 X0 Y0 Z0 B0 C0 ; X99 is not a word\nM64 ; fire\n')
-    assert p.poses()[0, 0] == 0.0
+    assert hole_poses(p)[0, 0] == 0.0
     assert p.n_holes == 1
 
 
 def test_lower_case_and_block_skip():
     p = prog("/g0 x1 y2 z3 b4 c5\nm64\n")
-    np.testing.assert_array_equal(p.poses()[0], [1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(hole_poses(p)[0], [1, 2, 3, 4, 5])
 
 
 def test_duplicate_warning():
@@ -267,7 +268,7 @@ def test_reorder_writes_every_axis_and_renumbers(tmp_path, data_dir):
     numbers = [int(x.split()[0][1:]) for x in lines if x.startswith("N")]
     assert numbers == list(range(10, 10 * len(numbers) + 1, 10))
     q = nc.read(out, firing=BRACKET_FIRING)
-    np.testing.assert_array_equal(q.poses(), p.poses()[[2, 1, 0, 4, 3]])
+    np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[[2, 1, 0, 4, 3]])
 
 
 def test_order_must_keep_groups(data_dir, tmp_path):
@@ -286,7 +287,7 @@ def test_never_overwrites_input(tmp_path, data_dir):
     with pytest.raises(InputError, match="refusing to overwrite the input"):
         nc.write(p, range(5), f)
     nc.write(p, [1, 0, 2, 3, 4], f, overwrite_input=True)
-    assert nc.read(f, firing=BRACKET_FIRING).poses()[0, 0] == 20.0
+    assert hole_poses(nc.read(f, firing=BRACKET_FIRING))[0, 0] == 20.0
 
 
 def test_failed_verification_leaves_no_file(tmp_path, data_dir, monkeypatch):
@@ -294,7 +295,7 @@ def test_failed_verification_leaves_no_file(tmp_path, data_dir, monkeypatch):
     from holeseq.nc import sinumerik
 
     real = sinumerik.format_program
-    broken = nc.Dialect("sinumerik", (".mpf",), sinumerik.parse,
+    broken = nc.Dialect("sinumerik", (".mpf",), sinumerik.parse, sinumerik.read,
                         lambda prog, order: real(prog, order).replace("G4 F.5", "G4 F5"))  # fmt: skip
     monkeypatch.setitem(nc.DIALECTS, "sinumerik", broken)
     out = tmp_path / "o.mpf"
@@ -386,4 +387,4 @@ def test_random_reorders_verify(rnd, n):
     rnd.shuffle(order)
     q = parse(format_program(p, order), "q.mpf")
     assert nc.verify(p, q).holes == p.n_holes
-    np.testing.assert_array_equal(q.poses(), p.poses()[order])
+    np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])

@@ -208,6 +208,8 @@ def test_registry_and_errors():
         solve(C, start=9)
     with pytest.raises(ValueError, match="needs the holes' poses"):
         solve(C, "zigzag")
+    with pytest.raises(ValueError, match=r"method 'nn-distance' needs the eq\. \(5\.2\) distances"):
+        solve(C, "nn-distance")
     with pytest.raises(ValueError, match="a closed tour has no end"):
         solve(C, closed=True, end=2)
 
@@ -229,12 +231,13 @@ def test_zigzag_rows():
 
 def test_nn_distance_uses_eq_5_2():
     from holeseq import Machine
+    from holeseq.costs import weighted_distance
 
     m = Machine.default()
     rng = np.random.default_rng(0)
     poses = np.c_[rng.uniform(-50, 50, (40, 3)), rng.uniform(0, 60, 40), rng.uniform(-180, 180, 40)]
     C = np.ones((40, 40)) - np.eye(40)  # times carry no information: the order comes from poses
-    a = solve(C, "nn-distance", poses=poses, machine=m, time_limit=1, beta=0.0)
+    a = solve(C, "nn-distance", distance=weighted_distance(m, poses, beta=0.0), time_limit=1)
     q = m.to_machine(poses)
     # with beta = 0, each step goes to the nearest unvisited hole in machine X Y Z
     cur = a.order[0]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from holeseq import Machine, candidate_times, solve, time_matrix
-from holeseq.matrix import pair_times
+from holeseq.costs.matrix import pair_times
 from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 M = Machine.default()

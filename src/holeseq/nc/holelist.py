@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import NCError
-from ..machine import Machine
+from holeseq.errors import NCError
+from holeseq.files import read_input
+from holeseq.nc.program import check_order
 
 __all__ = ["HoleList", "format_csv", "parse_csv", "read_csv"]
 
@@ -65,12 +66,6 @@ class HoleList:
     def firing_time_s(self) -> float:
         return 0.0
 
-    def poses(self, machine: Machine | None = None) -> np.ndarray:
-        return self.coords.copy()
-
-    def machine_axes(self, machine: Machine | None = None) -> np.ndarray:
-        return (machine or Machine.default()).to_machine(self.coords)
-
     def key(self, i: int) -> tuple:
         return (self.ids[i], *self.coords[i].tolist(), int(self.group_of[i]))
 
@@ -83,8 +78,9 @@ def _ordered_unique(a: np.ndarray) -> list[int]:
     return seen
 
 
-def parse_csv(text: str, path: str | Path = "<string>") -> HoleList:
-    """Parse a CSV hole list; `NCError` with file, line and column for bad values."""
+def parse_csv(text: str, path: str | Path = "<string>", firing=None) -> HoleList:
+    """Parse a CSV hole list; `NCError` with file, line and column for bad values. (A hole
+    list has no firing blocks: ``firing`` is taken for the dialects' one signature.)"""
     path = str(path)
     rows = list(csv.reader(io.StringIO(text)))
     # Skip blank lines but keep line numbers.
@@ -165,21 +161,18 @@ def parse_csv(text: str, path: str | Path = "<string>") -> HoleList:
     )
 
 
-def read_csv(path: str | Path) -> HoleList:
+def read_csv(path: str | Path, firing=None) -> HoleList:
+    """Read a CSV hole list (``firing``: see `parse_csv`)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise NCError("file not found", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_input(p, error=NCError).decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
         raise NCError(f"cannot read ({exc})", path=p) from None
     return parse_csv(text, p)
 
 
 def format_csv(holes: HoleList, order) -> str:
     """The hole list in ``order``, every field as it was written."""
-    from .sinumerik import check_order
-
     order = [int(i) for i in order]
     check_order(holes, order)
     buf = io.StringIO()

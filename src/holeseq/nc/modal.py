@@ -15,8 +15,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from .frames import IDENTITY, Frame, frame_step
-from .program import AXIS_WORDS, Block, Token
+from holeseq.nc.frames import IDENTITY, Frame, frame_step
+from holeseq.nc.program import AXIS_WORDS, Block, Token
 
 __all__ = [
     "FRAME_WORDS",

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import direction_to_angles
-from ..machine import Machine
-from .frames import IDENTITY, Frame
+from holeseq.errors import NCError
+from holeseq.nc.frames import IDENTITY, Frame
 
 __all__ = ["Block", "Hole", "Program", "Separator", "Token"]
 
@@ -216,93 +215,30 @@ class Program:
     def footer(self) -> list[Block]:
         return self.blocks[self.footer_start :]
 
-    # -- coordinates --------------------------------------------------------------------
-    def programmed(self, machine: Machine | None = None) -> np.ndarray:
-        """The coordinates as programmed ``[X, Y, Z, B, C]`` per hole, shape (N, 5).
-
-        Under TRAORI these are workpiece coordinates; without a transformation, machine
-        axes. Tool vectors (``A3 B3 C3``) become angles inside the machine's B travel, with C
-        kept continuous (and unchanged on the pole b = 0).
-        """
-        machine = machine or Machine.default()
-        bax, cax = machine.axes["B"], machine.axes["C"]
-        c_range = None if cax.modulo else (cax.min, cax.max)
-        out = np.empty((len(self.holes), 5))
-        prev_c: float | None = None
-        for i, h in enumerate(self.holes):
-            v = h.values
-            xyz = np.array((v["X"], v["Y"], v["Z"]))
-            framed = not h.frame.unknown and h.frame != IDENTITY
-            out[i, :3] = h.frame.apply(xyz) if framed else xyz
-            if h.orientation == "vector" or h.swivel_rotary:
-                if h.swivel_rotary:
-                    vec = h.frame.tool_direction()
-                else:
-                    vec = np.array((v["A3"], v["B3"], v["C3"]))
-                    vec = h.frame.total.R @ vec if framed else vec
-                try:
-                    b, c = direction_to_angles(vec, (bax.min, bax.max), c_range, prev_c)
-                except ValueError as exc:
-                    from ..errors import ReachError
-
-                    raise ReachError(
-                        str(exc), path=self.path, line=self.blocks[h.motion].line
-                    ) from None
-            else:
-                b, c = v["B"], v["C"]
-            out[i, 3:] = (b, c)
-            prev_c = c
-        return out
-
-    def poses(self, machine: Machine | None = None) -> np.ndarray:
-        """Workpiece poses ``[x, y, z, b, c]`` [mm, deg] of the holes, shape (N, 5)."""
-        machine = machine or Machine.default()
-        p = self.programmed(machine)
-        axes = self._machine_coordinates()
-        if axes.any():
-            p[axes] = machine.to_workpiece(p[axes])
-        return p
-
-    def machine_axes(self, machine: Machine | None = None) -> np.ndarray:
-        """Machine axis positions ``[X, Y, Z, B, C]`` of the holes, shape (N, 5)."""
-        machine = machine or Machine.default()
-        p = self.programmed(machine)
-        tcp = ~self._machine_coordinates()
-        if tcp.any():
-            p[tcp] = machine.to_machine(p[tcp])
-        return p
-
-    def _machine_coordinates(self) -> np.ndarray:
-        """Which holes are programmed in machine axes (no transformation, no swivel), shape
-        (N,)."""
-        return np.array(
-            [h.transformation != "TRAORI" and not h.swivel_rotary for h in self.holes], dtype=bool
-        )
-
-    def approach(self, machine: Machine | None = None) -> tuple[np.ndarray, int] | None:
-        """Workpiece pose [mm, deg] where the machine stands before the first hole (the last
-        positioning block of the header, modal values resolved) and its line; None when the
-        header does not position every axis."""
-        if self.approach_state is None:
-            return None
-        machine = machine or Machine.default()
-        kind, v, line, trafo, frame = self.approach_state
-        p = np.empty(5)
-        p[:3] = frame.apply(np.array((v["X"], v["Y"], v["Z"])))
-        if kind == "vector":
-            bax, cax = machine.axes["B"], machine.axes["C"]
-            c_range = None if cax.modulo else (cax.min, cax.max)
-            try:
-                vec = frame.total.R @ np.array((v["A3"], v["B3"], v["C3"]))
-                p[3:] = direction_to_angles(vec, (bax.min, bax.max), c_range, None)
-            except ValueError:
-                return None
-        else:
-            p[3:] = (v["B"], v["C"])
-        if trafo != "TRAORI":
-            p = machine.to_workpiece(p)
-        return p, line
-
     @property
     def name(self) -> str:
         return Path(self.path).name
+
+
+def check_order(prog, order: list[int]) -> None:
+    """`NCError` unless ``order`` is a permutation keeping groups together and in order."""
+    n = prog.n_holes
+    if sorted(order) != list(range(n)):
+        raise NCError(f"order is not a permutation of the {n} holes", path=prog.path)
+    pos = 0
+    for g, members in enumerate(prog.groups):
+        chunk = order[pos : pos + len(members)]
+        if set(chunk) != set(members.tolist()):
+            raise NCError(
+                f"order mixes holes of group {g + 1} with other groups (holes are re-ordered "
+                "only within their group)",
+                path=prog.path,
+            )
+        if g in getattr(prog, "pinned_last", ()) and chunk[-1] != int(members[-1]):
+            line = prog.blocks[prog.holes[int(members[-1])].motion].line
+            raise NCError(
+                f"order moves the hole at line {line} from the end of group {g + 1}: the next "
+                "group keeps an axis where it leaves it",
+                path=prog.path,
+            )
+        pos += len(members)

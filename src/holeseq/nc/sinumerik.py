@@ -38,8 +38,9 @@ import re
 from collections import Counter
 from pathlib import Path
 
-from ..errors import NCError
-from .modal import (
+from holeseq.errors import NCError
+from holeseq.files import read_input
+from holeseq.nc.modal import (
     FRAME_WORDS,
     NEUTRAL,
     REMAPS_AXES,
@@ -49,7 +50,7 @@ from .modal import (
     ModalState,
     firing_spec,
 )
-from .program import (
+from holeseq.nc.program import (
     ANGLE_AXES,
     AXIS_WORDS,
     LINEAR_AXES,
@@ -59,6 +60,7 @@ from .program import (
     Program,
     Separator,
     Token,
+    check_order,
 )
 
 __all__ = ["DEFAULT_FIRING", "format_program", "parse", "read"]
@@ -850,12 +852,7 @@ def read(path: str | Path, firing=None) -> Program:
     """Read a Sinumerik program file; `NCError` (file, line, reason) for what is refused.
     ``firing``: the words that fire the laser (see `parse`)."""
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise NCError("file not found", path=p) from None
-    except OSError as exc:
-        raise NCError(f"cannot read ({exc.strerror})", path=p) from None
+    data = read_input(p, error=NCError)
     if b"\x00" in data:
         raise NCError("not a text file (NUL byte)", path=p)
     text, enc = _decode(data)
@@ -944,27 +941,3 @@ def format_program(prog: Program, order) -> str:
     if prog.trailing_newline:
         text += prog.newline
     return text
-
-
-def check_order(prog, order: list[int]) -> None:
-    """`NCError` unless ``order`` is a permutation keeping groups together and in order."""
-    n = prog.n_holes
-    if sorted(order) != list(range(n)):
-        raise NCError(f"order is not a permutation of the {n} holes", path=prog.path)
-    pos = 0
-    for g, members in enumerate(prog.groups):
-        chunk = order[pos : pos + len(members)]
-        if set(chunk) != set(members.tolist()):
-            raise NCError(
-                f"order mixes holes of group {g + 1} with other groups (holes are re-ordered "
-                "only within their group)",
-                path=prog.path,
-            )
-        if g in getattr(prog, "pinned_last", ()) and chunk[-1] != int(members[-1]):
-            line = prog.blocks[prog.holes[int(members[-1])].motion].line
-            raise NCError(
-                f"order moves the hole at line {line} from the end of group {g + 1}: the next "
-                "group keeps an axis where it leaves it",
-                path=prog.path,
-            )
-        pos += len(members)

@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from ..errors import VerificationError
-from .holelist import HoleList
-from .program import AXIS_WORDS, Program
+from holeseq.errors import VerificationError
+from holeseq.nc.dialects import read
+from holeseq.nc.holelist import HoleList
+from holeseq.nc.program import AXIS_WORDS, Program
 
 __all__ = ["VerifyReport", "verify"]
 
@@ -72,8 +73,6 @@ def verify(original, reordered, firing=None) -> VerifyReport:
     VerificationError
         Naming the first difference found.
     """
-    from . import read
-
     a = read(original, firing=firing) if not isinstance(original, (Program, HoleList)) else original
     if firing is None and isinstance(a, Program):
         firing = a.firing_words or None

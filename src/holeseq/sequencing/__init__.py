@@ -6,7 +6,7 @@ validation, a lower bound (`lower_bound`), the cost recomputed in float, and Ctr
 
 ========================  ==============================================================
 ``zigzag``                the planners' rows (section 5.2.1), from hole coordinates
-``nn-distance``           the industry's nearest neighbour on eq. (5.2), from poses
+``nn-distance``           the industry's nearest neighbour on eq. (5.2) (``distance=``)
 ``nn``                    nearest neighbour on the time matrix
 ``two-opt``               nearest neighbour + 2-opt to a local optimum
 ``chained-2opt``          the thesis' Table 5.2 (double-bridge kicks, until the time limit)
@@ -24,15 +24,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import INTERRUPTS, is_interrupt
-from .bound import held_karp_bound
-from .core import Problem, symmetric
-from .exact import exact
-from .heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
-from .industry import nn_distance, weighted_distance_matrix, zigzag, zigzag_order
-from .lpbound import MAX_NODES as LP_MAX_NODES
-from .lpbound import lp_bound
-from .lpbound import warm_up as lp_warm_up
+from holeseq.errors import INTERRUPTS, check_choice, is_interrupt
+from holeseq.sequencing.bound import held_karp_bound
+from holeseq.sequencing.core import Problem, symmetric
+from holeseq.sequencing.exact import exact
+from holeseq.sequencing.heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
+from holeseq.sequencing.industry import nn_distance, zigzag, zigzag_order
+from holeseq.sequencing.lpbound import MAX_NODES as LP_MAX_NODES
+from holeseq.sequencing.lpbound import lp_bound
+from holeseq.sequencing.lpbound import warm_up as lp_warm_up
+from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 __all__ = [
     "METHODS",
@@ -43,7 +44,6 @@ __all__ = [
     "lower_bound",
     "lp_bound",
     "solve",
-    "weighted_distance_matrix",
     "zigzag_order",
 ]
 
@@ -106,9 +106,8 @@ class SequenceResult:
 
 
 def _solve_candidates(cand, method, time_limit, start, end, closed, forbidden, t0, seed=0):
-    """`solve` on `holeseq.matrix.CandidateTimes` (`holeseq.sequencing.sparse`): any method
+    """`solve` on `holeseq.costs.CandidateTimes` (`holeseq.sequencing.sparse`): any method
     name runs the candidate-list search; the bound is the candidates' (exact) one."""
-    from .sparse import candidate_bound, sparse_search
 
     n = cand.n
     for name, v in (("end", end), ("forbidden", forbidden)):
@@ -224,7 +223,7 @@ def solve(
     closed: bool = False,
     forbidden=None,
     poses=None,
-    machine=None,
+    distance=None,
     bound: bool = True,
     **options,
 ) -> SequenceResult:
@@ -254,17 +253,18 @@ def solve(
         A closed tour (TSPLIB benchmarking) instead of an open path.
     forbidden : iterable of (i, j) pairs or bool array (n, n), optional
         Pairs of holes that must never follow each other (collisions with fixtures).
-    poses, machine :
-        Hole poses (n, 5) and the machine, for ``zigzag`` and ``nn-distance``.
+    poses : array_like, shape (n, 5), optional
+        Hole poses, for ``zigzag``.
+    distance : array_like, shape (n, n), optional
+        Eq. (5.2) distances (`holeseq.costs.weighted_distance`), for ``nn-distance``.
     bound : bool
         Compute the lower bound (`lower_bound`; a share of the time limit).
     **options :
         Passed to the method (``max_kicks`` for ``chained-2opt``; ``tolerance`` for
-        ``zigzag``; ``alpha``, ``beta`` for ``nn-distance``).
+        ``zigzag``).
     """
     t0 = time.perf_counter()
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    check_choice(method, METHODS, "method")
     _check_options(method, options)
     if hasattr(cost, "neighbors") and hasattr(cost, "times"):  # CandidateTimes: a large part
         return _solve_candidates(cost, method, time_limit, start, end, closed, forbidden, t0, seed)
@@ -291,7 +291,7 @@ def solve(
         end=end,
         forbidden=_forbidden(forbidden, n),
         poses=None if poses is None else np.asarray(poses, dtype=float),
-        machine=machine,
+        distance=None if distance is None else np.asarray(distance, dtype=float),
     )
     inc = Incumbent()
     if n == 1:

@@ -15,7 +15,7 @@ import time
 import numpy as np
 from numba import njit
 
-from .core import Problem
+from holeseq.sequencing.core import Problem
 
 __all__ = ["held_karp_bound"]
 

@@ -33,8 +33,10 @@ class Problem:
         Fixed first / last hole of an open path.
     forbidden : ndarray of bool, shape (n, n), or None
         Pairs that must never follow each other.
-    poses, machine :
-        For the geometric methods (zig-zag, eq. 5.2 nearest neighbour).
+    poses : ndarray, shape (n, 5), or None
+        For zig-zag (rows by position).
+    distance : ndarray, shape (n, n), or None
+        Eq. (5.2) distances, for the industry's nearest neighbour.
     """
 
     C: np.ndarray
@@ -43,7 +45,7 @@ class Problem:
     end: int | None = None
     forbidden: np.ndarray | None = None
     poses: np.ndarray | None = None
-    machine: object | None = None
+    distance: np.ndarray | None = None
     _arrays: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property

@@ -10,12 +10,12 @@ import time
 import numpy as np
 from numba import njit
 
-from .core import Problem
-from .heuristics import Incumbent
-from .heuristics import best as best_heuristic
-from .lpbound import MAX_NODES as LP_MAX_NODES
-from .lpbound import solve_lp
-from .lpbound import warm_up as lp_warm_up
+from holeseq.sequencing.core import Problem
+from holeseq.sequencing.heuristics import Incumbent
+from holeseq.sequencing.heuristics import best as best_heuristic
+from holeseq.sequencing.lpbound import MAX_NODES as LP_MAX_NODES
+from holeseq.sequencing.lpbound import solve_lp
+from holeseq.sequencing.lpbound import warm_up as lp_warm_up
 
 DP_LIMIT = 15
 

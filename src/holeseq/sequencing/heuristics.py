@@ -8,7 +8,7 @@ import time
 import numpy as np
 from numba import njit
 
-from .core import (
+from holeseq.sequencing.core import (
     Problem,
     double_bridge,
     local_search,

@@ -1,12 +1,12 @@
 """The planners' own orders (thesis section 5.2.1-5.2.2): zig-zag rows and the modified
-nearest neighbour on the weighted machine-coordinate distance of eq. (5.2)."""
+nearest neighbour on the weighted machine-coordinate distance of eq. (5.2) (given as a matrix)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .core import Problem
-from .heuristics import Incumbent, nn_order
+from holeseq.sequencing.core import Problem
+from holeseq.sequencing.heuristics import Incumbent, nn_order
 
 
 def _need_poses(problem: Problem, method: str) -> np.ndarray:
@@ -59,42 +59,20 @@ def zigzag(problem: Problem, time_limit: float, seed: int, inc: Incumbent, *, to
     return "converged"
 
 
-def weighted_distance_matrix(axes: np.ndarray, alpha: float, beta: float, c_modulo: bool):
-    """Eq. (5.2): R = sqrt(alpha (dX^2 + dY^2 + dZ^2) + beta (dB^2 + dC^2)), shape (n, n)."""
-    q = np.asarray(axes, dtype=float)
-    d = q[:, None, :] - q[None, :, :]
-    if c_modulo:
-        d[..., 4] = (d[..., 4] + 180.0) % 360.0 - 180.0
-    return np.sqrt(alpha * (d[..., :3] ** 2).sum(-1) + beta * (d[..., 3:] ** 2).sum(-1))
-
-
-def nn_distance(
-    problem: Problem,
-    time_limit: float,
-    seed: int,
-    inc: Incumbent,
-    *,
-    alpha: float = 1.0,
-    beta: float | None = None,
-    **_,
-):
+def nn_distance(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_):
     """The industry's modified nearest neighbour (section 5.2.2, Table 5.1) on the weighted
-    machine distance of eq. (5.2). ``beta`` defaults to the squared ratio of the mean linear
-    to the mean rotary velocity limit, so that a degree weighs what it costs in time."""
-    poses = _need_poses(problem, "nn-distance")
-    machine = problem.machine
-    if machine is None:
-        from ..machine import Machine
-
-        machine = Machine.default()
-    if beta is None:
-        v = machine.max_velocity
-        beta = float((v[:3].mean() / v[3:].mean()) ** 2)
-    R = weighted_distance_matrix(machine.to_machine(poses), alpha, beta, machine.c_modulo)
+    machine distance of eq. (5.2): ``problem.distance``, which the caller computes from the
+    machine (`holeseq.costs.weighted_distance`)."""
+    if problem.distance is None:
+        raise ValueError(
+            "method 'nn-distance' needs the eq. (5.2) distances (distance=..., see "
+            "holeseq.costs.weighted_distance)"
+        )
+    R = np.ascontiguousarray(problem.distance, dtype=np.float64)
     _, _, F, has_f, big = problem.arrays()
     first = problem.start if problem.start is not None else 0
     last = problem.end if (problem.end is not None and not problem.closed) else -1
-    order = nn_order(np.ascontiguousarray(R), F, has_f, big, int(first), int(last))
+    order = nn_order(R, F, has_f, big, int(first), int(last))
     inc.offer(problem, order)
     return "converged"
 

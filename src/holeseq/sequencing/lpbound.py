@@ -33,9 +33,9 @@ import highspy
 import numpy as np
 from numba import njit
 
-from ..highs import silent_highs
-from .core import Problem, neighbour_lists
-from .heuristics import Incumbent, nn
+from holeseq.highs import silent_highs
+from holeseq.sequencing.core import Problem, neighbour_lists
+from holeseq.sequencing.heuristics import Incumbent, nn
 
 __all__ = ["lp_bound", "solve_lp", "warm_up"]
 

@@ -1,7 +1,7 @@
 """Large parts: sequencing on candidate lists, never an n x n matrix.
 
-Above `holeseq.matrix.FULL_MATRIX_LIMIT` holes a matrix neither fits nor finishes. The
-search then runs on `holeseq.matrix.CandidateTimes` (every hole's k nearest by exact time)
+Above `holeseq.costs.FULL_MATRIX_LIMIT` holes a matrix neither fits nor finishes. The
+search then runs on `holeseq.costs.CandidateTimes` (every hole's k nearest by exact time)
 with a compiled time oracle for the other pairs it asks about:
 
 1. a nearest-neighbour path along the candidate lists (when every candidate of the current
@@ -25,18 +25,12 @@ import time
 import numpy as np
 from numba import njit
 
-from ..timing import kernels
+from holeseq.costs.matrix import oracle_time
+from holeseq.sequencing.industry import zigzag_order
 
 __all__ = ["candidate_bound", "sparse_search"]
 
 KICK_WINDOW = 30  # positions: how far apart the two swapped segments of a kick may reach
-
-
-@njit(cache=True)
-def _t(poses, i, j, code, kind, K, cmod, pole, lim, opts):
-    if i == j:
-        return 0.0
-    return kernels.move_time(code, kind, poses[i], poses[j], K, cmod, pole, lim, opts)
 
 
 @njit(cache=True)
@@ -101,7 +95,7 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, 
                 if tac < old - 1e-12:
                     b = o[ia + 1]
                     tbd = (
-                        _t(poses, b, o[ic + 1], code, kind, K, cmod, pole, lim, opts)
+                        oracle_time(poses, b, o[ic + 1], code, kind, K, cmod, pole, lim, opts)
                         if ic < n - 1
                         else 0.0
                     )
@@ -120,7 +114,7 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, 
                 if tac < old - 1e-12:
                     b = o[ia - 1]
                     tdb = (
-                        _t(poses, o[ic - 1], b, code, kind, K, cmod, pole, lim, opts)
+                        oracle_time(poses, o[ic - 1], b, code, kind, K, cmod, pole, lim, opts)
                         if ic > 0
                         else 0.0
                     )
@@ -154,7 +148,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
             removed = (ec[i - 1] if i > 0 else 0.0) + (ec[j] if j < n - 1 else 0.0)
             joined = 0.0
             if p >= 0 and nx >= 0:
-                joined = _t(poses, p, nx, code, kind, K, cmod, pole, lim, opts)
+                joined = oracle_time(poses, p, nx, code, kind, K, cmod, pole, lim, opts)
             base = removed - joined
             if base <= 1e-12:
                 continue
@@ -172,7 +166,11 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                         best, bc, after = base - tcs, c, True
                 elif not (i <= ic + 1 <= j):
                     d = o[ic + 1]
-                    add = tcs + _t(poses, s1, d, code, kind, K, cmod, pole, lim, opts) - ec[ic]
+                    add = (
+                        tcs
+                        + oracle_time(poses, s1, d, code, kind, K, cmod, pole, lim, opts)
+                        - ec[ic]
+                    )
                     if base - add > best:
                         best, bc, after = base - add, c, True
                 if ic == 0:  # before the first hole, reversed
@@ -180,7 +178,11 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                         best, bc, after = base - tcs, c, False
                 elif not (i <= ic - 1 <= j):
                     d = o[ic - 1]
-                    add = tcs + _t(poses, d, s1, code, kind, K, cmod, pole, lim, opts) - ec[ic - 1]
+                    add = (
+                        tcs
+                        + oracle_time(poses, d, s1, code, kind, K, cmod, pole, lim, opts)
+                        - ec[ic - 1]
+                    )
                     if base - add > best:
                         best, bc, after = base - add, c, False
             if bc < 0:
@@ -244,14 +246,14 @@ def _kept(o, pos, ec, a, b, poses, code, kind, K, cmod, pole, lim, opts):
         return ec[pa]
     if pa > 0 and o[pa - 1] == b:
         return ec[pa - 1]
-    return _t(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+    return oracle_time(poses, a, b, code, kind, K, cmod, pole, lim, opts)
 
 
 @njit(cache=True)
 def _edges(o, poses, code, kind, K, cmod, pole, lim, opts):
     ec = np.empty(max(o.shape[0] - 1, 0))
     for k in range(o.shape[0] - 1):
-        ec[k] = _t(poses, o[k], o[k + 1], code, kind, K, cmod, pole, lim, opts)
+        ec[k] = oracle_time(poses, o[k], o[k + 1], code, kind, K, cmod, pole, lim, opts)
     return ec
 
 
@@ -286,28 +288,12 @@ def sparse_search(
     first) competes with the nearest-neighbour path as the starting point. The kicks are
     seeded (``seed``); with ``max_kicks`` (and time enough) a run is reproducible.
     """
-    from ..matrix import pair_times
-    from ..timing import kernel_args
-    from .industry import zigzag_order
-
     t0 = time.perf_counter()
     n = cand.n
     if n == 1:
         return np.zeros(1, dtype=np.int64), 0.0
-    strategy = strategy or cand.strategy
-    path = path or cand.path
-    poses = np.ascontiguousarray(cand.poses, dtype=np.float64)
-    head, tail = kernel_args(cand.machine, strategy, path)
-    args = (*head, *tail)
-    nb = np.ascontiguousarray(cand.neighbors, dtype=np.int64)
-    if (strategy, path) == (cand.strategy, cand.path):
-        nt = np.ascontiguousarray(cand.times, dtype=np.float64)
-    else:  # the candidates' costs in the search's own terms, nearest first again
-        rows = np.repeat(np.arange(n), nb.shape[1])
-        nt = pair_times(cand.machine, poses, rows, nb.ravel(), strategy, path).reshape(nb.shape)
-        srt = np.argsort(nt, axis=1, kind="stable")
-        nb = np.ascontiguousarray(np.take_along_axis(nb, srt, axis=1))
-        nt = np.ascontiguousarray(np.take_along_axis(nt, srt, axis=1))
+    oracle, nb, nt = cand.oracle(strategy, path)
+    poses, args = oracle.poses, oracle.args
     zz = np.ascontiguousarray(zigzag_order(poses), dtype=np.int64)
     first = int(start) if start is not None else int(zz[0])
     o = _nn_path(nb, zz, first)

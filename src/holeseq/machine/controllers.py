@@ -1,0 +1,88 @@
+"""Controller models: named presets of path and timing law, as the controls really move.
+
+=====================  ==================================================================
+``sinumerik-traori``   G0 under TRAORI is linear interpolation (RTLION): ``s3`` on
+                       ``tcp-great-circle`` (ORIWKS, ORIVECT) or ``tcp-axes-linear``
+                       (ORIMKS, ORIAXES). The machine file's ``controller.g00_accel_factor``
+                       and ``g00_jerk_factor`` (Sinumerik machine data $MA_G00_ACCEL_FACTOR,
+                       $MA_G00_JERK_FACTOR) multiply the axes' limits for G0.
+``sinumerik-rtliof``   G0 without a transformation (RTLIOF): each axis on its own, ``s1``;
+                       the G00 factors apply.
+``linuxcnc``           LinuxCNC 2.9's G0 with xyzbc-trt kinematics in TCP mode: straight in
+                       the programmed coordinates, trapezoidal under the ``[AXIS_*]`` limits,
+                       whole servo cycles (``blend`` G61 or G64, see `holeseq.motion.timing`).
+``time-optimal``       ``s4``: the fastest any controller could go along the same path.
+=====================  ==================================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from holeseq.errors import check_choice
+from holeseq.machine.model import AXES, Machine
+
+__all__ = ["CONTROLLERS", "Controller", "controller_model"]
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A named controller model: its timing ``strategy``, its ``path`` (None: from the
+    program's orientation mode), strategy ``options``, and whether the machine file's G00
+    factors apply."""
+
+    name: str
+    strategy: str
+    path: str | None
+    description: str
+    g00_factors: bool = False
+    options: dict = field(default_factory=dict)
+
+
+CONTROLLERS: dict[str, Controller] = {
+    c.name: c
+    for c in (
+        Controller("sinumerik-traori", "s3", None,
+                   "Sinumerik G0 under TRAORI (RTLION): s3 on the program's orientation path",
+                   g00_factors=True),
+        Controller("sinumerik-rtliof", "s1", "joint",
+                   "Sinumerik G0 without transformation (RTLIOF): every axis on its own, s1",
+                   g00_factors=True),
+        Controller("linuxcnc", "linuxcnc", "tcp-axes-linear",
+                   "LinuxCNC 2.9 G0 in TCP mode (xyzbc-trt): trapezoid under the [AXIS_*] limits"),
+        Controller("time-optimal", "s4", None,
+                   "s4: the time-optimal law along the same path (what a custom control could do)"),
+    )
+}  # fmt: skip
+
+
+def g00_machine(machine: Machine) -> Machine:
+    """``machine`` with its G00 factors applied to the axes' acceleration and jerk."""
+    fa = float(machine.controller.get("g00_accel_factor", 1.0))
+    fj = float(machine.controller.get("g00_jerk_factor", 1.0))
+    if fa == 1.0 and fj == 1.0:
+        return machine
+    axes = {
+        a: replace(
+            machine.axes[a],
+            max_acceleration=machine.axes[a].max_acceleration * fa,
+            max_jerk=machine.axes[a].max_jerk * fj,
+        )
+        for a in AXES
+    }
+    return replace(machine, axes=axes)
+
+
+def controller_model(
+    name: str, machine: Machine, program_path: str = "tcp-great-circle", blend: str | None = None
+) -> tuple[Machine, str, str, dict]:
+    """``(machine, strategy, path, options)`` of controller ``name`` for a program whose
+    orientation mode implies ``program_path``: the machine with the G00 factors applied where
+    the controller uses them."""
+    c = CONTROLLERS[check_choice(name, CONTROLLERS, "controller")]
+    m = g00_machine(machine) if c.g00_factors else machine
+    path = c.path or program_path
+    opts = dict(c.options)
+    if c.strategy == "linuxcnc" and blend is not None:
+        opts["blend"] = blend
+    return m, c.strategy, path, opts

@@ -1,0 +1,109 @@
+"""Where a job's holes are on a machine: the job model (`holeseq.nc`) knows what the program
+says; this turns it into workpiece poses and machine axis positions.
+
+Under TRAORI a program's coordinates are workpiece coordinates; without a transformation,
+machine axes; frames (`holeseq.nc.frames`) place them, and a CYCLE800 swivel points the tool
+of holes without rotary words along its Z. Tool vectors (``A3 B3 C3``) become angles inside
+the machine's B travel, with C kept continuous (and unchanged on the pole b = 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from holeseq.errors import ReachError
+from holeseq.machine.kinematics import direction_to_angles
+from holeseq.machine.model import Machine
+from holeseq.nc import HoleList, Program
+from holeseq.nc.frames import IDENTITY
+
+__all__ = ["approach_pose", "hole_axes", "hole_poses", "programmed_coordinates"]
+
+
+def programmed_coordinates(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
+    """The coordinates as programmed ``[X, Y, Z, B, C]`` per hole, frames applied, shape
+    (N, 5): workpiece coordinates under TRAORI (and under a swivel), else machine axes. A
+    hole list's are its workpiece poses."""
+    if isinstance(job, HoleList):
+        return job.coords.copy()
+    machine = machine or Machine.default()
+    bax, cax = machine.axes["B"], machine.axes["C"]
+    c_range = None if cax.modulo else (cax.min, cax.max)
+    out = np.empty((len(job.holes), 5))
+    prev_c: float | None = None
+    for i, h in enumerate(job.holes):
+        v = h.values
+        xyz = np.array((v["X"], v["Y"], v["Z"]))
+        framed = not h.frame.unknown and h.frame != IDENTITY
+        out[i, :3] = h.frame.apply(xyz) if framed else xyz
+        if h.orientation == "vector" or h.swivel_rotary:
+            if h.swivel_rotary:
+                vec = h.frame.tool_direction()
+            else:
+                vec = np.array((v["A3"], v["B3"], v["C3"]))
+                vec = h.frame.total.R @ vec if framed else vec
+            try:
+                b, c = direction_to_angles(vec, (bax.min, bax.max), c_range, prev_c)
+            except ValueError as exc:
+                raise ReachError(str(exc), path=job.path, line=job.blocks[h.motion].line) from None
+        else:
+            b, c = v["B"], v["C"]
+        out[i, 3:] = (b, c)
+        prev_c = c
+    return out
+
+
+def _in_machine_axes(job: Program) -> np.ndarray:
+    """Which holes are programmed in machine axes (no transformation, no swivel), shape (N,)."""
+    return np.array(
+        [h.transformation != "TRAORI" and not h.swivel_rotary for h in job.holes], dtype=bool
+    )
+
+
+def hole_poses(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
+    """Workpiece poses ``[x, y, z, b, c]`` [mm, deg] of the holes, shape (N, 5)."""
+    machine = machine or Machine.default()
+    p = programmed_coordinates(job, machine)
+    if isinstance(job, HoleList):
+        return p
+    axes = _in_machine_axes(job)
+    if axes.any():
+        p[axes] = machine.to_workpiece(p[axes])
+    return p
+
+
+def hole_axes(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
+    """Machine axis positions ``[X, Y, Z, B, C]`` of the holes, shape (N, 5)."""
+    machine = machine or Machine.default()
+    p = programmed_coordinates(job, machine)
+    tcp = np.ones(len(p), dtype=bool) if isinstance(job, HoleList) else ~_in_machine_axes(job)
+    if tcp.any():
+        p[tcp] = machine.to_machine(p[tcp])
+    return p
+
+
+def approach_pose(
+    job: Program | HoleList, machine: Machine | None = None
+) -> tuple[np.ndarray, int] | None:
+    """Workpiece pose [mm, deg] where the machine stands before the first hole (the last
+    positioning block of the header, modal values resolved) and its line; None when the
+    header does not position every axis, or for a hole list."""
+    if isinstance(job, HoleList) or job.approach_state is None:
+        return None
+    machine = machine or Machine.default()
+    kind, v, line, trafo, frame = job.approach_state
+    p = np.empty(5)
+    p[:3] = frame.apply(np.array((v["X"], v["Y"], v["Z"])))
+    if kind == "vector":
+        bax, cax = machine.axes["B"], machine.axes["C"]
+        c_range = None if cax.modulo else (cax.min, cax.max)
+        try:
+            vec = frame.total.R @ np.array((v["A3"], v["B3"], v["C3"]))
+            p[3:] = direction_to_angles(vec, (bax.min, bax.max), c_range, None)
+        except ValueError:
+            return None
+    else:
+        p[3:] = (v["B"], v["C"])
+    if trafo != "TRAORI":
+        p = machine.to_workpiece(p)
+    return p, line

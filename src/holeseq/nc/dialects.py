@@ -1,0 +1,65 @@
+"""The dialect registry: every NC dialect with one signature, and reading, parsing and
+formatting through it (a dialect is named, or guessed from the file's extension)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from holeseq.errors import InputError, check_choice
+from holeseq.nc import holelist, sinumerik
+from holeseq.nc.holelist import HoleList
+from holeseq.nc.program import Program
+
+__all__ = ["DIALECTS", "Dialect", "dialect_for", "format", "parse", "read"]
+
+
+@dataclass(frozen=True)
+class Dialect:
+    """One NC dialect: its file extensions and its three functions, each of one signature:
+    ``parse(text, path, firing)``, ``read(path, firing)``, ``format(job, order)``."""
+
+    name: str
+    extensions: tuple[str, ...]
+    parse: Callable
+    read: Callable
+    format: Callable
+
+
+DIALECTS: dict[str, Dialect] = {
+    "sinumerik": Dialect(
+        "sinumerik", sinumerik.EXTENSIONS, sinumerik.parse, sinumerik.read,
+        sinumerik.format_program,
+    ),
+    "csv": Dialect("csv", (".csv",), holelist.parse_csv, holelist.read_csv, holelist.format_csv),
+}  # fmt: skip
+
+
+def dialect_for(path: str | Path, dialect: str | None = None) -> Dialect:
+    if dialect is not None:
+        check_choice(dialect, DIALECTS, "NC dialect", InputError)
+        return DIALECTS[dialect]
+    ext = Path(path).suffix.lower()
+    for d in DIALECTS.values():
+        if ext in d.extensions:
+            return d
+    return DIALECTS["sinumerik"]
+
+
+def parse(text: str, path: str | Path = "<string>", dialect: str | None = None, firing=None):
+    """Parse program text in the dialect named (or guessed from ``path``'s extension);
+    ``firing``: the words that fire the laser (Sinumerik; default `DEFAULT_FIRING`)."""
+    return dialect_for(path, dialect).parse(text, path, firing)
+
+
+def read(path: str | Path, dialect: str | None = None, firing=None) -> Program | HoleList:
+    """Read an NC program (Sinumerik: ``.mpf .spf .nc ...``) or a CSV hole list (``.csv``);
+    ``firing``: the words that fire the laser (default `DEFAULT_FIRING`; a machine file's
+    ``[nc] firing`` or the CLI's ``--firing`` replace it)."""
+    return dialect_for(path, dialect).read(path, firing)
+
+
+def format(job: Program | HoleList, order) -> str:
+    """The text of ``job`` with its holes in ``order``."""
+    return DIALECTS[job.dialect].format(job, order)

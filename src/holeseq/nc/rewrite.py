@@ -1,0 +1,40 @@
+"""A job written back: its text with the holes in a new order, proven the same job."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from holeseq.files import atomic_write, check_distinct
+from holeseq.nc.dialects import format, parse
+from holeseq.nc.holelist import HoleList
+from holeseq.nc.program import Program
+from holeseq.nc.verify import VerifyReport, verify
+
+__all__ = ["render", "write"]
+
+
+def render(job: Program | HoleList, order) -> tuple[str, VerifyReport]:
+    """The text of ``job`` with its holes in ``order``, and the `VerifyReport` of `verify`
+    having proved it the same job (parsed back from the text itself)."""
+    text = format(job, order)
+    again = parse(text, job.path, job.dialect, getattr(job, "firing_words", None) or None)
+    return text, verify(job, again)
+
+
+def write(
+    job: Program | HoleList, order, path: str | Path, *, overwrite_input: bool = False,
+    force: bool = False,
+) -> VerifyReport:  # fmt: skip
+    """Write ``job`` with its holes in ``order`` to ``path``, atomically (`atomic_write`),
+    after proving with `verify` that the text is the same job. Never overwrites the input
+    unless asked, nor a read-only file unless ``force``.
+
+    Returns
+    -------
+    VerifyReport
+    """
+    if not overwrite_input:
+        check_distinct({"input program": job.path}, {"output": path})
+    text, report = render(job, order)
+    atomic_write(path, text, getattr(job, "encoding", "utf-8"), force=force)
+    return report

@@ -1,0 +1,74 @@
+import numpy as np
+
+from holeseq import Machine, make_path
+from holeseq.motion import kernels
+from holeseq.motion.timing import GRID_POINTS, plan
+
+from ..helpers import random_moves
+
+M = Machine.default()
+
+
+def _grid(path):
+    D = np.empty((3, GRID_POINTS, 5))
+    kernels.path_grid(path.params, GRID_POINTS, D)
+    return D
+
+
+def test_s3_search_close_to_dense_optimum():
+    """The default pattern search against a dense grid of shapes on the same model."""
+    gaps = []
+    for p0, p1 in random_moves(40, seed=11):
+        path = make_path(M, p0, p1)
+        D = _grid(path)
+        lam = kernels.s3_shape(D, M.limits, 6, 0.5, 4e-3, 1e-3)[2]
+        ref = kernels.s3_dense(D, M.limits, 30)[2]
+        assert lam >= ref * (1 - 1e-12)  # the reference includes the default search
+        gaps.append(lam / ref - 1)
+    assert np.mean(gaps) < 1e-3 and np.max(gaps) < 2e-2
+
+
+def test_time_scaling_is_exact():
+    """Stretching the normalised profile by lam divides v, a, j ratios by lam, lam^2, lam^3."""
+    path = make_path(M, [0, 0, 0, 20, 0], [30, 10, -2, 45, 60])
+    pl = plan(M, path, "s3")
+    f, g = pl.info["shape_f"], pl.info["shape_g"]
+    D = _grid(path)
+    work = np.empty((4, 5))
+    kernels.shape_ratios(D, 1 / M.limits, f, g, work)
+    r = work[0, :3]
+    lam = pl.duration
+    assert max(r[0] / lam, r[1] / lam**2, r[2] / lam**3) <= 1 + 1e-3
+    assert max(r[0] / lam, r[1] / lam**2, r[2] / lam**3) >= 0.98
+
+
+def test_exact_check_stretches_when_grid_is_coarse():
+    """With a 5-point grid the model misses peaks; the exact check restores the limits."""
+    path = make_path(M, [0, 0, 0, 5, -80], [10, 0, 0, 40, 80])
+    f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, 6, 0.5, 4e-3, 1e-3, 0)
+    f2, g2, lam = kernels.s3_plan(path.params, M.limits, 5, 6, 0.5, 4e-3, 1e-3, 256)
+    assert (f, g) == (f2, g2)
+    # (a limit reached to 1e-5: the peaks are refined by four golden-section steps)
+    assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1e-5
+    assert lam >= lam_model
+
+
+def test_lower_bounds_hold():
+    """The pruning bounds never exceed the times they bound (s1 for all; s2/s3 for the
+    s-curve family's own bound)."""
+    from holeseq import travel_time
+    from holeseq.motion.timing import kernel_args
+
+    (_, kind), (off, cm, pole, lim, _) = kernel_args(M, "s3", "tcp-great-circle")
+    tighter = 0
+    for p0, p1 in random_moves(120, seed=12, spread=10.0):
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        t3 = travel_time(M, p0, p1, "s3")
+        t2 = travel_time(M, p0, p1, "s2")
+        t1 = travel_time(M, p0, p1, "s1")
+        vb = kernels.path_time_bound(kind, p0, p1, off, cm, pole, lim)
+        sb = kernels.s3_candidate_bound(kind, p0, p1, off, cm, pole, lim)
+        assert t1 <= vb * (1 + 1e-12) and vb <= sb
+        assert sb <= t3 * (1 + 1e-9) and sb <= t2 * (1 + 1e-9)
+        tighter += sb > vb * (1 + 1e-6)
+    assert tighter > 10  # the s-curve bound adds something
