@@ -27,11 +27,15 @@ from holeseq.fixtures.warmup import warm_up
 from holeseq.machine import hole_axes, hole_poses, read_ini
 from holeseq.machine.controllers import CONTROLLERS as CONTROLLER_NAMES
 from holeseq.machine.model import AXES, Machine
+from holeseq.motion import KERNEL_STRATEGIES, PATH_KINDS, STRATEGIES
 from holeseq.motion.linuxcnc import joint_excess
+from holeseq.motion.spec import BLENDS
 from holeseq.motion.trajectory import trajectory
 from holeseq.nc.modal import firing_spec
 from holeseq.report.html import render_report
 from holeseq.report.plot import plot_move
+from holeseq.sequencing import METHODS
+from holeseq.validation.calibration import FITS
 from holeseq.validation.comparison import default_models, report_html
 from holeseq.validation.trace import read_trace
 from holeseq.version import __version__
@@ -136,7 +140,7 @@ def inspect_data(job, machine: Machine) -> dict:
     """What `holeseq inspect` reports, as plain data."""
     poses = hole_poses(job, machine)
     axes = hole_axes(job, machine)
-    lines = getattr(job, "lines", None)
+    lines = job.lines
     warnings = list(job.warnings)
     for i, a, v, side, lim in machine.reach_problems(axes):
         unit = machine.axes[a].unit
@@ -153,10 +157,10 @@ def inspect_data(job, machine: Machine) -> dict:
         "orientation_mode": job.orientation_mode,
         "sections": _section_runs(job.sections),
         "firing_time_s": round(job.firing_time_s, 6),
-        "firing_unknown_holes": int(getattr(job, "firing_unknown", 0)),
-        "other_dwell_s": round(getattr(job, "other_dwell_s", 0.0), 6),
-        "firing_words": list(getattr(job, "firing_words", ())),
-        "splits": [item.reason for kind, item in getattr(job, "layout", ()) if kind == "separator"],
+        "firing_unknown_holes": job.firing_unknown,
+        "other_dwell_s": round(job.other_dwell_s, 6),
+        "firing_words": list(job.firing_words),
+        "splits": [item.reason for kind, item in job.layout if kind == "separator"],
         "workpiece_range": {
             k: [float(poses[:, j].min()), float(poses[:, j].max())] for j, k in enumerate(WCS)
         },
@@ -303,7 +307,7 @@ def move_data(traj) -> dict:
     "-s",
     default="s3",
     show_default=True,
-    type=click.Choice(["s1", "s2", "s3", "s4", "linuxcnc"]),
+    type=click.Choice(list(STRATEGIES)),
     help="Timing law (s4: time-optimal along the path, linear programs; linuxcnc: LinuxCNC "
     "2.9's G0 in TCP mode).",
 )
@@ -313,7 +317,7 @@ def move_data(traj) -> dict:
     "path_kind",
     default="tcp-great-circle",
     show_default=True,
-    type=click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"]),
+    type=click.Choice(list(PATH_KINDS)),
     help="Path geometry (s1 plans in joint space and ignores it).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
@@ -329,7 +333,7 @@ def move_data(traj) -> dict:
 )
 @click.option("--plot", type=click.Path(dir_okay=False),
               help="Write a figure of the move (PNG).")  # fmt: skip
-@click.option("--blend", type=click.Choice(["G61", "G64"]), default="G64", show_default=True,
+@click.option("--blend", type=click.Choice(list(BLENDS)), default="G64", show_default=True,
               help="LinuxCNC's blending mode (strategy linuxcnc).")  # fmt: skip
 def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, plot, blend) -> None:
     """Time one hole-to-hole move: duration, limiting axis and peak/limit ratios per axis."""
@@ -365,8 +369,8 @@ def move(machine_path, p_from, p_to, strategy, path_kind, as_json, trace, dt, pl
 
 
 # -- optimize / estimate ------------------------------------------------------------------
-_STRATEGY = click.Choice(["s1", "s2", "s3", "linuxcnc"])
-_PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
+_STRATEGY = click.Choice(list(KERNEL_STRATEGIES))
+_PATH = click.Choice(list(PATH_KINDS))
 
 
 @cli.command()
@@ -396,7 +400,7 @@ _PATH = click.Choice(["joint", "tcp-great-circle", "tcp-axes-linear"])
     "--method",
     default="best",
     show_default=True,
-    type=click.Choice(["zigzag", "nn-distance", "nn", "two-opt", "chained-2opt", "best", "exact"]),
+    type=click.Choice(list(METHODS)),
     help="Sequencer.",
 )
 @click.option(
@@ -490,7 +494,7 @@ def optimize(
     t_write = time.perf_counter()
     with outputs:  # all outputs or none: staged first, renamed together at the end
         text, rep = nc.render(job, res.order)  # VerificationError unless the same job
-        outputs.stage("-o", text, getattr(job, "encoding", "utf-8"))
+        outputs.stage("-o", text, job.encoding)
         s = res.summary
         s["interrupted"] = bool(s["interrupted"] or interrupt_pending())
         s["read_s"] = read_s
@@ -566,7 +570,7 @@ def _print_summary(s: dict) -> None:
 @_machine_option
 @click.option(
     "--strategy",
-    type=click.Choice(["s1", "s2", "s3", "s4", "linuxcnc"]),
+    type=click.Choice(list(STRATEGIES)),
     default=None,
     help="Timing law (default: auto; s4 = a time-optimal controller, ~20 ms a move).",
 )
@@ -675,11 +679,11 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
 )
 @click.option(
     "--blend",
-    type=click.Choice(["G61", "G64"]),
+    type=click.Choice(list(BLENDS)),
     default=None,
     help="LinuxCNC's blending mode of the trace (controller linuxcnc; default G64).",
 )
-@click.option("--fit", type=click.Choice(["limits", "factors"]), default="limits",
+@click.option("--fit", type=click.Choice(list(FITS)), default="limits",
               show_default=True, help="Fit the axes' limits, or the G00 factors.")  # fmt: skip
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
               help="The calibrated machine file (TOML) to write.")  # fmt: skip

@@ -57,9 +57,10 @@ def test_lower_bounds_hold():
     """The pruning bounds never exceed the times they bound (s1 for all; s2/s3 for the
     s-curve family's own bound)."""
     from holeseq import travel_time
-    from holeseq.motion.timing import kernel_args
+    from holeseq.motion.spec import TimingSpec
 
-    (_, kind), (off, cm, pole, lim, _) = kernel_args(M, "s3", "tcp-great-circle")
+    ka = TimingSpec("s3", "tcp-great-circle").pack(M)
+    kind, off, cm, pole, lim = ka.kind, ka.K, ka.c_modulo, ka.pole_limit, ka.limits
     tighter = 0
     for p0, p1 in random_moves(120, seed=12, spread=10.0):
         p0, p1 = np.asarray(p0, float), np.asarray(p1, float)

@@ -25,7 +25,8 @@ from holeseq.errors import check_choice
 from holeseq.machine.model import Machine
 from holeseq.motion import kernels
 from holeseq.motion.paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS
-from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, default_options, kernel_args
+from holeseq.motion.spec import Knobs, TimingSpec
+from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES
 from holeseq.version import __version__
 
 __all__ = [
@@ -115,8 +116,7 @@ def _poses(poses) -> np.ndarray:
 
 
 def _kernel_args(machine: Machine, strategy: str, path: str) -> tuple:
-    head, tail = kernel_args(machine, strategy, path)
-    return (*head, *tail)
+    return TimingSpec(strategy, path).pack(machine).flat()
 
 
 def pair_times(
@@ -184,7 +184,7 @@ def cache_key(machine: Machine, poses: np.ndarray, strategy: str, path: str) -> 
     h.update(machine.to_toml().encode())
     h.update(np.ascontiguousarray(poses, dtype=np.float64).tobytes())
     h.update(f"{strategy}|{path}|{__version__}|{DEFAULT_POLE_LIMIT_DEG}".encode())
-    h.update(default_options().tobytes())
+    h.update(Knobs().array().tobytes())
     return h.hexdigest()[:32]
 
 
@@ -396,8 +396,8 @@ class CandidateTimes:
         ``(TimeOracle, neighbors (n, k), times (n, k))``."""
         strategy = strategy or self.strategy
         path = path or self.path
-        head, tail = kernel_args(self.machine, strategy, path)
-        oracle = TimeOracle(np.ascontiguousarray(self.poses, dtype=np.float64), (*head, *tail))
+        args = TimingSpec(strategy, path).pack(self.machine).flat()
+        oracle = TimeOracle(np.ascontiguousarray(self.poses, dtype=np.float64), args)
         nb = np.ascontiguousarray(self.neighbors, dtype=np.int64)
         if (strategy, path) == (self.strategy, self.path):
             return oracle, nb, np.ascontiguousarray(self.times, dtype=np.float64)

@@ -11,19 +11,24 @@ from holeseq.motion.linuxcnc import joint_excess
 from holeseq.motion.paths import PATH_KINDS, Path, make_path
 from holeseq.motion.plan import Plan
 from holeseq.motion.scurve import SCurve, scurve_duration
-from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, kernel_args, plan
+from holeseq.motion.spec import KernelArgs, Knobs, PathKind, Strategy, TimingSpec
+from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, plan
 from holeseq.motion.trajectory import Trajectory, move_plan, trajectory, travel_time
 
 __all__ = [
     "KERNEL_STRATEGIES",
     "PATH_KINDS",
     "STRATEGIES",
+    "KernelArgs",
+    "Knobs",
     "Path",
+    "PathKind",
     "Plan",
     "SCurve",
+    "Strategy",
+    "TimingSpec",
     "Trajectory",
     "joint_excess",
-    "kernel_args",
     "make_path",
     "move_plan",
     "plan",

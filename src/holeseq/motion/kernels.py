@@ -624,6 +624,7 @@ def s2_plan(P, lim, M):
 
 
 STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3, "linuxcnc": 5}
+OPT_SERVO = 6  # index of the servo period [s] in ``opts`` (`holeseq.motion.spec.Knobs.array`)
 
 
 @njit(cache=True)
@@ -698,7 +699,7 @@ def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
     if strategy == 5:
         d = np.empty(5)
         world_delta(p0, p1, offsets, c_modulo, d)
-        return linuxcnc_time(d, lim, opts[6])
+        return linuxcnc_time(d, lim, opts[OPT_SERVO])
     P = np.empty(NPARAM)
     if strategy == 1:
         build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)

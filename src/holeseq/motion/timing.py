@@ -6,6 +6,7 @@ See `holeseq.motion.kernels` for the methods, `holeseq.motion.plan` for `Plan` a
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 
 import numpy as np
@@ -13,7 +14,7 @@ import numpy as np
 from holeseq.errors import check_choice
 from holeseq.machine import Machine
 from holeseq.motion import kernels, topp
-from holeseq.motion.paths import D2R, DEFAULT_POLE_LIMIT_DEG, PATH_KINDS, Path, make_path
+from holeseq.motion.paths import Path, make_path
 from holeseq.motion.plan import (
     FP_ITERS,
     G_MIN,
@@ -27,11 +28,12 @@ from holeseq.motion.plan import (
     profile_many,
 )
 from holeseq.motion.scurve import SCurve, reduced_velocity
+from holeseq.motion.spec import world_limits
 
-__all__ = ["KERNEL_STRATEGIES", "STRATEGIES", "Plan", "kernel_args", "plan"]
+__all__ = ["KERNEL_STRATEGIES", "STRATEGIES", "Plan", "plan"]
 
 
-def plan_s1(machine: Machine, path: Path, **_) -> Plan:
+def plan_s1(machine: Machine, path: Path) -> Plan:
     """Joint space, every axis its own s-curve, synchronised to the slowest (section 4.3).
 
     The path only supplies the end points (a modulo C axis goes the shortest way)."""
@@ -63,7 +65,7 @@ def plan_s1(machine: Machine, path: Path, **_) -> Plan:
     return Plan("s1", joint, T, sampler, {})
 
 
-def plan_s2(machine: Machine, path: Path, *, grid_points: int = GRID_POINTS, **_) -> Plan:
+def plan_s2(machine: Machine, path: Path, *, grid_points: int = GRID_POINTS) -> Plan:
     """One s-curve on u with the limits of eq. (4.16) and (4.19) (approximate)."""
     vu, au, ju, T = kernels.s2_plan(canonical(machine, path).params, machine.limits, grid_points)
     curve = SCurve(1.0, vu, au, ju) if T > 0 else None
@@ -85,7 +87,6 @@ def plan_s3(
     grid_points: int = GRID_POINTS,
     shape_tol: float = SHAPE_TOL,
     verify_samples: int = VERIFY_SAMPLES,
-    **_,
 ) -> Plan:
     """The fastest s-curve on u within every axis' limits (section 4.4.1.2; searched exactly
     in time scale and by pattern search in shape, see `holeseq.motion.kernels`)."""
@@ -116,22 +117,7 @@ def plan_s4(machine: Machine, path: Path, **options) -> Plan:
     return topp.plan_s4(machine, path, **options)
 
 
-BLENDS = {"G61": 1.0, "G64": 0.5}  # LinuxCNC: share of [AXIS_*] acceleration a G0 gets
-
-
-def world_limits(machine: Machine, blend: str = "G64") -> np.ndarray:
-    """LinuxCNC's limits of the programmed coordinates (3, 5): ``[AXIS_*]`` velocity and
-    acceleration (the machine file's ``controller.world``, else the axes' own), the
-    acceleration scaled for ``blend`` (G64 blending plans a G0 with half of it, even one
-    that ends in a dwell: measured), no jerk limit."""
-    check_choice(blend, BLENDS, "blend")
-    w = machine.controller.get("world")
-    lim = np.array(machine.limits[:2] if w is None else w, dtype=float)
-    lim[1] *= BLENDS[blend]
-    return np.vstack([lim, np.full(5, np.inf)])
-
-
-def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64", **_) -> Plan:
+def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64") -> Plan:
     """LinuxCNC 2.9's G0 in TCP mode (`kernels.linuxcnc_time`): the tool tip straight, B and C
     linear (the ``tcp-axes-linear`` path, whatever ``path`` asked), a trapezoid on the line
     under the world limits, whole servo cycles."""
@@ -181,38 +167,15 @@ STRATEGIES: dict[str, Callable[..., Plan]] = {
 KERNEL_STRATEGIES = ("s1", "s2", "s3", "linuxcnc")
 
 
-def kernel_args(machine: Machine, strategy: str, path: str, blend: str = "G64") -> tuple:
-    """What `kernels.move_time` takes besides the two poses, in its order: (strategy code,
-    path index) and (kinematic vector, modulo C, pole limit [rad], limits, knobs).
-
-    ``linuxcnc`` gets the world limits of ``blend`` and the machine's servo period."""
-    lim, opts = machine.limits, _OPTIONS
-    if strategy == "linuxcnc":
-        lim = world_limits(machine, blend)
-        opts = _OPTIONS.copy()
-        opts[6] = float(machine.controller.get("servo_period", 0.001))
-    return (
-        kernels.STRATEGY_CODES[strategy],
-        PATH_KINDS.index(path),
-    ), (
-        machine.offset_array,
-        machine.c_modulo,
-        DEFAULT_POLE_LIMIT_DEG * D2R,
-        lim,
-        opts,
-    )
-
-
-def default_options() -> np.ndarray:
-    """The s2/s3 knobs as the kernels take them (`kernels.move_time`)."""
-    return np.array(
-        [GRID_POINTS, FP_ITERS, STEP0, SHAPE_TOL, G_MIN, VERIFY_SAMPLES, 0.001], dtype=np.float64
-    )
-
-
 def plan(machine: Machine, path: Path, strategy: str = "s3", **options) -> Plan:
-    """Time ``path`` with the named strategy."""
-    return STRATEGIES[check_choice(strategy, STRATEGIES, "strategy")](machine, path, **options)
-
-
-_OPTIONS = default_options()
+    """Time ``path`` with the named strategy; an option it does not take is an error (named,
+    with the ones it takes), never swallowed."""
+    fn = STRATEGIES[check_choice(strategy, STRATEGIES, "strategy")]
+    params = inspect.signature(fn).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):  # s4 checks its own
+        takes = [n for n, p in params.items() if p.kind is p.KEYWORD_ONLY]
+        for name in options:
+            if name not in takes:
+                raise ValueError(f"strategy {strategy!r} takes no option {name!r} "
+                                 f"(it takes: {', '.join(takes) or 'none'})")  # fmt: skip
+    return fn(machine, path, **options)

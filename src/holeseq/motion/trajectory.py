@@ -12,7 +12,8 @@ from holeseq.files import atomic_write
 from holeseq.machine.model import AXES, Machine
 from holeseq.motion import kernels
 from holeseq.motion.paths import PATH_KINDS, make_path
-from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, Plan, kernel_args, plan
+from holeseq.motion.spec import TimingSpec
+from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, Plan, plan
 
 __all__ = ["Trajectory", "trajectory", "travel_time"]
 
@@ -56,8 +57,7 @@ def travel_time(
     b = np.asarray(p1, dtype=np.float64).reshape(5)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("poses must be finite")
-    head, tail = kernel_args(machine, strategy, path, blend)
-    return float(kernels.move_time(*head, a, b, *tail))
+    return float(kernels.move_time(*TimingSpec(strategy, path, blend).pack(machine).flat(a, b)))
 
 
 @dataclass

@@ -48,6 +48,13 @@ class HoleList:
     dialect: str = "csv"
     transformation: str = "TRAORI"
     orientation_mode: str = "ORIWKS"
+    # the rest of the `Job` protocol, as a hole list has it
+    encoding: str = "utf-8"
+    firing_words: tuple[str, ...] = ()
+    layout: list = field(default_factory=list)
+    pinned_last: frozenset = frozenset()
+    firing_unknown: int = 0
+    other_dwell_s: float = 0.0
 
     @property
     def n_holes(self) -> int:

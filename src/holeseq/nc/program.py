@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -220,6 +221,36 @@ class Program:
         return Path(self.path).name
 
 
+class Job(Protocol):
+    """What every later stage reads of a job, whatever its dialect (`Program`, and the CSV
+    `holeseq.nc.HoleList`): no stage probes a job for attributes."""
+
+    path: str
+    dialect: str
+    encoding: str
+    transformation: str  # the first group's (see `sections`)
+    orientation_mode: str
+    warnings: list[str]
+    firing_words: tuple[str, ...]
+    layout: list  # ("group", g) and ("separator", Separator) items; [] for a hole list
+    pinned_last: frozenset  # groups whose last hole stays last
+
+    @property
+    def n_holes(self) -> int: ...
+    @property
+    def groups(self) -> list[np.ndarray]: ...
+    @property
+    def sections(self) -> list[tuple[str, str]]: ...
+    @property
+    def lines(self) -> list[int]: ...
+    @property
+    def firing_time_s(self) -> float: ...
+    @property
+    def firing_unknown(self) -> int: ...
+    @property
+    def other_dwell_s(self) -> float: ...
+
+
 def check_order(prog, order: list[int]) -> None:
     """`NCError` unless ``order`` is a permutation keeping groups together and in order."""
     n = prog.n_holes
@@ -234,7 +265,7 @@ def check_order(prog, order: list[int]) -> None:
                 "only within their group)",
                 path=prog.path,
             )
-        if g in getattr(prog, "pinned_last", ()) and chunk[-1] != int(members[-1]):
+        if g in prog.pinned_last and chunk[-1] != int(members[-1]):
             line = prog.blocks[prog.holes[int(members[-1])].motion].line
             raise NCError(
                 f"order moves the hole at line {line} from the end of group {g + 1}: the next "

@@ -17,7 +17,7 @@ def render(job: Program | HoleList, order) -> tuple[str, VerifyReport]:
     """The text of ``job`` with its holes in ``order``, and the `VerifyReport` of `verify`
     having proved it the same job (parsed back from the text itself)."""
     text = format(job, order)
-    again = parse(text, job.path, job.dialect, getattr(job, "firing_words", None) or None)
+    again = parse(text, job.path, job.dialect, job.firing_words or None)
     return text, verify(job, again)
 
 
@@ -36,5 +36,5 @@ def write(
     if not overwrite_input:
         check_distinct({"input program": job.path}, {"output": path})
     text, report = render(job, order)
-    atomic_write(path, text, getattr(job, "encoding", "utf-8"), force=force)
+    atomic_write(path, text, job.encoding, force=force)
     return report

@@ -81,7 +81,7 @@ def verify(original, reordered, firing=None) -> VerifyReport:
         if not isinstance(reordered, (Program, HoleList))
         else reordered
     )
-    where = getattr(b, "path", None)
+    where = b.path
 
     def fail(msg: str) -> VerificationError:
         return VerificationError(f"not the same job: {msg}", path=where)

@@ -445,8 +445,8 @@ def optimize(
     machine, strategy, path = timings[0].machine, timings[0].strategy, timings[0].path
     poses = hole_poses(job, machine)
     n = poses.shape[0]
-    lines = getattr(job, "lines", None)
-    machine.check_reach(poses, lines, getattr(job, "path", None))
+    lines = job.lines
+    machine.check_reach(poses, lines, job.path)
     groups = job.groups
     approach = None
     if start.strip().lower() == "program":
@@ -496,7 +496,7 @@ def optimize(
             o, lb, st, intr, m_s, s_s, is_large, b_s = _one_group(
                 tg.machine, poses, members, g, len(groups), prev, first_hole, last_hole,
                 budget, method, seed, tg.strategy, tg.path, k, quiet, cache,
-                g in getattr(job, "pinned_last", ()),
+                g in job.pinned_last,
             )  # fmt: skip
         except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this group as it was
             if not is_interrupt(exc):
@@ -529,7 +529,7 @@ def optimize(
         # answer too
         order, optimized_moves, opt = prog_order, original_moves, orig
     firing = float(job.firing_time_s)
-    unknown = int(getattr(job, "firing_unknown", 0))  # holes whose dwell time is not known
+    unknown = int(job.firing_unknown)  # holes whose dwell time is not known
     summary = {
         "holes": int(n),
         "groups": len(groups),
@@ -639,7 +639,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     timings = group_timings(job, machine, strategy, path, controller)
     machine, strategy = timings[0].machine, timings[0].strategy
     poses = hole_poses(job, machine)
-    machine.check_reach(poses, getattr(job, "lines", None), getattr(job, "path", None))
+    machine.check_reach(poses, job.lines, job.path)
     approach = None
     if start == "program":
         a = approach_pose(job, machine)
@@ -651,7 +651,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     moves = walk_times(timings, _group_of(job.groups, nodes.shape[0]), nodes, walk)
     travel = float(moves.sum())
     firing = float(job.firing_time_s)
-    unknown = int(getattr(job, "firing_unknown", 0))
+    unknown = int(job.firing_unknown)
     k = int(np.argmax(moves)) if moves.size else 0
     return {
         "holes": int(n),

@@ -170,7 +170,7 @@ def render_report(res: OptimizeResult, job, verify_note: str) -> str:
 
     s = res.summary
     m = res.machine
-    lines = getattr(job, "lines", None)
+    lines = job.lines
     png = base64.b64encode(_static_png(res)).decode()
     figs = _figures(res)
     comp = res.comparison
@@ -219,7 +219,7 @@ def render_report(res: OptimizeResult, job, verify_note: str) -> str:
             )
         )
     num_html = "".join(f"<tr><td>{_esc(a)}</td><td><b>{_esc(b)}</b></td></tr>" for a, b in numbers)
-    name = _esc(Path(str(getattr(job, "path", "part"))).name)
+    name = _esc(Path(str(job.path)).name)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>holeseq report: {name}</title>
