@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -6,12 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from holeseq import Machine, direction_to_angles, tool_direction
-from holeseq.machine.kinematics import (
-    machine_to_workpiece,
-    mcs_to_wcs_point,
-    wcs_to_mcs_point,
-    workpiece_to_machine,
-)
+from holeseq.machine.kinematics import machine_to_workpiece, workpiece_to_machine
 
 ZERO = dict(dx=0.0, dy=0.0, dz=0.0, df=0.0, dc=0.0)
 OFFS = dict(dx=1.0, dy=2.0, dz=3.0, df=4.0, dc=5.0)
@@ -48,15 +44,25 @@ def test_general_by_hand():
     np.testing.assert_allclose(q[:3], expected, rtol=1e-14)
     assert q[0] == pytest.approx(0.6123724356957945 * 30 - 4.0)
     assert q[1] == pytest.approx(7.0710678118654755 + 2.0)
-    # the scalar numba kernels give the same
-    np.testing.assert_allclose(wcs_to_mcs_point(x, y, 5.0, 30.0, 45.0, 1, 2, 3, 4, 5), expected)
+    # and the compiled path kernels' joint end points (the same form, compiled)
+    from holeseq.motion.paths import make_path
+
+    m = replace(Machine.default(), offsets=OFFS)
+    jp = make_path(m, np.array([x, y, 5.0, 30.0, 45.0]), np.zeros(5), "joint")
+    np.testing.assert_allclose(jp.params[1:4], expected, rtol=1e-14)
 
 
 def test_inverse_is_eq_3_7():
     q = np.array([14.0, 9.0, 18.0, 30.0, 45.0])
     p = machine_to_workpiece(q, OFFS)
     np.testing.assert_allclose(workpiece_to_machine(p, OFFS), q, atol=1e-12)
-    np.testing.assert_allclose(mcs_to_wcs_point(14.0, 9.0, 18.0, 30.0, 45.0, 1, 2, 3, 4, 5), p[:3])
+    # eq. (3.7) by hand: [x, y, z] = R^T ([X, Y, Z] - [dx, dy, dz - df]) - [0, 0, dc]
+    b, c = np.radians(30.0), np.radians(45.0)
+    R = np.array([[np.cos(b) * np.cos(c), np.cos(b) * np.sin(c), -np.sin(b)],
+                  [-np.sin(c), np.cos(c), 0.0],
+                  [np.sin(b) * np.cos(c), np.sin(b) * np.sin(c), np.cos(b)]])  # fmt: skip
+    want = R.T @ (q[:3] - [1.0, 2.0, 3.0 - 4.0]) - [0.0, 0.0, 5.0]
+    np.testing.assert_allclose(p[:3], want, atol=1e-12)
 
 
 finite = st.floats(-500, 500, allow_nan=False)

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from holeseq.sequencing import Status, held_karp_bound, lp_bound, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import _dp
-from holeseq.sequencing.lpbound import _Model, _nearest_edges
+from holeseq.sequencing.lpbound.model import _Model, _nearest_edges
 
 from ..helpers import OPTIMA, tsplib_matrix
 
@@ -158,7 +158,7 @@ def test_exact_blossom_separation_finds_the_classic_violation():
     """Two triangles at x = 1/2 joined by three edges at x = 1: degrees and subtours hold,
     the blossom with a triangle as handle and the three edges as teeth is violated
     (1.5 + 3 > 3 + 1); weights min(x, 1 - x) cut the triangles apart at 0."""
-    from holeseq.sequencing.lpbound import _exact_blossoms
+    from holeseq.sequencing.lpbound.separation import _exact_blossoms
 
     eu = np.array([0, 1, 0, 3, 4, 3, 0, 1, 2])
     ev = np.array([1, 2, 2, 4, 5, 5, 3, 4, 5])
@@ -198,7 +198,8 @@ def test_comb_with_cluster_teeth():
     shrinks the tight clusters of the single-linkage tree and finds it."""
     from types import SimpleNamespace
 
-    from holeseq.sequencing.lpbound import _comb_cuts, _exact_blossoms, _single_linkage
+    from holeseq.sequencing.lpbound.graph import _single_linkage
+    from holeseq.sequencing.lpbound.separation import _comb_cuts, _exact_blossoms
 
     C, eu, ev, x = _two_triangles_of_clusters()
     deg = np.bincount(eu, weights=x, minlength=12) + np.bincount(ev, weights=x, minlength=12)
@@ -218,7 +219,7 @@ def test_comb_with_cluster_teeth():
 
 def _spy_combs(monkeypatch) -> list:
     """The combs `_comb_cuts` returns during the test, as (sets, rhs)."""
-    from holeseq.sequencing import lpbound
+    from holeseq.sequencing.lpbound import bound as lpbound
 
     found: list = []
     search = lpbound._comb_cuts

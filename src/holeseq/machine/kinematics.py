@@ -11,14 +11,16 @@ machine axes ``[X, Y, Z, B, C]`` by eq. (3.8)::
 
 and back by eq. (3.7), ``[x, y, z] = R^T ([X, Y, Z] - [dx, dy, dz - df]) - [0, 0, dc]``.
 The tool direction in workpiece coordinates is ``v = (sin b cos c, sin b sin c, cos b)``
-(eq. 4.5). Functions here are scalar numba kernels (used inside the trajectory kernels) with
-vectorised numpy wrappers.
+(eq. 4.5).
+
+One implementation of the transform: the kinematic vector ``K`` (`kinematic_vector`) that
+every kernel takes (`to_machine_k`, and in compiled form `holeseq.motion.paths`); eq. (3.8)
+is its thesis special case (`workpiece_to_machine`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 __all__ = [
     "direction_to_angles",
@@ -27,50 +29,19 @@ __all__ = [
     "workpiece_to_machine",
 ]
 
-DEG = np.pi / 180.0
 
-
-@njit(cache=True)
-def wcs_to_mcs_point(x, y, z, b_deg, c_deg, dx, dy, dz, df, dc):
-    """Eq. (3.8) for one point; returns ``(X, Y, Z)`` [mm]."""
-    b = b_deg * DEG
-    c = c_deg * DEG
-    sb, cb = np.sin(b), np.cos(b)
-    sc, cc = np.sin(c), np.cos(c)
-    zz = z + dc
-    X = cb * cc * x + cb * sc * y - sb * zz + dx
-    Y = -sc * x + cc * y + dy
-    Z = sb * cc * x + sb * sc * y + cb * zz + dz - df
-    return X, Y, Z
-
-
-@njit(cache=True)
-def mcs_to_wcs_point(X, Y, Z, b_deg, c_deg, dx, dy, dz, df, dc):
-    """Eq. (3.7) for one point; returns ``(x, y, z)`` [mm]."""
-    b = b_deg * DEG
-    c = c_deg * DEG
-    sb, cb = np.sin(b), np.cos(b)
-    sc, cc = np.sin(c), np.cos(c)
-    px = X - dx
-    py = Y - dy
-    pz = Z - (dz - df)
-    x = cb * cc * px - sc * py + sb * cc * pz
-    y = cb * sc * px + cc * py + sb * sc * pz
-    z = -sb * px + cb * pz - dc
-    return x, y, z
-
-
-def _offsets(offsets) -> tuple[float, float, float, float, float]:
+def _offsets(offsets) -> dict[str, float]:
     if isinstance(offsets, dict):
-        return tuple(float(offsets[k]) for k in ("dx", "dy", "dz", "df", "dc"))
+        return {k: float(offsets[k]) for k in THESIS_OFFSETS}
     o = tuple(float(v) for v in offsets)
     if len(o) != 5:
         raise ValueError(f"offsets must be (dx, dy, dz, df, dc), got {len(o)} values")
-    return o
+    return dict(zip(THESIS_OFFSETS, o, strict=True))
 
 
 def workpiece_to_machine(poses: np.ndarray, offsets) -> np.ndarray:
-    """Workpiece poses to machine axes, eq. (3.8).
+    """Workpiece poses to machine axes, eq. (3.8): the kinematic form every kernel uses
+    (`to_machine_k`) with the thesis machine's vector.
 
     Parameters
     ----------
@@ -84,49 +55,13 @@ def workpiece_to_machine(poses: np.ndarray, offsets) -> np.ndarray:
     ndarray, shape like ``poses``
         ``[X, Y, Z, B, C]`` in [mm] and [deg].
     """
-    p = np.asarray(poses, dtype=float)
-    dx, dy, dz, df, dc = _offsets(offsets)
-    b = np.radians(p[..., 3])
-    c = np.radians(p[..., 4])
-    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
-    x, y, zz = p[..., 0], p[..., 1], p[..., 2] + dc
-    out = np.empty_like(p)
-    out[..., 0] = cb * cc * x + cb * sc * y - sb * zz + dx
-    out[..., 1] = -sc * x + cc * y + dy
-    out[..., 2] = sb * cc * x + sb * sc * y + cb * zz + dz - df
-    out[..., 3] = p[..., 3]
-    out[..., 4] = p[..., 4]
-    return out
+    return to_machine_k(poses, kinematic_vector("table-tilting-rotary", _offsets(offsets)))
 
 
 def machine_to_workpiece(axes: np.ndarray, offsets) -> np.ndarray:
-    """Machine axes to workpiece poses, eq. (3.7) (the exact inverse of eq. 3.8).
-
-    Parameters
-    ----------
-    axes : array_like, shape (N, 5) or (5,)
-        ``[X, Y, Z, B, C]`` in [mm] and [deg].
-    offsets : dict or sequence
-        ``dx, dy, dz, df, dc`` [mm].
-
-    Returns
-    -------
-    ndarray, shape like ``axes``
-        ``[x, y, z, b, c]`` in [mm] and [deg].
-    """
-    q = np.asarray(axes, dtype=float)
-    dx, dy, dz, df, dc = _offsets(offsets)
-    b = np.radians(q[..., 3])
-    c = np.radians(q[..., 4])
-    sb, cb, sc, cc = np.sin(b), np.cos(b), np.sin(c), np.cos(c)
-    px, py, pz = q[..., 0] - dx, q[..., 1] - dy, q[..., 2] - (dz - df)
-    out = np.empty_like(q)
-    out[..., 0] = cb * cc * px - sc * py + sb * cc * pz
-    out[..., 1] = cb * sc * px + cc * py + sb * sc * pz
-    out[..., 2] = -sb * px + cb * pz - dc
-    out[..., 3] = q[..., 3]
-    out[..., 4] = q[..., 4]
-    return out
+    """Machine axes to workpiece poses, eq. (3.7) (the exact inverse of eq. 3.8), by
+    `to_workpiece_k`; shapes as `workpiece_to_machine`."""
+    return to_workpiece_k(axes, kinematic_vector("table-tilting-rotary", _offsets(offsets)))
 
 
 def tool_direction(b_deg, c_deg) -> np.ndarray:

@@ -1,0 +1,290 @@
+"""The LP model of the bound: its sparse edge set, cut rows, HiGHS solves, and pricing
+over every edge of the complete graph (the reduced costs the bound is summed from)."""
+
+from __future__ import annotations
+
+import highspy
+import numpy as np
+from numba import njit
+
+from holeseq.highs import silent_highs
+from holeseq.sequencing.core import Problem, neighbour_lists
+
+
+@njit(cache=True)
+def _entries(sets, set_row, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S x(E(S)) <= r whose
+    node sets are ``sets`` (M, N), set m in row ``first_row + set_row[m]`` (non-decreasing):
+    per edge, the two degree rows (when ``N`` > 0) and every cut row holding both ends, with
+    the number of its sets that do. Returns CSR-like (starts (q+1,), rows, values)."""
+    q = a.size
+    M, V = sets.shape
+    # the sets of each node, in increasing order (CSR): an edge looks at its first end's only
+    cnt = np.zeros(V + 1, dtype=np.int64)
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                cnt[v + 1] += 1
+    node_start = np.cumsum(cnt)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                node_sets[fill[v]] = m
+                fill[v] += 1
+    cap = q * 2 + 16
+    rows = np.empty(cap, dtype=np.int32)
+    vals = np.empty(cap)
+    starts = np.empty(q + 1, dtype=np.int32)
+    k = 0
+    for e in range(q):
+        starts[e] = k
+        if k + 2 + M > cap:
+            cap = 2 * (k + 2 + M)
+            r2 = np.empty(cap, dtype=np.int32)
+            v2 = np.empty(cap)
+            r2[:k] = rows[:k]
+            v2[:k] = vals[:k]
+            rows, vals = r2, v2
+        if N > 0:
+            rows[k], vals[k] = a[e], 1.0
+            rows[k + 1], vals[k + 1] = b[e], 1.0
+            k += 2
+        last = -1
+        for p in range(node_start[a[e]], node_start[a[e] + 1]):
+            m = node_sets[p]
+            if sets[m, b[e]]:
+                r = first_row + set_row[m]
+                if r == last:
+                    vals[k - 1] += 1.0
+                else:
+                    rows[k], vals[k] = r, 1.0
+                    k += 1
+                    last = r
+    starts[q] = k
+    return starts, rows[:k].copy(), vals[:k].copy()
+
+
+@njit(cache=True, inline="always")
+def _edge(C, n, s, e, a, b):
+    """Cost, lower and upper bound of the edge (a < b): the dummy's edges (b = n) cost 0,
+    are at 1 to a fixed end and at 0 to the others when both ends are fixed."""
+    if b >= n:
+        lo = 1.0 if (a == s or a == e) else 0.0
+        hi = 0.0 if (s >= 0 and e >= 0 and lo == 0.0) else 1.0
+        return 0.0, lo, hi
+    return C[a, b], 0.0, 1.0
+
+
+@njit(cache=True)
+def _edges_bounds(C, n, s, e, a, b):
+    """`_edge` for edges (a[q], b[q]): cost, lower, upper bound arrays."""
+    cost = np.empty(a.size)
+    lo = np.empty(a.size)
+    hi = np.empty(a.size)
+    for q in range(a.size):
+        cost[q], lo[q], hi[q] = _edge(C, n, s, e, a[q], b[q])
+    return cost, lo, hi
+
+
+@njit(cache=True)
+def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
+    """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
+    edges not in the LP (``inlp``).
+
+    sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
+    row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
+    Returns (L, edges (m, 2), reduced costs (m,))."""
+    # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
+    # members of every set with a nonzero dual, and the sets of every node
+    M = sets.shape[0]
+    cnt = np.zeros(N + 1, dtype=np.int64)
+    msize = np.zeros(M + 1, dtype=np.int64)
+    for k in range(M):
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    cnt[v + 1] += 1
+                    msize[k + 1] += 1
+    node_start = np.cumsum(cnt)
+    mstart = np.cumsum(msize)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    members = np.empty(mstart[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    mfill = mstart[:-1].copy()
+    for k in range(M):
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    node_sets[fill[v]] = k
+                    fill[v] += 1
+                    members[mfill[k]] = v
+                    mfill[k] += 1
+    Zrow = np.zeros(N)
+    L = 2.0 * y.sum() + zr
+    full = rc_out.shape[0] == N
+    cand_u = np.empty(limit, dtype=np.int64)
+    cand_v = np.empty(limit, dtype=np.int64)
+    cand_r = np.empty(limit)
+    m = 0
+    worst = 0  # index of the largest reduced cost among the kept ones
+    for a in range(N):
+        for q in range(node_start[a], node_start[a + 1]):
+            k = node_sets[q]
+            for r in range(mstart[k], mstart[k + 1]):
+                Zrow[members[r]] += set_z[k]
+        for b in range(a + 1, N):
+            if b < n and has_f and F[a, b]:
+                if full:
+                    rc_out[a, b] = np.inf
+                continue
+            cab, lo, hi = _edge(C, n, s, e, a, b)
+            rc = cab - y[a] - y[b] - Zrow[b]
+            if full:
+                rc_out[a, b] = rc if hi > 0.0 else np.inf
+            L += rc * lo if rc >= 0.0 else rc * hi
+            if rc < -1e-9 * max(1.0, abs(cab)) and hi > 0.0 and not inlp[a, b] and limit > 0:
+                if m < limit:
+                    cand_u[m], cand_v[m], cand_r[m] = a, b, rc
+                    if m == 0 or rc > cand_r[worst]:
+                        worst = m
+                    m += 1
+                elif rc < cand_r[worst]:
+                    cand_u[worst], cand_v[worst], cand_r[worst] = a, b, rc
+                    worst = 0
+                    for q in range(limit):
+                        if cand_r[q] > cand_r[worst]:
+                            worst = q
+        for q in range(node_start[a], node_start[a + 1]):
+            k = node_sets[q]
+            for r in range(mstart[k], mstart[k + 1]):
+                Zrow[members[r]] = 0.0
+    edges = np.empty((m, 2), dtype=np.int64)
+    edges[:, 0] = cand_u[:m]
+    edges[:, 1] = cand_v[:m]
+    return L, edges, cand_r[:m].copy()
+
+
+def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
+    """Each real node's k cheapest edges to real nodes (k, 2); forbidden ones rank last
+    (cost + ``big``) and are dropped by `_Model.add_edges`."""
+    nb = neighbour_lists(C, n, np.zeros(n), F, has_f, big, n, k)
+    return np.column_stack([np.repeat(np.arange(n), nb.shape[1]), nb.ravel()])
+
+
+class _Model:
+    """Degree rows, cut rows and edge columns of the problem's closed form, in one HiGHS
+    instance. A cut row is ``sum_S x(E(S)) <= rhs`` over its node sets S (a subtour row has
+    one set, a comb its handle and its teeth)."""
+
+    def __init__(self, problem: Problem, presolve: bool = False):
+        C, _, F, has_f, _big = problem.arrays()
+        self.problem = problem
+        self.C, self.F, self.has_f = C, F, has_f
+        self.n, self.N = problem.n, problem.N
+        self.s = -1 if problem.start is None or problem.closed else int(problem.start)
+        self.e = -1 if problem.end is None or problem.closed else int(problem.end)
+        self.h = silent_highs(presolve)
+        self.eu = np.empty(0, dtype=np.int64)
+        self.ev = np.empty(0, dtype=np.int64)
+        self.inlp = np.zeros((self.N, self.N), dtype=np.bool_)
+        self.sets = np.zeros((0, self.N), dtype=np.bool_)
+        self.set_row = np.empty(0, dtype=np.int64)  # cut row of each set (0-based)
+        self.rhs = np.empty(0)
+        self.age = np.empty(0, dtype=np.int64)
+        N = self.N
+        self.h.addRows(N, np.full(N, 2.0), np.full(N, 2.0), 0, np.zeros(N, dtype=np.int32),
+                       np.empty(0, dtype=np.int32), np.empty(0))  # fmt: skip
+        self.y = np.zeros(N)
+        self.z = np.empty(0)
+
+    def add_edges(self, edges: np.ndarray) -> int:
+        """Add the edges (pairs, any order) not yet in; returns how many were new."""
+        a = np.minimum(edges[:, 0], edges[:, 1]).astype(np.int64)
+        b = np.maximum(edges[:, 0], edges[:, 1]).astype(np.int64)
+        keep = (a != b) & (a >= 0)
+        if self.has_f:  # forbidden pairs are no edges at all
+            real = b < self.n
+            keep[real] &= ~self.F[a[real], b[real]].astype(bool)
+        a, b = a[keep], b[keep]
+        key = np.unique(a * self.N + b)
+        a, b = key // self.N, key % self.N
+        new = ~self.inlp[a, b]
+        a, b = a[new], b[new]
+        if a.size == 0:
+            return 0
+        cost, lo, hi = _edges_bounds(self.C, self.n, self.s, self.e, a, b)
+        starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
+        self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
+        self.inlp[a, b] = True
+        self.eu = np.concatenate([self.eu, a])
+        self.ev = np.concatenate([self.ev, b])
+        return int(a.size)
+
+    def add_cuts(self, cuts: list[tuple[list[np.ndarray], float]]) -> None:
+        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs)."""
+        if not cuts:
+            return
+        R0 = self.rhs.size
+        sets = np.array([S for S_list, _r in cuts for S in S_list])
+        owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _r in cuts])
+        # the new rows' entries, column by column, then transposed to rows
+        starts, rows, vals = _entries(sets, owner, 0, self.eu, self.ev, 0)
+        cols = np.repeat(np.arange(self.eu.size, dtype=np.int32), np.diff(starts))
+        order = np.lexsort((cols, rows))
+        rows, cols, vals = rows[order], cols[order], vals[order]
+        rstart = np.searchsorted(rows, np.arange(len(cuts))).astype(np.int32)
+        rhs = np.array([r for _S, r in cuts], dtype=float)
+        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, cols.size, rstart, cols,
+                       vals)  # fmt: skip
+        self.sets = np.vstack([self.sets, sets])
+        self.set_row = np.concatenate([self.set_row, R0 + owner])
+        self.rhs = np.concatenate([self.rhs, rhs])
+        self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
+
+    def purge(self, rounds: int = 2) -> None:
+        """Delete the cut rows slack in the last ``rounds`` solves (the LP stays small; a cut
+        needed again is found again)."""
+        if self.rhs.size == 0:
+            return
+        act = np.asarray(self.h.getSolution().row_value)[self.N :]
+        slack = self.rhs[: act.size] - act
+        self.age[: act.size] = np.where(slack > 1e-3, self.age[: act.size] + 1, 0)
+        drop = np.flatnonzero(self.age >= rounds)
+        if drop.size == 0:
+            return
+        self.h.deleteRows(drop.size, (self.N + drop).astype(np.int32))
+        keep = np.ones(self.rhs.size, dtype=np.bool_)
+        keep[drop] = False
+        new_index = np.cumsum(keep) - 1
+        ks = keep[self.set_row]
+        self.sets = self.sets[ks]
+        self.set_row = new_index[self.set_row[ks]]
+        self.rhs = self.rhs[keep]
+        self.age = self.age[keep]
+        self.z = self.z[keep[: self.z.size]]
+
+    def solve(self, time_limit: float = np.inf) -> bool:
+        # HiGHS' time limit counts its run time since it was made, over every run
+        self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit, 0.01)))
+        self.h.run()
+        status = self.h.getModelStatus()
+        self.infeasible = status == highspy.HighsModelStatus.kInfeasible
+        if status != highspy.HighsModelStatus.kOptimal:
+            return False
+        sol = self.h.getSolution()
+        self.x = np.asarray(sol.col_value)
+        dual = np.asarray(sol.row_dual)
+        self.y = dual[: self.N].copy()
+        self.z = np.minimum(dual[self.N :], 0.0)  # the sign a <= row's dual can take
+        return True
+
+    def price(self, limit: int, rc_out: np.ndarray | None = None):
+        """(L, edges to add, their reduced costs) for the last solve's duals."""
+        z = np.zeros(self.rhs.size)  # rows added since the last solve: 0 is a valid dual
+        z[: self.z.size] = self.z
+        set_z = z[self.set_row] if self.set_row.size else np.empty(0)
+        out = np.zeros((1, 1)) if rc_out is None else rc_out
+        return _price(self.C, self.n, self.N, self.F, self.has_f, self.s, self.e, self.y,
+                      self.sets, set_z, float(z @ self.rhs), self.inlp, limit, out)  # fmt: skip
