@@ -34,7 +34,7 @@ def main() -> None:
         t0 = time.perf_counter()
         res = optimize(job, m, time_limit=args.time_limit, quiet=True)
         el = time.perf_counter() - t0
-        s = res.summary
+        s = res.summary()
         rows.append({
             "holes": n,
             "groups": s["groups"],

@@ -54,7 +54,7 @@ def run(limits, group_counts) -> dict:
                 tw = time.perf_counter()
                 nc.render(job, res.order)
                 write_s = time.perf_counter() - tw
-                s = res.summary
+                s = res.summary()
                 over = s["solve_s"] - limit
                 rows.append({"part": name, "holes": s["holes"], "groups": s["groups"],
                              "limit_s": limit, "search_s": s["solve_s"], "over_s": over,

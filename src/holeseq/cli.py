@@ -495,7 +495,7 @@ def optimize(
     with outputs:  # all outputs or none: staged first, renamed together at the end
         text, rep = nc.render(job, res.order)  # VerificationError unless the same job
         outputs.stage("-o", text, job.encoding)
-        s = res.summary
+        s = res.summary()
         s["interrupted"] = bool(s["interrupted"] or interrupt_pending())
         s["read_s"] = read_s
         # rendering, verifying and staging the program (the JSON and report after it)
@@ -506,7 +506,7 @@ def optimize(
         if json_path:
             outputs.stage("--json", _json_text(s))
         if report:
-            outputs.stage("--report", render_report(res, job, note))
+            outputs.stage("--report", render_report(res, job, note, s))
         outputs.commit()
     _warn_joints(s)
     if not quiet:

@@ -201,6 +201,6 @@ def test_optimize_bound_is_a_bound_for_linuxcnc(tmp_path):
     m = read_ini(INI)
     job = nc.parse(panel_program(PanelSpec(holes=300, seed=4)), "p.mpf")
     assert max(len(g) for g in job.groups) > 120  # above the always-exact size
-    s = optimize(job, m, controller="linuxcnc", time_limit=2, quiet=True).summary
+    s = optimize(job, m, controller="linuxcnc", time_limit=2, quiet=True).summary()
     assert s["strategy"] == "linuxcnc"
     assert s["lower_bound_s"] < s["optimized_travel_s"] <= s["original_travel_s"]

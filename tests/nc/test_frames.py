@@ -117,7 +117,7 @@ def test_swivelled_holes_are_timed_in_the_swivelled_plane():
     text = three_plus_two()
     p = parse(text, "s.mpf")
     m = Machine.default()
-    from holeseq.pipeline.optimizer import estimate
+    from holeseq.pipeline import estimate
 
     est = estimate(p, m, start="free")
     poses = hole_poses(p, m)

@@ -15,7 +15,7 @@ from holeseq import Machine, MachineFileError, NCError, VerificationError, nc
 from holeseq.cli import main
 from holeseq.machine import approach_pose, hole_poses, programmed_coordinates
 from holeseq.nc.sinumerik import format_program, parse
-from holeseq.pipeline.optimizer import estimate, optimize
+from holeseq.pipeline import estimate, optimize
 
 from ..helpers import DATA
 
@@ -59,7 +59,7 @@ def test_cam_programs_read_reorder_and_verify(name, tmp_path):
         assert sorted(re.findall(r";.*", a)) == sorted(re.findall(r";.*", b))
     # and optimized: never slower, the bound below, the written program the same job
     res = optimize(p, Machine.default(), time_limit=0.3, quiet=True)
-    s = res.summary
+    s = res.summary()
     assert s["optimized_travel_s"] <= s["original_travel_s"]
     assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
     assert (s["optimized_cycle_s"] is None) == (exp["firing_unknown"] > 0)
@@ -245,10 +245,10 @@ def test_dwell_times(dwell, seconds, unknown):
 
 
 def test_unknown_firing_time_is_unknown_in_the_summary(tmp_path):
-    from holeseq.pipeline.optimizer import estimate, optimize
+    from holeseq.pipeline import estimate, optimize
 
     p = nc.read(PROGRAMS / "dwell_unknown.mpf")
-    s = optimize(p, Machine.default(), time_limit=0.5, quiet=True).summary
+    s = optimize(p, Machine.default(), time_limit=0.5, quiet=True).summary()
     assert s["firing_unknown_holes"] == 1 and s["original_cycle_s"] is None
     assert s["optimized_cycle_s"] is None and s["firing_time_s"] == pytest.approx(0.4)
     assert estimate(p, Machine.default())["cycle_s"] is None

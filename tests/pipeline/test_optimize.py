@@ -10,9 +10,9 @@ from holeseq import InputError, Machine, nc, travel_time
 from holeseq.cli import main
 from holeseq.fixtures.sample import PanelSpec, panel_program
 from holeseq.machine import approach_pose, hole_poses
-from holeseq.pipeline.optimizer import choose_timing, estimate, optimize
+from holeseq.pipeline import choose_timing, estimate, optimize
 
-from ..helpers import TSPLIB, run
+from ..helpers import DATA, TSPLIB, run
 
 KEYS = {
     "holes", "groups", "strategy", "path", "original_travel_s", "optimized_travel_s",
@@ -90,7 +90,7 @@ def test_api_order_and_times(part):
     t = travel_time(m, start, walk[0]) + sum(
         travel_time(m, a, b) for a, b in itertools.pairwise(walk)
     )
-    assert t == pytest.approx(res.summary["optimized_travel_s"], rel=1e-9)
+    assert t == pytest.approx(res.summary()["optimized_travel_s"], rel=1e-9)
 
 
 def test_start_and_end_holes(part):
@@ -132,7 +132,7 @@ def test_failure_leaves_no_output(capsys, tmp_path):
 
 
 def test_interrupt_writes_best_so_far(part, tmp_path, monkeypatch, capsys):
-    import holeseq.pipeline.optimizer as opt
+    import holeseq.pipeline.groups as opt
 
     real = opt.solve
     calls = []
@@ -152,7 +152,7 @@ def test_interrupt_writes_best_so_far(part, tmp_path, monkeypatch, capsys):
 
 
 def test_interrupt_before_any_order(part, tmp_path, monkeypatch, capsys):
-    import holeseq.pipeline.optimizer as opt
+    import holeseq.pipeline.groups as opt
 
     def boom(*a, **kw):
         raise KeyboardInterrupt
@@ -231,11 +231,12 @@ def test_time_optimal_retime(capsys, part, tmp_path):
 def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
     """Above FULL_MATRIX_LIMIT holes a group is searched on candidate lists (no n x n
     matrix): the job stays the same, is never slower, and the bound stays below."""
+    import holeseq.pipeline.groups as groups
     import holeseq.pipeline.optimizer as opt
     from holeseq import candidate_times
     from holeseq.sequencing.sparse import sparse_search
 
-    monkeypatch.setattr(opt, "FULL_MATRIX_LIMIT", 60)
+    monkeypatch.setattr(groups, "FULL_MATRIX_LIMIT", 60)
     # compile the search's kernels first: a cold numba cache would spend the budget on it
     warm = np.column_stack([np.arange(12.0), np.zeros((12, 2)), np.full(12, 20.0), np.zeros(12)])
     for s_, p_ in (("s1", "joint"), ("s2", "tcp-great-circle")):
@@ -245,7 +246,7 @@ def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
     f.write_text(panel_program(PanelSpec(holes=300, seed=2), name="PART"))
     job = nc.read(f)
     res = opt.optimize(job, Machine.default(), time_limit=3, quiet=True)
-    s = res.summary
+    s = res.summary()
     assert s["optimized_travel_s"] < s["original_travel_s"]
     assert 0 < s["lower_bound_s"] <= s["optimized_travel_s"]
     out = tmp_path / "opt.mpf"
@@ -261,6 +262,7 @@ def test_groups_share_one_search_budget(monkeypatch, tmp_path):
     """The time limit is the whole search's: with 60 groups each gets its share of what the
     groups before it left (less a reserve for every group's fixed cost), never the whole limit
     again (the mechanism; the figures are bench/timelimit.py's)."""
+    import holeseq.pipeline.groups as groups
     import holeseq.pipeline.optimizer as opt
 
     lines = ["TRAORI", "ORIWKS", "G0 X0 Y0 Z50 B0 C0"]
@@ -273,7 +275,7 @@ def test_groups_share_one_search_budget(monkeypatch, tmp_path):
     f = tmp_path / "groups.mpf"
     f.write_text("\n".join([*lines, "M30", ""]))
     budgets, took = [], []
-    real = opt._sequence_group
+    real = groups._search_group
 
     def spy(machine, nodes, start, end, method, time_limit, *a, **k):
         budgets.append(time_limit)
@@ -282,9 +284,9 @@ def test_groups_share_one_search_budget(monkeypatch, tmp_path):
         took.append(time.perf_counter() - t0)
         return out
 
-    monkeypatch.setattr(opt, "_sequence_group", spy)
+    monkeypatch.setattr(groups, "_search_group", spy)
     res = opt.optimize(nc.read(f), Machine.default(), time_limit=0.6, quiet=True)
-    assert len(budgets) == 60 and res.summary["groups"] == 60
+    assert len(budgets) == 60 and res.summary()["groups"] == 60
     for g, b in enumerate(budgets):  # what is left, less the reserve, shared by the holes left
         left = 0.6 - sum(took[:g]) - opt.GROUP_OVERHEAD_S * (60 - g)
         assert b <= max(1e-3, left / (60 - g)) + 1e-4, g
@@ -298,10 +300,27 @@ def test_the_summary_says_what_stopped_the_search(tmp_path):
     f.write_text(panel_program(PanelSpec(holes=24, seed=4), name="S"))
     job = nc.read(f)
     runs = [optimize(job, Machine.default(), time_limit=2, seed=1, quiet=True) for _ in range(2)]
-    assert all(r.summary["stopped_by"] == "search" for r in runs)
+    assert all(r.summary()["stopped_by"] == "search" for r in runs)
     assert np.array_equal(runs[0].order, runs[1].order)
     big = tmp_path / "big.mpf"
     big.write_text(panel_program(PanelSpec(holes=400, seed=4), name="B"))
     r = optimize(nc.read(big), Machine.default(), time_limit=0.3, method="chained-2opt",
                  quiet=True)  # fmt: skip
-    assert r.summary["stopped_by"] == "time-limit" and "time-limit" in r.summary["status"]
+    assert r.summary()["stopped_by"] == "time-limit" and "time-limit" in r.summary()["status"]
+
+
+def test_figures_of_the_written_order_when_the_search_was_slower():
+    """Under LinuxCNC's timing the search's order of this program is slower than the
+    planner's, so the planner's is written; the joint warnings and the s4 times describe the
+    order written (they used to describe the one thrown away)."""
+    from holeseq.pipeline.timing import joint_warnings
+
+    job = nc.read(DATA / "programs" / "nx_two_tools.mpf")
+    m = Machine.default()
+    res = optimize(job, m, controller="linuxcnc", time_limit=0.5, quiet=True)
+    assert np.array_equal(res.order, res.original_order)
+    s = res.summary()
+    assert s["optimized_travel_s"] == s["original_travel_s"]
+    nodes = np.vstack([hole_poses(job, m), approach_pose(job, m)[0]])
+    walk = np.r_[len(res.order), res.order]
+    assert res.joint_limit_warnings == joint_warnings(res.machine, nodes, walk)

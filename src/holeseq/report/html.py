@@ -164,11 +164,12 @@ def _slowest(res: OptimizeResult, order, moves, lines, k: int = 10) -> str:
             + "".join(rows) + "</table>")  # fmt: skip
 
 
-def render_report(res: OptimizeResult, job, verify_note: str) -> str:
-    """The report's HTML text."""
+def render_report(res: OptimizeResult, job, verify_note: str, summary: dict | None = None) -> str:
+    """The report's HTML text; ``summary``: the summary as written (with ``verified`` and
+    ``output``), default ``res.summary()``."""
     from plotly.offline import get_plotlyjs
 
-    s = res.summary
+    s = res.summary() if summary is None else summary
     m = res.machine
     lines = job.lines
     png = base64.b64encode(_static_png(res)).decode()

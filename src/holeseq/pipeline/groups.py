@@ -1,0 +1,212 @@
+"""One group sequenced: its matrices (exact for every hole's nearest, estimates and bounds
+elsewhere; `holeseq.pipeline.optimizer` tells why), the search, the order's moves timed exactly
+and polished again, its lower bound; above `FULL_MATRIX_LIMIT` holes, the candidate-list search."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from holeseq.costs import weighted_distance
+from holeseq.costs.matrix import (
+    FULL_MATRIX_LIMIT,
+    bound_matrix,
+    candidate_times,
+    pair_times,
+    time_matrix,
+)
+from holeseq.errors import INTERRUPTS, InputError, is_interrupt
+from holeseq.machine.model import Machine
+from holeseq.pipeline.timing import order_times
+from holeseq.sequencing import Status, lower_bound, solve
+from holeseq.sequencing.core import Problem
+from holeseq.sequencing.exact import DP_LIMIT
+from holeseq.sequencing.heuristics import polish
+from holeseq.sequencing.sparse import candidate_bound, sparse_search
+
+__all__ = ["BEST_MIN_S", "EXACT_MATRIX_LIMIT", "GROUP_OVERHEAD_S", "LARGE_K", "sequence_group"]
+
+
+# below this budget [s] a group is searched by chained 2-opt, not fast-tsp (which takes about
+# 0.09 s on any group, whatever its time limit: measured on 20-hole groups)
+BEST_MIN_S = 0.15
+
+
+# the search time a group costs besides its search: setting up its bound and search (1.8 ms
+# median, 2.7 ms mean on 21-hole groups, measured); reserved from the limit for every group
+GROUP_OVERHEAD_S = 0.003
+
+
+EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
+
+
+def _group_matrix(machine, nodes, strategy, path, k, quiet):
+    """The group's matrices (see the module docstring): ``E`` to search on (exact times of
+    the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
+    nearest, lower bounds elsewhere), and which entries are exact."""
+    n = nodes.shape[0]
+    # cheap timings are exact everywhere; and the bound matrix keeps the axes' limits, which
+    # LinuxCNC does not and s2 need not (it would be no bound for them)
+    if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "s2", "linuxcnc"):
+        H = time_matrix(machine, nodes, strategy, path, quiet=True)
+        return H, H, np.ones((n, n), dtype=bool)
+    B = bound_matrix(machine, nodes, path, quiet=True)
+    E = time_matrix(machine, nodes, "s2", path, quiet=True)
+    cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
+                           quiet=quiet)  # fmt: skip
+    rows = np.repeat(np.arange(n), cand.k)
+    cols = cand.neighbors.ravel()
+    t = cand.times.ravel()
+    for M in (B, E):
+        M[rows, cols] = M[cols, rows] = t
+    exact = np.zeros((n, n), dtype=bool)
+    exact[rows, cols] = exact[cols, rows] = True
+    np.fill_diagonal(exact, True)
+    # an estimate below the bound would be a worse estimate than the bound
+    np.maximum(E, B, out=E)
+    return E, B, exact
+
+
+LARGE_K = 10  # candidates per hole in a group above FULL_MATRIX_LIMIT
+
+
+def _sequence_large(machine, nodes, start, time_limit, strategy, path, quiet):
+    """A group above `FULL_MATRIX_LIMIT` holes (`holeseq.sequencing.sparse`): every hole's
+    exact ``LARGE_K`` nearest by the joint-space time s1 (cheap to find, and below every
+    limit-keeping strategy, so they also give a valid bound for s1, s3 and s4; 0 for the
+    others), searched on the s2 estimate from the better of the program's order and a
+    nearest-neighbour path. The order is timed exactly afterwards."""
+
+    t0 = time.perf_counter()
+    n = nodes.shape[0]
+    cand = candidate_times(machine, nodes, k=min(LARGE_K, n - 1), strategy="s1",
+                           path="joint", quiet=quiet)  # fmt: skip
+    m_s = time.perf_counter() - t0
+    initial = np.arange(n) if start is None else np.r_[start, np.delete(np.arange(n), start)]
+    est = "s1" if strategy == "s1" else "s2"
+    order, _ = sparse_search(cand, max(0.1, time_limit - m_s), start, strategy=est,
+                             path="joint" if est == "s1" else path, initial=initial)  # fmt: skip
+    lb = candidate_bound(cand) if strategy in ("s1", "s3", "s4") else 0.0
+    return order, lb, Status.TIME_LIMIT, m_s
+
+
+def _search_group(
+    machine: Machine,
+    nodes: np.ndarray,
+    start: int | None,
+    end: int | None,
+    method: str,
+    time_limit: float,
+    seed: int,
+    strategy: str,
+    path: str,
+    E: np.ndarray,
+    B: np.ndarray,
+    exact: np.ndarray,
+    bound: bool = True,
+) -> tuple[np.ndarray, float, Status, int, bool]:
+    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given). The
+    search runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B``
+    (shared with later calls); the lower bound comes from ``B``."""
+    n = nodes.shape[0]
+    if n == 1:
+        return np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0, False
+    if n <= DP_LIMIT and method == "best":
+        method = "exact"  # small enough to be solved, not searched
+    elif method == "best" and time_limit < BEST_MIN_S:
+        method = "chained-2opt"  # fast-tsp spends ~0.09 s whatever its limit (measured)
+    t0 = time.perf_counter()
+    separate = E is not B
+    # zigzag and nn-distance order by the holes' poses (and eq. (5.2) distances), not by E
+    distance = weighted_distance(machine, nodes) if method == "nn-distance" else None
+    r = solve(E, method, time_limit=time_limit * (0.8 if separate and bound else 1.0),
+              seed=seed, start=start, end=end, bound=bound and not separate, poses=nodes,
+              distance=distance)  # fmt: skip
+    order = r.order
+    rounds = 0
+    problem = Problem(C=E, start=start, end=end)
+    while rounds < 10:
+        a, b = order[:-1], order[1:]
+        todo = ~exact[a, b]
+        if not todo.any():
+            break
+        t = pair_times(machine, nodes, a[todo], b[todo], strategy, path)
+        for M in (E, B) if separate else (E,):
+            M[a[todo], b[todo]] = M[b[todo], a[todo]] = t
+        exact[a[todo], b[todo]] = exact[b[todo], a[todo]] = True
+        order = polish(problem, order)
+        rounds += 1
+    lb = r.lower_bound
+    status = r.status
+    interrupted = r.interrupted
+    bound_s = r.bound_s
+    if separate and bound and not interrupted:
+        pb = Problem(C=B, start=start, end=end)
+        cost = pb.order_cost(order)
+        left = max(0.005, time_limit - (time.perf_counter() - t0))
+        tb = time.perf_counter()
+        try:
+            lb = min(lower_bound(pb, order, left), cost)
+        except INTERRUPTS as exc:  # the order stands, without a bound
+            if not is_interrupt(exc):
+                raise
+            lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
+        else:
+            status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
+        bound_s += time.perf_counter() - tb
+    return order, lb, status, bound_s, interrupted
+
+
+def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
+               method, seed, strategy, path, k, quiet, cache, pin_end=False):  # fmt: skip
+    """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
+    in ``budget`` [s], its last hole kept last if ``pin_end``: (order of ``members``, bound,
+    status, interrupted, matrix [s], search [s], large, of the search the bound's [s])."""
+    sub = poses[members]
+    s_local = None
+    if prev is not None:
+        sub = np.vstack([sub, prev])
+        s_local = len(members)
+    elif g == 0 and first_hole is not None:
+        s_local = int(np.flatnonzero(members == first_hole)[0])
+    e_local = None
+    if g == n_groups - 1 and last_hole is not None:
+        e_local = int(np.flatnonzero(members == last_hole)[0])
+    elif pin_end:
+        e_local = len(members) - 1
+    tm = time.perf_counter()
+    if sub.shape[0] > FULL_MATRIX_LIMIT and pin_end:
+        # no fixed end in the sparse search: the program's order (a later group keeps an
+        # axis where this group's last hole leaves it)
+        return np.arange(len(members)), np.nan, Status.CONVERGED, False, 0.0, 0.0, True, 0.0
+    if sub.shape[0] > FULL_MATRIX_LIMIT:
+        if e_local is not None:
+            raise InputError(f"--end is not supported in a group of more than "
+                             f"{FULL_MATRIX_LIMIT} holes")  # fmt: skip
+        o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
+        s_s, intr, large, b_s = time.perf_counter() - tm - m_s, False, True, 0.0
+    else:
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+        m_s = time.perf_counter() - tm
+        ts = time.perf_counter()
+        o, lb, st, b_s, intr = _search_group(machine, sub, s_local, e_local, method, budget,
+                                               seed, strategy, path, E, B, exact)  # fmt: skip
+        s_s, large = time.perf_counter() - ts, False
+        cache.append((sub, s_local, E, B, exact))
+    free = e_local is None and (prev is not None or s_local is None)
+    if intr and free:
+        # interrupted: the best order so far, or the program's where that is faster
+        mine = (
+            np.arange(len(members))
+            if prev is None
+            else np.r_[len(members), np.arange(len(members))]
+        )
+        if (
+            order_times(machine, sub, mine, strategy, path).sum()
+            < order_times(machine, sub, o, strategy, path).sum()
+        ):
+            o = mine
+    if prev is not None:
+        o = o[o != len(members)]
+    return o, lb, st, intr, m_s, s_s, large, b_s
