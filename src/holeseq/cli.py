@@ -100,6 +100,14 @@ def _finite_option(param, v):
     return v
 
 
+def _time_limit_option(default: float, help: str):
+    """--time-limit [s]: at least 0.1, finite."""
+    return click.option("--time-limit", default=default, show_default=True,
+                        type=click.FloatRange(min=0.1),
+                        callback=lambda ctx, param, v: _finite_option(param, v),
+                        help=help)  # fmt: skip
+
+
 def _secs(v: float | None) -> str:
     """A time [s] for a table; "unknown" where the program does not say (a dwell of G4 F=R9)."""
     return "unknown" if v is None else f"{v:.2f}"
@@ -403,14 +411,7 @@ _PATH = click.Choice(list(PATH_KINDS))
     type=click.Choice(list(METHODS)),
     help="Sequencer.",
 )
-@click.option(
-    "--time-limit",
-    default=30.0,
-    show_default=True,
-    type=click.FloatRange(min=0.1),
-    callback=lambda ctx, param, v: _finite_option(param, v),
-    help="Search time [s], shared by the groups.",
-)
+@_time_limit_option(30.0, "Search time [s], shared by the groups.")
 @click.option(
     "--start",
     default="program",
@@ -737,14 +738,7 @@ def bench() -> None:
     type=click.Path(file_okay=False),
     help="Folder holding pr136.tsp, pr226.tsp, pr439.tsp (default: the package's own copy).",
 )
-@click.option(
-    "--time-limit",
-    default=10.0,
-    show_default=True,
-    type=click.FloatRange(min=0.1),
-    callback=lambda ctx, param, v: _finite_option(param, v),
-    help="Search time per method and part [s].",
-)
+@_time_limit_option(10.0, "Search time per method and part [s].")
 @click.option("--seed", default=0, show_default=True, help="Seed of the random Z, B, C.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON rows instead of the table.")
 def bench_thesis(data, time_limit, seed, as_json) -> None:

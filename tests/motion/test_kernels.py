@@ -2,11 +2,14 @@ import numpy as np
 
 from holeseq import Machine, make_path
 from holeseq.motion import kernels
+from holeseq.motion.spec import Knobs
 from holeseq.motion.timing import GRID_POINTS, plan
 
 from ..helpers import random_moves
 
 M = Machine.default()
+# a finer s3 search than the default (more fixed-point steps, a smaller last step)
+FINE = Knobs(fp_iters=6, shape_tol=4e-3)
 
 
 def _grid(path):
@@ -21,7 +24,9 @@ def test_s3_search_close_to_dense_optimum():
     for p0, p1 in random_moves(40, seed=11):
         path = make_path(M, p0, p1)
         D = _grid(path)
-        lam = kernels.s3_shape(D, M.limits, 6, 0.5, 4e-3, 1e-3)[2]
+        lam = kernels.s3_shape(D, M.limits, FINE.fp_iters, FINE.step0, FINE.shape_tol, FINE.g_min)[
+            2
+        ]
         ref = kernels.s3_dense(D, M.limits, 30)[2]
         assert lam >= ref * (1 - 1e-12)  # the reference includes the default search
         gaps.append(lam / ref - 1)
@@ -45,8 +50,9 @@ def test_time_scaling_is_exact():
 def test_exact_check_stretches_when_grid_is_coarse():
     """With a 5-point grid the model misses peaks; the exact check restores the limits."""
     path = make_path(M, [0, 0, 0, 5, -80], [10, 0, 0, 40, 80])
-    f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, 6, 0.5, 4e-3, 1e-3, 0)
-    f2, g2, lam = kernels.s3_plan(path.params, M.limits, 5, 6, 0.5, 4e-3, 1e-3, 256)
+    knobs = (FINE.fp_iters, FINE.step0, FINE.shape_tol, FINE.g_min)
+    f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, *knobs, 0)  # 5 grid points
+    f2, g2, lam = kernels.s3_plan(path.params, M.limits, 5, *knobs, 256)  # 256 exact checks
     assert (f, g) == (f2, g2)
     # (a limit reached to 1e-5: the peaks are refined by four golden-section steps)
     assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1e-5

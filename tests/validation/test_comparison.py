@@ -137,13 +137,14 @@ def _world(w):
 def test_controllers():
     assert set(CONTROLLERS) == {"sinumerik-traori", "sinumerik-rtliof", "linuxcnc", "time-optimal"}
     m = Machine.from_dict({**_dict(M), "controller": {"g00_accel_factor": 0.5}})
-    mm, s, p, _ = controller_model("sinumerik-traori", m, "tcp-axes-linear")
-    assert (s, p) == ("s3", "tcp-axes-linear")
-    assert mm.axes["X"].max_acceleration == 250.0 and mm.axes["X"].max_jerk == 5000.0
-    mm, s, p, _ = controller_model("time-optimal", m)
-    assert (s, p) == ("s4", "tcp-great-circle") and mm is m  # no G00 factors for s4
-    assert controller_model("linuxcnc", m, blend="G61")[1:] == ("linuxcnc", "tcp-axes-linear",
-                                                                {"blend": "G61"})  # fmt: skip
+    cm = controller_model("sinumerik-traori", m, "tcp-axes-linear")
+    assert (cm.strategy, cm.path) == ("s3", "tcp-axes-linear")
+    assert cm.machine.axes["X"].max_acceleration == 250.0
+    assert cm.machine.axes["X"].max_jerk == 5000.0
+    cm = controller_model("time-optimal", m)
+    assert (cm.strategy, cm.path) == ("s4", "tcp-great-circle") and cm.machine is m  # no G00
+    cm = controller_model("linuxcnc", m, blend="G61")
+    assert (cm.strategy, cm.path, cm.options) == ("linuxcnc", "tcp-axes-linear", {"blend": "G61"})
     with pytest.raises(ValueError, match="unknown controller 'fanuc'"):
         controller_model("fanuc", m)
 

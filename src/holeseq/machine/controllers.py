@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 from holeseq.errors import check_choice
 from holeseq.machine.model import AXES, Machine
 
-__all__ = ["CONTROLLERS", "Controller", "controller_model"]
+__all__ = ["CONTROLLERS", "Controller", "ControllerModel", "controller_model"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,17 @@ CONTROLLERS: dict[str, Controller] = {
 }  # fmt: skip
 
 
+@dataclass(frozen=True)
+class ControllerModel:
+    """A controller model applied to a machine: the machine as it sees it (G00 factors
+    applied where it uses them), its strategy and path, and the strategy's options."""
+
+    machine: Machine
+    strategy: str
+    path: str
+    options: dict = field(default_factory=dict)
+
+
 def g00_machine(machine: Machine) -> Machine:
     """``machine`` with its G00 factors applied to the axes' acceleration and jerk."""
     fa = float(machine.controller.get("g00_accel_factor", 1.0))
@@ -75,14 +86,14 @@ def g00_machine(machine: Machine) -> Machine:
 
 def controller_model(
     name: str, machine: Machine, program_path: str = "tcp-great-circle", blend: str | None = None
-) -> tuple[Machine, str, str, dict]:
-    """``(machine, strategy, path, options)`` of controller ``name`` for a program whose
-    orientation mode implies ``program_path``: the machine with the G00 factors applied where
-    the controller uses them."""
+) -> ControllerModel:
+    """The `ControllerModel` of controller ``name`` for a program whose orientation mode
+    implies ``program_path``: the machine with the G00 factors applied where the controller
+    uses them."""
     c = CONTROLLERS[check_choice(name, CONTROLLERS, "controller")]
     m = g00_machine(machine) if c.g00_factors else machine
     path = c.path or program_path
     opts = dict(c.options)
     if c.strategy == "linuxcnc" and blend is not None:
         opts["blend"] = blend
-    return m, c.strategy, path, opts
+    return ControllerModel(m, c.strategy, path, opts)

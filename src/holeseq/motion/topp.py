@@ -65,18 +65,8 @@ from holeseq.highs import silent_highs
 from holeseq.machine import Machine
 from holeseq.motion import kernels
 from holeseq.motion.paths import Path
-from holeseq.motion.plan import (
-    FP_ITERS,
-    G_MIN,
-    GRID_POINTS,
-    SHAPE_TOL,
-    STEP0,
-    VERIFY_SAMPLES,
-    Plan,
-    canonical,
-    chain,
-    profile_many,
-)
+from holeseq.motion.plan import Plan, canonical, chain, profile_many
+from holeseq.motion.spec import Knobs
 
 DEGREE = 4
 CONTROL_POINTS = 32
@@ -91,6 +81,10 @@ S1_TOL = 1e-3
 FORMULATIONS = ("holeseq", "thesis")
 REPARAMS = ("auto", "s3", "smoothstep", "none")
 OBJECTIVES = ("time", "area")
+
+# s4 starts from the s3 plan, with the default knobs
+_K = Knobs()
+_S3_KNOBS = (_K.grid_points, _K.fp_iters, _K.step0, _K.shape_tol, _K.g_min, _K.verify_samples)
 
 
 class ToppError(RuntimeError):
@@ -477,9 +471,7 @@ def solve_topp(
         return _solve(path, lim, "thesis", "none", "area", None, **{**opts, "slp_max": 1})
     s3 = None
     if reparam in ("auto", "s3"):
-        s3 = kernels.s3_plan(
-            path.params, lim, GRID_POINTS, FP_ITERS, STEP0, SHAPE_TOL, G_MIN, VERIFY_SAMPLES
-        )
+        s3 = kernels.s3_plan(path.params, lim, *_S3_KNOBS)
     if reparam != "auto":
         return _solve(path, lim, formulation, reparam, objective, s3, **opts)
     T3 = s3[2]

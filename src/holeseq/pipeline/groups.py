@@ -5,6 +5,7 @@ and polished again, its lower bound; above `FULL_MATRIX_LIMIT` holes, the candid
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,7 +26,15 @@ from holeseq.sequencing.exact import DP_LIMIT
 from holeseq.sequencing.heuristics import polish
 from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
-__all__ = ["BEST_MIN_S", "EXACT_MATRIX_LIMIT", "GROUP_OVERHEAD_S", "LARGE_K", "sequence_group"]
+__all__ = [
+    "BEST_MIN_S",
+    "EXACT_MATRIX_LIMIT",
+    "GROUP_OVERHEAD_S",
+    "LARGE_K",
+    "GroupOrder",
+    "GroupSearch",
+    "sequence_group",
+]
 
 
 # below this budget [s] a group is searched by chained 2-opt, not fast-tsp (which takes about
@@ -39,6 +48,34 @@ GROUP_OVERHEAD_S = 0.003
 
 
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
+
+
+@dataclass(frozen=True)
+class GroupSearch:
+    """What one search of a group gave: the order of its nodes, its lower bound [s] (NaN:
+    none), how the search ended, the bound's seconds, whether it was interrupted."""
+
+    order: np.ndarray
+    lower_bound: float
+    status: Status
+    bound_s: float
+    interrupted: bool
+
+
+@dataclass(frozen=True)
+class GroupOrder:
+    """One group sequenced: the order of its holes (indices into its members), its lower
+    bound [s] (NaN: none), status, whether interrupted, the matrix and search seconds (of
+    the search the bound's), and whether it took the large-part search."""
+
+    order: np.ndarray
+    lower_bound: float
+    status: Status
+    interrupted: bool
+    matrix_s: float
+    search_s: float
+    bound_s: float
+    large: bool
 
 
 def _group_matrix(machine, nodes, strategy, path, k, quiet):
@@ -105,13 +142,13 @@ def _search_group(
     B: np.ndarray,
     exact: np.ndarray,
     bound: bool = True,
-) -> tuple[np.ndarray, float, Status, int, bool]:
+) -> GroupSearch:
     """Order of the rows of ``nodes`` (a start node among them if ``start`` is given). The
     search runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B``
     (shared with later calls); the lower bound comes from ``B``."""
     n = nodes.shape[0]
     if n == 1:
-        return np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0, False
+        return GroupSearch(np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0.0, False)
     if n <= DP_LIMIT and method == "best":
         method = "exact"  # small enough to be solved, not searched
     elif method == "best" and time_limit < BEST_MIN_S:
@@ -155,14 +192,14 @@ def _search_group(
         else:
             status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
         bound_s += time.perf_counter() - tb
-    return order, lb, status, bound_s, interrupted
+    return GroupSearch(order, lb, status, bound_s, interrupted)
 
 
 def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
-               method, seed, strategy, path, k, quiet, cache, pin_end=False):  # fmt: skip
+                   method, seed, strategy, path, k, quiet, cache,
+                   pin_end=False) -> GroupOrder:  # fmt: skip
     """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
-    in ``budget`` [s], its last hole kept last if ``pin_end``: (order of ``members``, bound,
-    status, interrupted, matrix [s], search [s], large, of the search the bound's [s])."""
+    in ``budget`` [s], its last hole kept last if ``pin_end``."""
     sub = poses[members]
     s_local = None
     if prev is not None:
@@ -179,7 +216,8 @@ def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_
     if sub.shape[0] > FULL_MATRIX_LIMIT and pin_end:
         # no fixed end in the sparse search: the program's order (a later group keeps an
         # axis where this group's last hole leaves it)
-        return np.arange(len(members)), np.nan, Status.CONVERGED, False, 0.0, 0.0, True, 0.0
+        return GroupOrder(np.arange(len(members)), np.nan, Status.CONVERGED, False, 0.0, 0.0,
+                          0.0, True)  # fmt: skip
     if sub.shape[0] > FULL_MATRIX_LIMIT:
         if e_local is not None:
             raise InputError(f"--end is not supported in a group of more than "
@@ -190,8 +228,9 @@ def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_
         E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
-        o, lb, st, b_s, intr = _search_group(machine, sub, s_local, e_local, method, budget,
-                                               seed, strategy, path, E, B, exact)  # fmt: skip
+        r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
+                          E, B, exact)  # fmt: skip
+        o, lb, st, b_s, intr = r.order, r.lower_bound, r.status, r.bound_s, r.interrupted
         s_s, large = time.perf_counter() - ts, False
         cache.append((sub, s_local, E, B, exact))
     free = e_local is None and (prev is not None or s_local is None)
@@ -209,4 +248,4 @@ def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_
             o = mine
     if prev is not None:
         o = o[o != len(members)]
-    return o, lb, st, intr, m_s, s_s, large, b_s
+    return GroupOrder(o, lb, st, intr, m_s, s_s, b_s, large)

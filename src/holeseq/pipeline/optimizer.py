@@ -306,7 +306,7 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
         holes_left -= len(members)
         tg = timings[g]
         try:
-            o, lb, st, intr, m_s, s_s, is_large, b_s = sequence_group(
+            r = sequence_group(
                 tg.machine, poses, members, g, len(groups), prev, setup.first_hole,
                 setup.last_hole, budget, method, seed, tg.strategy, tg.path, k, quiet, cache,
                 g in job.pinned_last,
@@ -317,16 +317,17 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
             interrupted = True
             order_parts.append(members)
             continue
-        matrix_s += m_s
-        solve_s += s_s
-        bound_s += b_s
-        large = large or is_large
+        matrix_s += r.matrix_s
+        solve_s += r.search_s
+        bound_s += r.bound_s
+        large = large or r.large
         solved_any = True
-        interrupted = interrupted or intr
-        order_parts.append(members[o])
-        lb_total += lb if np.isfinite(lb) else 0.0  # a group without a bound adds none
-        statuses.append(st)
-        prev = poses[members[o[-1]]]
+        interrupted = interrupted or r.interrupted
+        order_parts.append(members[r.order])
+        # a group without a bound adds none
+        lb_total += r.lower_bound if np.isfinite(r.lower_bound) else 0.0
+        statuses.append(r.status)
+        prev = poses[members[r.order[-1]]]
     interrupted = interrupted or interrupt_pending()
     if interrupted and not solved_any:
         raise KeyboardInterrupt  # no group was sequenced: nothing to write
@@ -381,8 +382,8 @@ def _compare(timings, poses, approach, groups, budget, seed, cache) -> dict:
                 parts.append(members)
                 continue
             if name == "chained-2opt":
-                o, *_ = _search_group(machine, sub, s_local, None, name, budget * m / n,
-                                        seed, strategy, path, E, B, exact, bound=False)  # fmt: skip
+                o = _search_group(machine, sub, s_local, None, name, budget * m / n,
+                                  seed, strategy, path, E, B, exact, bound=False).order  # fmt: skip
                 o = o[o != m]
             else:
                 dist = weighted_distance(machine, poses[members]) if name == "nn-distance" else None

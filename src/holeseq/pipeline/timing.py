@@ -71,12 +71,11 @@ def resolve_timing(job_or_section, machine: Machine, strategy, path, controller)
         controller = "sinumerik-traori" if auto_s == "s3" else "sinumerik-rtliof"
     elif controller not in ("sinumerik-traori", "sinumerik-rtliof"):
         why = f"controller {controller}"
-    m, c_s, c_p, _ = controller_model(controller, machine, auto_p if auto_s == "s3" else
-                                      "tcp-great-circle")  # fmt: skip
+    cm = controller_model(controller, machine, auto_p if auto_s == "s3" else "tcp-great-circle")
     given = strategy is not None or path is not None
-    strategy = strategy or c_s
-    path = "joint" if strategy == "s1" else (path or c_p)
-    return Timing(m, strategy, path, "given" if given else why, controller)
+    strategy = strategy or cm.strategy
+    path = "joint" if strategy == "s1" else (path or cm.path)
+    return Timing(cm.machine, strategy, path, "given" if given else why, controller)
 
 
 def group_timings(job, machine: Machine, strategy, path, controller) -> list[Timing]:

@@ -23,6 +23,22 @@ PATIENT_BELOW = 300  # nodes
 
 
 @njit(cache=True)
+def _two_smallest(cost):
+    """The two smallest finite entries of ``cost`` and where they are (first ones on ties;
+    -1 where there is none): ``(b1, j1, b2, j2)``."""
+    b1, b2 = np.inf, np.inf
+    j1, j2 = -1, -1
+    for j in range(cost.shape[0]):
+        c = cost[j]
+        if c < b1:
+            b2, j2 = b1, j1
+            b1, j1 = c, j
+        elif c < b2:
+            b2, j2 = c, j
+    return b1, j1, b2, j2
+
+
+@njit(cache=True)
 def _one_tree(C, F, has_f, big, pi, closed, s, e, deg):
     """Value of the minimum 1-tree under penalties ``pi`` (already minus 2 sum pi); fills
     ``deg`` (degrees of the real nodes)."""
@@ -58,17 +74,13 @@ def _one_tree(C, F, has_f, big, pi, closed, s, e, deg):
                         parent[j] = u
     # the special node's two edges
     if closed:
-        b1, b2 = np.inf, np.inf
-        j1, j2 = -1, -1
+        cost = np.full(n, np.inf)
         for j in range(1, n):
             c = C[0, j] + pi[0] + pi[j]
             if has_f and F[0, j]:
                 c += big
-            if c < b1:
-                b2, j2 = b1, j1
-                b1, j1 = c, j
-            elif c < b2:
-                b2, j2 = c, j
+            cost[j] = c
+        b1, j1, b2, j2 = _two_smallest(cost)
         if j2 >= 0:
             total += b1 + b2
             deg[0] += 2
@@ -87,17 +99,12 @@ def _one_tree(C, F, has_f, big, pi, closed, s, e, deg):
         fixed += 1
     need = 2 - fixed
     if need > 0:
-        b1, b2 = np.inf, np.inf
-        j1, j2 = -1, -1
-        for j in range(n):
-            if j == s or j == e:
-                continue
-            c = pi[j]
-            if c < b1:
-                b2, j2 = b1, j1
-                b1, j1 = c, j
-            elif c < b2:
-                b2, j2 = c, j
+        cost = pi.copy()
+        if s >= 0:
+            cost[s] = np.inf
+        if e >= 0:
+            cost[e] = np.inf
+        b1, j1, b2, j2 = _two_smallest(cost)
         if j1 >= 0:
             total += b1
             deg[j1] += 1

@@ -100,8 +100,8 @@ def calibrate(
         raise ValueError("the trace has no rest-to-rest move")
 
     def spec(m: Machine) -> tuple[Machine, dict]:
-        mm, strategy, p, opts = controller_model(controller, m, path, blend)
-        return mm, {controller: {"strategy": strategy, "path": p, **opts}}
+        cm = controller_model(controller, m, path, blend)
+        return cm.machine, {controller: {"strategy": cm.strategy, "path": cm.path, **cm.options}}
 
     mm0, models0 = spec(machine)
     before = validate(mm0, trace, models0, moves=moves)
@@ -110,14 +110,15 @@ def calibrate(
     idx = np.arange(len(moves))
     measured = before.measured[idx]
     # the thresholds' effect on the model (noisy traces), taken as fixed during the fit
-    _, strategy, p, opts = controller_model(controller, machine, path, blend)
+    cm0 = controller_model(controller, machine, path, blend)
+    strategy, p, opts = cm0.strategy, cm0.path, cm0.options
     q0 = np.array([m.q0 for m in moves])[idx]
     q1 = np.array([m.q1 for m in moves])[idx]
     nodes = np.vstack([machine.to_workpiece(q0), machine.to_workpiece(q1)])
     ii, jj = np.arange(idx.size), idx.size + np.arange(idx.size)
 
     def raw_times(m: Machine) -> np.ndarray:
-        mm, *_ = controller_model(controller, m, path, blend)
+        mm = controller_model(controller, m, path, blend).machine
         if strategy == "linuxcnc":  # whole servo cycles are steps: fit the continuous time
             mm = replace(mm, controller={**mm.controller, "servo_period": 0.0})
         if opts:
