@@ -45,7 +45,7 @@ import math
 import numpy as np
 from numba import njit
 
-from holeseq.motion.paths import D2R, NPARAM, R2D, _wrap, build_path, path_eval
+from holeseq.motion.paths import D2R, KIND_JOINT, NPARAM, R2D, _wrap, build_path, path_eval
 from holeseq.motion.scurve import scurve_segments, scurve_time
 
 EPS_SHAPE = 1e-6
@@ -623,7 +623,9 @@ def s2_plan(P, lim, M):
     return vu, au, ju, scurve_time(1.0, vu, au, ju)
 
 
-STRATEGY_CODES = {"s1": 1, "s2": 2, "s3": 3, "linuxcnc": 5}
+# the compiled strategies' codes (`move_time`'s ``strategy``)
+CODE_S1, CODE_S2, CODE_S3, CODE_LINUXCNC = 1, 2, 3, 5
+STRATEGY_CODES = {"s1": CODE_S1, "s2": CODE_S2, "s3": CODE_S3, "linuxcnc": CODE_LINUXCNC}
 OPT_SERVO = 6  # index of the servo period [s] in ``opts`` (`holeseq.motion.spec.Knobs.array`)
 
 
@@ -696,17 +698,17 @@ def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
     """
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
-    if strategy == 5:
+    if strategy == CODE_LINUXCNC:
         d = np.empty(5)
         world_delta(p0, p1, offsets, c_modulo, d)
         return linuxcnc_time(d, lim, opts[OPT_SERVO])
     P = np.empty(NPARAM)
-    if strategy == 1:
-        build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)
+    if strategy == CODE_S1:
+        build_path(KIND_JOINT, p0, p1, offsets, c_modulo, pole_limit, P)
         return s1_time(P[6:11], lim)
     build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
     M = int(opts[0])
-    if strategy == 2:
+    if strategy == CODE_S2:
         return s2_plan(P, lim, M)[3]
     return s3_plan(P, lim, M, int(opts[1]), opts[2], opts[3], opts[4], int(opts[5]))[2]
 
@@ -725,7 +727,7 @@ def path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(0, p0, p1, offsets, c_modulo, pole_limit, P)
+    build_path(KIND_JOINT, p0, p1, offsets, c_modulo, pole_limit, P)
     t1 = s1_time(P[6:11], lim)
     if kind == 0:
         return t1
