@@ -169,6 +169,8 @@ def inspect_data(job, machine: Machine) -> dict:
         "other_dwell_s": round(job.other_dwell_s, 6),
         "firing_words": list(job.firing_words),
         "splits": [item.reason for kind, item in job.layout if kind == "separator"],
+        "frames": _frames_data(job, poses),
+        "pinned_groups": sorted(g + 1 for g in job.pinned_last),
         "workpiece_range": {
             k: [float(poses[:, j].min()), float(poses[:, j].max())] for j, k in enumerate(WCS)
         },
@@ -177,6 +179,28 @@ def inspect_data(job, machine: Machine) -> dict:
         },
         "warnings": warnings,
     }
+
+
+def _frames_data(job, poses) -> list[dict]:
+    """Per group under a frame: its frame words, whether holeseq computes it, and the tool
+    direction a CYCLE800 swivel set (workpiece b, c [deg])."""
+    out: list[dict] = []
+    if not isinstance(job, nc.Program):
+        return out  # a hole list has workpiece poses, no frames
+    for g, members in enumerate(job.groups):
+        h = job.holes[int(members[0])]
+        written = list(h.state[1]) if h.state else []
+        # the frame in effect: the programmable frame's words, and the swivel's last CYCLE800
+        words = [w for w in written if not w.startswith("CYCLE800")]
+        swivels = [w for w in written if w.startswith("CYCLE800")]
+        if h.frame.swivel is not None and swivels:
+            words.append(swivels[-1])
+        if not words:
+            continue
+        tool = poses[int(members[0]), 3:].tolist() if h.swivel_rotary else None
+        out.append({"group": g + 1, "words": words, "unknown": bool(h.frame.unknown),
+                    "tool_deg": tool})  # fmt: skip
+    return out
 
 
 def _section_runs(sections: list[tuple[str, str]]) -> list[dict]:
@@ -238,6 +262,15 @@ def inspect(program: str, machine_path: str | None, as_json: bool, firing: str |
         con.print("firing words: " + ", ".join(data["firing_words"]), markup=False)
     for k, why in enumerate(data["splits"], 1):
         con.print(f"split {k}: {why}", markup=False, highlight=False, soft_wrap=True)
+    for f in data["frames"]:
+        tool = f" — tool at b {f['tool_deg'][0]:.3f}, c {f['tool_deg'][1]:.3f} deg" if f[
+            "tool_deg"] else ""  # fmt: skip
+        con.print(f"group {f['group']}: frame {'; '.join(f['words'])}{tool}"
+                  + (" (not computed: timed without it)" if f["unknown"] else ""),
+                  markup=False, highlight=False, soft_wrap=True)  # fmt: skip
+    if data["pinned_groups"]:
+        con.print("last hole kept last in group(s) " + ", ".join(map(str, data["pinned_groups"]))
+                  + ": the next group keeps an axis where it leaves it", markup=False)  # fmt: skip
     t = Table(title="axis ranges")
     for col in ("workpiece", "min", "max", "machine", "min ", "max "):
         t.add_column(col, justify="right")

@@ -197,3 +197,20 @@ def test_an_axis_left_where_an_earlier_group_put_it_is_written_or_pins_that_grou
         res = optimize(q, Machine.default(), time_limit=0.2, seed=seed, quiet=True)
         assert res.order[2] == 2  # X3, the last hole of group 1, stays last
         nc.verify(q, parse(format_program(q, res.order), "o.mpf"))
+
+
+def test_inspect_says_which_frame_each_group_is_drilled_in(capsys):
+    import json
+
+    from holeseq.cli import main
+
+    from ..helpers import DATA
+
+    assert main(["inspect", str(DATA / "programs" / "swivel_3plus2.mpf"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [(f["group"], f["words"]) for f in d["frames"]] == [
+        (1, ['CYCLE800(1,"TC1",0,27,0,0,0,0,20,0,0,0,0,1)']),
+        (2, ['CYCLE800(1,"TC1",0,27,0,0,0,90,35,0,0,0,0,1)']),
+    ]
+    np.testing.assert_allclose([f["tool_deg"] for f in d["frames"]], [[20, 0], [35, 90]], atol=1e-9)
+    assert d["pinned_groups"] == [] and not any(f["unknown"] for f in d["frames"])
