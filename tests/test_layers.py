@@ -57,6 +57,8 @@ def fake(tmp_path, files: dict[str, str]) -> Path:
         ({"costs/m.py": "from holeseq import time_matrix\n"},
          r"costs/m.py:1: imports 'time_matrix' from the package root holeseq"),
         ({"extra/__init__.py": ""}, r"module holeseq.extra belongs to no stage"),
+        ({"costs/m.py": "def f():\n    import signal\n"},
+         r"costs/m.py:2: function-local import of signal \(import it at the top"),
         ({"motion/k.py": "from .. import errors\nfrom ..nc import program\n",
           "nc/program.py": "from ..motion import k\n"},
          r"nc/program.py:1: holeseq.nc imports holeseq.motion.k, a stage after it"),

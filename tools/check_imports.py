@@ -12,8 +12,9 @@ facade and exempt; nothing else may import it for a name of its own):
    siblings, not the stage's ``__init__``).
 4. **No private names across stages** (``from holeseq.costs.matrix import _x`` in
    ``holeseq.pipeline``).
-5. **No function-local imports of holeseq modules**: a function may import lazily only what
-   is optional or heavy outside the package (matplotlib, plotly, ...).
+5. **Function-local imports only of what is loaded lazily on purpose** (`LAZY`: the plotting
+   and table libraries, scipy's submodules, fast-tsp): never a holeseq module, never the
+   standard library.
 
 Usage: ``python tools/check_imports.py [SRC]``; prints one line per breach, exit 1 if any.
 """
@@ -38,6 +39,8 @@ LAYERS: list[tuple[str, ...]] = [
     ("holeseq.cli",),
 ]
 FORBIDDEN = {"holeseq.sequencing": ("holeseq.machine", "holeseq.motion")}
+# what a function may import itself: heavy or optional, and needed by few commands
+LAZY = ("matplotlib", "mpl_toolkits", "plotly", "rich", "scipy", "fast_tsp")
 ROOT = "holeseq"
 
 
@@ -66,6 +69,22 @@ def rank_of(stage: str) -> int:
     if stage == FOUNDATION:
         return 0
     return next(k for k, layer in enumerate(LAYERS) if stage in layer)
+
+
+def _local_externals(path: Path):
+    """(line, module) of every function-local import of a module outside holeseq."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    for fn in ast.walk(tree):
+        if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                for a in node.names:
+                    if not a.name.startswith(ROOT):
+                        yield node.lineno, a.name
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                if not node.module.startswith(ROOT):
+                    yield node.lineno, node.module
 
 
 def _imports(name: str, path: Path, mods: dict[str, Path]):
@@ -115,6 +134,10 @@ def check(src: Path) -> list[str]:
         if here is None:
             problems.append(f"{where}: module {name} belongs to no stage of LAYERS")
             continue
+        for line, module in sorted(set(_local_externals(path))):
+            if module.split(".")[0] not in LAZY:
+                problems.append(f"{where}:{line}: function-local import of {module} (import it "
+                                "at the top, or add it to LAZY if it must load late)")  # fmt: skip
         for line, target, imported, local in _imports(name, path, mods):
             loc = f"{where}:{line}"
             if local:

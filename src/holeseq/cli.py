@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
+import threading
 import time
+import warnings
 from pathlib import Path
 
 import click
@@ -294,7 +297,6 @@ def inspect(program: str, machine_path: str | None, as_json: bool, firing: str |
 
 # -- move -----------------------------------------------------------------------------------
 def _pose(text: str, option: str) -> list[float]:
-    import math
 
     parts = text.replace(" ", "").split(",")
     if len(parts) != 5:
@@ -491,8 +493,6 @@ def optimize(
     write the verified program to OUTPUT, and report before / after / bound."""
 
     if quiet:  # --quiet means quiet: no library warnings (matplotlib's among them) either
-        import warnings
-
         warnings.simplefilter("ignore")
     # every output checked before any work: none is an input or another output, every folder
     # is writable, no read-only file or special file is replaced (files.OutputSet)
@@ -821,8 +821,6 @@ def sample_panel(holes: int, seed: int, output: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors print one line and exit 2, internal errors exit 1, Ctrl-C and
     SIGTERM exit 130."""
-    import signal
-    import threading
 
     old = {}
     hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -91,7 +92,6 @@ def move_times(
 def _worker_init() -> None:
     """Ctrl-C and SIGTERM are the parent's to handle (it keeps what it has and stops the
     pool): a worker ignores them rather than print a traceback each."""
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

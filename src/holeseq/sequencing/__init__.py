@@ -18,6 +18,7 @@ validation, a lower bound (`lower_bound`), the cost recomputed in float, and Ctr
 from __future__ import annotations
 
 import enum
+import inspect
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -177,7 +178,6 @@ def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float
 def _check_options(method: str, options: dict) -> None:
     """`ValueError` for an option ``method`` does not take (a misspelt ``max_kick`` would
     otherwise be swallowed by the methods' ``**_``)."""
-    import inspect
 
     params = inspect.signature(METHODS[method]).parameters.values()
     known = [p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY]

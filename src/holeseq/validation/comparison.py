@@ -14,7 +14,10 @@ time) are flagged in the result, not dropped.
 
 from __future__ import annotations
 
+import base64
+import io
 from dataclasses import dataclass, field
+from html import escape
 
 import numpy as np
 
@@ -226,7 +229,6 @@ def _flip(test, lo: float, hi: float, iters: int) -> tuple[float, float]:
 
 def density_png(v: Validation, width: float = 8.0) -> bytes:
     """Figures 4.12 / 4.18: the density of every model's error [ms], as PNG bytes."""
-    import io
 
     import matplotlib
 
@@ -259,8 +261,6 @@ def density_png(v: Validation, width: float = 8.0) -> bytes:
 
 def report_html(v: Validation, machine: Machine, source: str) -> str:
     """A self-contained HTML page: Table 4.2, the density plot, the worst moves, the flags."""
-    import base64
-    from html import escape
 
     png = base64.b64encode(density_png(v)).decode()
     tab = v.table()
