@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from holeseq import Machine, NCError, VerificationError, nc
+from holeseq import InputError, Machine, NCError, VerificationError, nc
 from holeseq.machine import approach_pose, hole_axes, hole_poses
 from holeseq.motion.trajectory import travel_time
 from holeseq.nc.frames import IDENTITY, frame_step
@@ -193,6 +193,10 @@ def test_an_axis_left_where_an_earlier_group_put_it_is_written_or_pins_that_grou
         nc.verify(q, parse(bad, "b.mpf"))
     from holeseq.pipeline.optimizer import optimize
 
+    with pytest.raises(
+        InputError, match=r"--start hole:3 is the last hole of group 1, which stays"
+    ):
+        optimize(q, Machine.default(), time_limit=0.2, start="hole:3", quiet=True)
     for seed in range(3):
         res = optimize(q, Machine.default(), time_limit=0.2, seed=seed, quiet=True)
         assert res.order[2] == 2  # X3, the last hole of group 1, stays last

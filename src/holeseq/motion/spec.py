@@ -8,6 +8,7 @@ packed once for the compiled kernels (`KernelArgs`; no positional tuples between
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,11 +63,17 @@ class Knobs:
     verify_samples: int = VERIFY_SAMPLES  # instants the exact limit check samples
 
     def array(self, servo_period: float = 0.001) -> np.ndarray:
-        """As `kernels.move_time` takes them; the servo period [s] at `kernels.OPT_SERVO`."""
-        a = np.array([self.grid_points, self.fp_iters, self.step0, self.shape_tol, self.g_min,
-                      self.verify_samples, 0.0], dtype=np.float64)  # fmt: skip
-        a[kernels.OPT_SERVO] = servo_period
-        return a
+        """As `kernels.move_time` takes them; the servo period [s] at `kernels.OPT_SERVO`
+        (one array per knobs and period, shared: never write to it)."""
+        return _options(self, float(servo_period))
+
+
+@functools.lru_cache(maxsize=64)
+def _options(knobs: Knobs, servo_period: float) -> np.ndarray:
+    a = np.array([knobs.grid_points, knobs.fp_iters, knobs.step0, knobs.shape_tol, knobs.g_min,
+                  knobs.verify_samples, 0.0], dtype=np.float64)  # fmt: skip
+    a[kernels.OPT_SERVO] = servo_period
+    return a  # shared: the kernels only read it
 
 
 @dataclass(frozen=True)
@@ -105,13 +112,16 @@ class TimingSpec:
     knobs: Knobs = Knobs()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "strategy", Strategy(check_choice(
-            str(getattr(self.strategy, "value", self.strategy)), [s.value for s in Strategy],
-            "strategy")))  # fmt: skip
-        object.__setattr__(self, "path", PathKind(check_choice(
-            str(getattr(self.path, "value", self.path)), [p.value for p in PathKind],
-            "path")))  # fmt: skip
-        check_choice(self.blend, BLENDS, "blend")
+        # the enums' own lookup first (fast: a single move is timed in microseconds), the
+        # registry's message where it fails
+        for name, enum_ in (("strategy", Strategy), ("path", PathKind)):
+            value = getattr(self, name)
+            try:
+                object.__setattr__(self, name, enum_(value))
+            except ValueError:
+                check_choice(value, [e.value for e in enum_], name)
+        if self.blend not in BLENDS:
+            check_choice(self.blend, BLENDS, "blend")
 
     def pack(self, machine: Machine) -> KernelArgs:
         """The kernels' arguments for ``machine``: LinuxCNC gets the world limits of the

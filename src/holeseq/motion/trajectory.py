@@ -12,7 +12,7 @@ from holeseq.files import atomic_write
 from holeseq.machine.model import AXES, Machine
 from holeseq.motion import kernels
 from holeseq.motion.paths import PATH_KINDS, make_path
-from holeseq.motion.spec import TimingSpec
+from holeseq.motion.spec import KernelArgs, TimingSpec
 from holeseq.motion.timing import KERNEL_STRATEGIES, STRATEGIES, Plan, plan
 
 __all__ = ["Trajectory", "trajectory", "travel_time"]
@@ -57,7 +57,24 @@ def travel_time(
     b = np.asarray(p1, dtype=np.float64).reshape(5)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("poses must be finite")
-    return float(kernels.move_time(*TimingSpec(strategy, path, blend).pack(machine).flat(a, b)))
+    return float(kernels.move_time(*_packed(machine, strategy, path, blend).flat(a, b)))
+
+
+_PACKED: dict = {}  # (id(machine), strategy, path, blend) -> (machine, KernelArgs)
+
+
+def _packed(machine: Machine, strategy: str, path: str, blend: str) -> KernelArgs:
+    """The kernels' arguments of one machine and timing, packed once: a single move is timed
+    in microseconds, packing would double it."""
+    key = (id(machine), strategy, path, blend)
+    hit = _PACKED.get(key)
+    if hit is not None and hit[0] is machine:
+        return hit[1]
+    if len(_PACKED) > 256:
+        _PACKED.clear()
+    args = TimingSpec(strategy, path, blend).pack(machine)
+    _PACKED[key] = (machine, args)
+    return args
 
 
 @dataclass

@@ -212,6 +212,10 @@ def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_
         e_local = int(np.flatnonzero(members == last_hole)[0])
     elif pin_end:
         e_local = len(members) - 1
+        if s_local == e_local and prev is None and len(members) > 1:
+            raise InputError(f"--start hole:{int(members[-1]) + 1} is the last hole of group "
+                             f"{g + 1}, which stays last (the next group keeps an axis where "
+                             "it leaves it): start at another hole")  # fmt: skip
     tm = time.perf_counter()
     if sub.shape[0] > FULL_MATRIX_LIMIT and pin_end:
         # no fixed end in the sparse search: the program's order (a later group keeps an
