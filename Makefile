@@ -57,6 +57,7 @@ bench: $(STAMP) numba-cache
 	$(BIN)/python bench/matrix.py --sizes 500 1500 --candidates 20000
 	$(BIN)/python bench/bound.py --budgets 3
 	$(BIN)/python bench/timelimit.py
+	$(BIN)/python bench/quality.py
 
 clean:
 	rm -rf $(VENV) $(MIN_VENV) build src/*.egg-info .pytest_cache .ruff_cache
