@@ -34,7 +34,7 @@ from holeseq.motion import KERNEL_STRATEGIES, PATH_KINDS, STRATEGIES
 from holeseq.motion.linuxcnc import joint_excess
 from holeseq.motion.spec import BLENDS
 from holeseq.motion.trajectory import trajectory
-from holeseq.nc.modal import firing_spec
+from holeseq.nc.modal import ModalState, firing_spec
 from holeseq.report.html import render_report
 from holeseq.report.plot import plot_move
 from holeseq.sequencing import METHODS
@@ -192,7 +192,7 @@ def _frames_data(job, poses) -> list[dict]:
         return out  # a hole list has workpiece poses, no frames
     for g, members in enumerate(job.groups):
         h = job.holes[int(members[0])]
-        written = list(h.state[1]) if h.state else []
+        written = list(ModalState.frames_of(h.state))
         # the frame in effect: the programmable frame's words, and the swivel's last CYCLE800
         words = [w for w in written if not w.startswith("CYCLE800")]
         swivels = [w for w in written if w.startswith("CYCLE800")]

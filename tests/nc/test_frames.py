@@ -68,7 +68,7 @@ def test_cycle800_axis_by_axis(mode, seq):
 )
 def test_frames_not_computed_are_unknown(text):
     f = step(IDENTITY, text)
-    assert f.unknown and f.rotates
+    assert f.unknown == text.upper()
 
 
 SWIVEL = 'CYCLE800(1,"TC1",0,57,0,0,0,30,0,0)'  # 30 deg about X, axis by axis

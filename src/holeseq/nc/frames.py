@@ -86,11 +86,6 @@ class Frame:
         p = self.programmable
         return Part(tuple((sw.R @ p.R).ravel()), tuple(sw.R @ p.t + sw.t), self.unknown)
 
-    @property
-    def rotates(self) -> bool:
-        """Whether the frame turns the coordinates (or is unknown, and might)."""
-        return bool(self.unknown) or not np.allclose(self.total.R, np.eye(3), atol=1e-15)
-
     def apply(self, p: np.ndarray) -> np.ndarray:
         """Points ``p`` (..., 3) [mm] in the coordinates without the frames."""
         t = self.total

@@ -195,8 +195,8 @@ class ModalState:
 
     @staticmethod
     def frames_of(snapshot: tuple) -> tuple[str, ...]:
-        """The frames (TRANS/ROT/.. and CYCLE800 words) in effect in a `snapshot`."""
-        return snapshot[1]
+        """The frame words (TRANS/ROT/.. and CYCLE800) in effect in a `snapshot`, as written."""
+        return snapshot[1] if snapshot else ()
 
     # -- interpreting ------------------------------------------------------------------
     def apply(self, blk: Block, firing: Firing) -> list[str]:
