@@ -31,6 +31,7 @@ __all__ = [
     "EXACT_MATRIX_LIMIT",
     "GROUP_OVERHEAD_S",
     "LARGE_K",
+    "SEARCH_SHARE",
     "GroupOrder",
     "GroupSearch",
     "sequence_group",
@@ -47,6 +48,12 @@ BEST_MIN_S = 0.15
 GROUP_OVERHEAD_S = 0.003
 
 
+# of a group's budget, the search's share when its bound is computed afterwards on the bound
+# matrix; the rest is the bound's. The order is final early (bench/quality.py: the same travel
+# at 1 s as at 30 s on three sample parts), the bound is not: 0.5 instead of 0.8 gives gaps of
+# 0.75 % instead of 0.79 % (panel, 10 s) and 0.52 % instead of 0.68 % (ring, 3 s), the same
+# orders there and on random parts of 400 and 1000 holes (2 cores, measured)
+SEARCH_SHARE = 0.5
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
 
 
@@ -157,7 +164,7 @@ def _search_group(
     separate = E is not B
     # zigzag and nn-distance order by the holes' poses (and eq. (5.2) distances), not by E
     distance = weighted_distance(machine, nodes) if method == "nn-distance" else None
-    r = solve(E, method, time_limit=time_limit * (0.8 if separate and bound else 1.0),
+    r = solve(E, method, time_limit=time_limit * (SEARCH_SHARE if separate and bound else 1.0),
               seed=seed, start=start, end=end, bound=bound and not separate, poses=nodes,
               distance=distance)  # fmt: skip
     order = r.order
