@@ -110,6 +110,20 @@ def test_candidates_cached_evaluator(poses):
     assert many[0] == travel_time(M, poses[1], poses[50]) and many[2] == 0.0
 
 
+def test_candidates_oracle_times_any_pair(poses):
+    """The oracle a compiled search carries times every pair as `travel_time` does, in the
+    candidates' terms or another's, and re-sorts the lists in those terms."""
+    c = candidate_times(M, poses, k=4, quiet=True)
+    oracle, nb, nt = c.oracle()
+    np.testing.assert_array_equal(nt, c.times)
+    assert oracle.cost(3, 40) == travel_time(M, poses[3], poses[40]) and oracle.cost(5, 5) == 0.0
+    np.testing.assert_array_equal(nb, c.neighbors)
+    oracle2, nb2, nt2 = c.oracle("s1", "joint")
+    assert oracle2.cost(3, 40) == travel_time(M, poses[3], poses[40], "s1", "joint")
+    assert np.all(np.diff(nt2, axis=1) >= 0)  # nearest first again
+    np.testing.assert_array_equal(nt2[0], [oracle2.cost(0, j) for j in nb2[0]])
+
+
 def test_candidates_limited_c_axis(poses):
     data = __import__("tomllib").loads(M.to_toml())
     data["axes"]["C"].update(modulo=False, min=-360.0, max=360.0)
