@@ -71,9 +71,8 @@ def rank_of(stage: str) -> int:
     return next(k for k, layer in enumerate(LAYERS) if stage in layer)
 
 
-def _local_externals(path: Path):
+def _local_externals(tree: ast.Module):
     """(line, module) of every function-local import of a module outside holeseq."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
     for fn in ast.walk(tree):
         if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
             continue
@@ -87,10 +86,9 @@ def _local_externals(path: Path):
                     yield node.lineno, node.module
 
 
-def _imports(name: str, path: Path, mods: dict[str, Path]):
+def _imports(name: str, path: Path, tree: ast.Module, mods: dict[str, Path]):
     """(line, imported module, imported name or None, function-local) of every holeseq
-    import of module ``name``."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    import of module ``name`` (file ``path``, parsed ``tree``)."""
     is_pkg = path.name == "__init__.py"
     local_nodes = set()
     for node in ast.walk(tree):
@@ -134,11 +132,12 @@ def check(src: Path) -> list[str]:
         if here is None:
             problems.append(f"{where}: module {name} belongs to no stage of LAYERS")
             continue
-        for line, module in sorted(set(_local_externals(path))):
+        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        for line, module in sorted(set(_local_externals(tree))):
             if module.split(".")[0] not in LAZY:
                 problems.append(f"{where}:{line}: function-local import of {module} (import it "
                                 "at the top, or add it to LAZY if it must load late)")  # fmt: skip
-        for line, target, imported, local in _imports(name, path, mods):
+        for line, target, imported, local in _imports(name, path, tree, mods):
             loc = f"{where}:{line}"
             if local:
                 problems.append(f"{loc}: function-local import of {target} (import it at the top)")
