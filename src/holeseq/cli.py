@@ -29,7 +29,7 @@ from holeseq.fixtures.thesis import format_table, run_thesis
 from holeseq.fixtures.warmup import warm_up
 from holeseq.machine import hole_axes, hole_poses, read_ini
 from holeseq.machine.controllers import CONTROLLERS as CONTROLLER_NAMES
-from holeseq.machine.model import AXES, Machine
+from holeseq.machine.model import Machine
 from holeseq.motion import KERNEL_STRATEGIES, PATH_KINDS, STRATEGIES
 from holeseq.motion.linuxcnc import joint_excess
 from holeseq.motion.spec import BLENDS
@@ -44,6 +44,11 @@ from holeseq.validation.trace import read_trace
 from holeseq.version import __version__
 
 WCS = ("x", "y", "z", "b", "c")
+
+
+def _wcs(machine: Machine) -> tuple[str, ...]:
+    """The names of a pose's coordinates: the tool tip and the rotary axes (lower case)."""
+    return ("x", "y", "z", *(a.lower() for a in machine.rotary_names))
 
 
 _machine_option = click.option(
@@ -93,7 +98,7 @@ def _read_job(program: str, machine: Machine, firing: str | None):
             words = firing_spec([w for w in firing.split(",") if w.strip()] or [""]).words
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--firing") from None
-    return nc.read(program, firing=words)
+    return nc.read(program, firing=words, rotary=machine.rotary_names)
 
 
 def _finite_option(param, v):
@@ -175,10 +180,12 @@ def inspect_data(job, machine: Machine) -> dict:
         "frames": _frames_data(job, poses),
         "pinned_groups": sorted(g + 1 for g in job.pinned_last),
         "workpiece_range": {
-            k: [float(poses[:, j].min()), float(poses[:, j].max())] for j, k in enumerate(WCS)
+            k: [float(poses[:, j].min()), float(poses[:, j].max())]
+            for j, k in enumerate(_wcs(machine))
         },
         "machine_range": {
-            k: [float(axes[:, j].min()), float(axes[:, j].max())] for j, k in enumerate(AXES)
+            k: [float(axes[:, j].min()), float(axes[:, j].max())]
+            for j, k in enumerate(machine.axis_names)
         },
         "warnings": warnings,
     }
@@ -277,7 +284,7 @@ def inspect(program: str, machine_path: str | None, as_json: bool, firing: str |
     t = Table(title="axis ranges")
     for col in ("workpiece", "min", "max", "machine", "min ", "max "):
         t.add_column(col, justify="right")
-    for k, a in zip(WCS, AXES, strict=True):
+    for k, a in zip(_wcs(machine), machine.axis_names, strict=True):
         w, q = data["workpiece_range"][k], data["machine_range"][a]
         unit = machine.axes[a].unit
         t.add_row(

@@ -14,12 +14,7 @@ from hypothesis import strategies as st
 
 from holeseq import Machine, MachineFileError, travel_time
 from holeseq.machine import read_ini
-from holeseq.machine.kinematics import (
-    kinematic_vector,
-    to_machine_k,
-    to_workpiece_k,
-    workpiece_to_machine,
-)
+from holeseq.machine.kinematics import named_chain, to_machine_k, to_workpiece_k
 from holeseq.motion.linuxcnc import joint_excess
 
 DATA = Path(__file__).parents[1] / "data" / "linuxcnc"
@@ -60,7 +55,7 @@ def test_ini_reader():
 @pytest.mark.parametrize(
     ("old", "new", "match"),
     [
-        ("KINEMATICS = xyzbc-trt-kins", "KINEMATICS = trivkins", "only xyzbc-trt-kins"),
+        ("KINEMATICS = xyzbc-trt-kins", "KINEMATICS = trivkins", "trivkins.: supported are xyzbc-trt-kins, xyzac-trt-kins, 5axiskins"),
         ("MAX_VELOCITY = 30\n", "MAX_VELOCITY = fast\n", r"\[AXIS_Z\] MAX_VELOCITY = 'fast' is not a number"),
         ("[JOINT_2]\nTYPE = LINEAR\nHOME = 0\nMAX_VELOCITY = 30\n", "[JOINT_2]\nTYPE = LINEAR\nHOME = 0\n",
          r"missing \[JOINT_2\] MAX_VELOCITY"),
@@ -82,8 +77,7 @@ def test_kinematics_against_linuxcnc():
         _, J, W = load(mode)
         busy = np.r_[False, np.any(J[1:] != J[:-1], axis=1) | np.any(W[1:] != W[:-1], axis=1)]
         rest = np.convolve(busy.astype(float), np.ones(7), "same") == 0
-        pose = W.copy()
-        pose[:, 3:] *= -1  # LinuxCNC's B, C turn the other way than the tool angles b, c
+        pose = W  # TCP mode: the world coordinates are the pose (tool tip, rotary axes)
         assert np.abs(m.to_machine(pose[rest]) - J[rest]).max() < 1e-5
         assert np.abs(m.to_workpiece(J[rest]) - pose[rest]).max() < 1e-5
 
@@ -93,19 +87,30 @@ def test_kinematics_against_linuxcnc():
        st.lists(st.floats(-100, 100), min_size=3, max_size=3), st.floats(-80, 80), st.floats(-400, 400))  # fmt: skip
 def test_kinematic_vector_round_trip(offs, xyz, b, c):
     names = ("x_offset", "z_offset", "tool_offset", "x_rot_point", "y_rot_point", "z_rot_point")
-    K = kinematic_vector("xyzbc-trt", dict(zip(names, offs, strict=True)))
+    K = named_chain("xyzbc-trt", dict(zip(names, offs, strict=True))).vector()
     p = np.array([*xyz, b, c])
     assert np.allclose(to_workpiece_k(to_machine_k(p, K), K), p, atol=1e-9)
 
 
-def test_kinematic_vector_is_eq_3_8():
+def test_general_chain_is_eq_3_8():
+    """The thesis' machine as a configuration of the general chain equals eq. (3.8) written
+    out: [X, Y, Z] = R(b, c) [x, y, z + dc] + [dx, dy, dz - df]."""
     rng = np.random.default_rng(0)
     off = dict(dx=1.0, dy=2.0, dz=150.0, df=20.0, dc=35.0)
     p = np.column_stack(
         [rng.normal(size=(40, 3)) * 30, rng.uniform(-90, 90, 40), rng.uniform(-180, 180, 40)]
     )
-    K = kinematic_vector("table-tilting-rotary", off)
-    assert np.allclose(to_machine_k(p, K), workpiece_to_machine(p, off), atol=1e-12)
+    K = named_chain("table-tilting-rotary", off).vector()
+    for row, q in zip(p, to_machine_k(p, K), strict=True):
+        b, c = np.radians(row[3:])
+        cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+        R = np.array([[cb * cc, cb * sc, -sb], [-sc, cc, 0.0], [sb * cc, sb * sc, cb]])
+        xyz = R @ (row[:3] + np.array([0, 0, off["dc"]])) + [
+            off["dx"],
+            off["dy"],
+            off["dz"] - off["df"],
+        ]
+        assert np.allclose(q, [*xyz, *row[3:]], atol=1e-12)
 
 
 def test_linuxcnc_model_by_hand():

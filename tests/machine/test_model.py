@@ -93,7 +93,7 @@ def _variant(tmp_path, old, new):
         ("dz = 150.0", "", r"offsets.dz: missing field"),
         ("dz = 150.0", 'dz = "a lot"', r"offsets.dz: must be a number, got 'a lot'"),
         ("[axes.C]", "[axes.A]", r"axes.A: unknown axis 'A'"),
-        ("max = 300.0", "max = 300.0\nmodulo = true", r"axes.Y.modulo: only the C axis may be modulo"),
+        ("max = 300.0", "max = 300.0\nmodulo = true", r"axes.Y.modulo: only a rotary axis may be modulo"),
         # typos are errors, with the nearest known key
         ("[axes.X]", "[controler]\n[axes.X]", r"bad.toml: controler: unknown field; did you mean 'controller'\?"),
         ('name = "shop machine 3"', 'name = "m"\nkinematcs = "x"', r"bad.toml: kinematcs: unknown field; did you mean 'kinematics'\?"),

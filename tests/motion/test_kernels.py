@@ -66,15 +66,15 @@ def test_lower_bounds_hold():
     from holeseq.motion.spec import TimingSpec
 
     ka = TimingSpec("s3", "tcp-great-circle").pack(M)
-    kind, off, cm, pole, lim = ka.kind, ka.K, ka.c_modulo, ka.pole_limit, ka.limits
+    kind, K, pole, lim = ka.kind, ka.K, ka.pole_limit, ka.limits
     tighter = 0
     for p0, p1 in random_moves(120, seed=12, spread=10.0):
         p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
         t3 = travel_time(M, p0, p1, "s3")
         t2 = travel_time(M, p0, p1, "s2")
         t1 = travel_time(M, p0, p1, "s1")
-        vb = kernels.path_time_bound(kind, p0, p1, off, cm, pole, lim)
-        sb = kernels.s3_candidate_bound(kind, p0, p1, off, cm, pole, lim)
+        vb = kernels.path_time_bound(kind, p0, p1, K, pole, lim)
+        sb = kernels.s3_candidate_bound(kind, p0, p1, K, pole, lim)
         assert t1 <= vb * (1 + 1e-12) and vb <= sb
         assert sb <= t3 * (1 + 1e-9) and sb <= t2 * (1 + 1e-9)
         tighter += sb > vb * (1 + 1e-6)

@@ -112,7 +112,7 @@ def test_no_orientation_change_is_finite():
         ([0, 0, 0, 20, 0], [5, 0, 0, -20, 0], "pole"),  # through the pole
         ([0, 0, 0, 0, 0], [5, 0, 0, 30, 90], "pole"),  # starts on the pole
         ([0, 0, 0, 60, 0], [5, 0, 0, 120, 180], "180 deg"),  # a half turn of the tool
-        ([0, 0, 0, 30, 0], [5, 0, 0, -40, 90], "other sign of B"),
+        ([0, 0, 0, 30, 0], [5, 0, 0, -40, 90], "other rotary solution"),
         ([0, 0, 0, 0, 0], [5, 0, 0, 0, 90], "same tool vector"),
     ],
 )

@@ -9,12 +9,14 @@ from holeseq.machine import Machine
 __all__ = ["weighted_distance", "weighted_distance_matrix"]
 
 
-def weighted_distance_matrix(axes: np.ndarray, alpha: float, beta: float, c_modulo: bool):
-    """Eq. (5.2): R = sqrt(alpha (dX^2 + dY^2 + dZ^2) + beta (dB^2 + dC^2)), shape (n, n)."""
+def weighted_distance_matrix(axes: np.ndarray, alpha: float, beta: float, modulo=(False, False)):
+    """Eq. (5.2): R = sqrt(alpha (dX^2 + dY^2 + dZ^2) + beta (dR1^2 + dR2^2)), shape (n, n);
+    ``modulo``: which rotary axes go the shortest way round."""
     q = np.asarray(axes, dtype=float)
     d = q[:, None, :] - q[None, :, :]
-    if c_modulo:
-        d[..., 4] = (d[..., 4] + 180.0) % 360.0 - 180.0
+    for k, mod in enumerate(modulo):
+        if mod:
+            d[..., 3 + k] = (d[..., 3 + k] + 180.0) % 360.0 - 180.0
     return np.sqrt(alpha * (d[..., :3] ** 2).sum(-1) + beta * (d[..., 3:] ** 2).sum(-1))
 
 
@@ -28,4 +30,4 @@ def weighted_distance(
         v = machine.max_velocity
         beta = float((v[:3].mean() / v[3:].mean()) ** 2)
     q = machine.to_machine(np.asarray(poses, dtype=float))
-    return weighted_distance_matrix(q, alpha, beta, machine.c_modulo)
+    return weighted_distance_matrix(q, alpha, beta, machine.modulo)

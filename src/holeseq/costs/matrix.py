@@ -44,21 +44,19 @@ _CHUNK = 1 << 15  # pairs per parallel call: progress granularity
 
 
 @njit(parallel=True, cache=True)
-def _pairs_kernel(poses, ii, jj, strategy, kind, offsets, c_mod, pole, lim, opts, out):
+def _pairs_kernel(poses, ii, jj, strategy, kind, K, pole, lim, opts, out):
     for k in prange(ii.shape[0]):
-        out[k] = kernels.move_time(
-            strategy, kind, poses[ii[k]], poses[jj[k]], offsets, c_mod, pole, lim, opts
-        )
+        out[k] = kernels.move_time(strategy, kind, poses[ii[k]], poses[jj[k]], K, pole, lim, opts)
 
 
 @njit(parallel=True, cache=True)
-def _bounds_kernel(poses, ii, jj, kind, offsets, c_mod, pole, lim, scurve, out):
+def _bounds_kernel(poses, ii, jj, kind, K, pole, lim, scurve, out):
     for k in prange(ii.shape[0]):
         a, b = poses[ii[k]], poses[jj[k]]
         if scurve:
-            out[k] = kernels.s3_candidate_bound(kind, a, b, offsets, c_mod, pole, lim)
+            out[k] = kernels.s3_candidate_bound(kind, a, b, K, pole, lim)
         else:
-            out[k] = kernels.path_time_bound(kind, a, b, offsets, c_mod, pole, lim)
+            out[k] = kernels.path_time_bound(kind, a, b, K, pole, lim)
 
 
 def pair_bounds(
@@ -72,7 +70,7 @@ def pair_bounds(
     jj = np.ascontiguousarray(np.asarray(j, dtype=np.int64).ravel())
     out = np.empty(ii.shape[0])
     if ii.size:
-        _bounds_kernel(p, ii, jj, PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
+        _bounds_kernel(p, ii, jj, PATH_KINDS.index(path), machine.kinematic_array,
                        DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits, scurve, out)  # fmt: skip
     return out.reshape(np.shape(i))
 
@@ -261,7 +259,7 @@ def bound_matrix(
     the joint-space time and the velocity-limited time along the path
     (`kernels.path_time_bound`); a few microseconds a pair."""
     p = _poses(poses)
-    args = (PATH_KINDS.index(path), machine.offset_array, machine.c_modulo,
+    args = (PATH_KINDS.index(path), machine.kinematic_array,
             DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits)  # fmt: skip
 
     def fill(ii, jj, out):
@@ -424,11 +422,11 @@ class TimeOracle:
 
 
 @njit(cache=True)
-def oracle_time(poses, i, j, code, kind, K, cmod, pole, lim, opts):
+def oracle_time(poses, i, j, code, kind, K, pole, lim, opts):
     """Travel time [s] from hole ``i`` to ``j`` (0 for ``i == j``)."""
     if i == j:
         return 0.0
-    return kernels.move_time(code, kind, poses[i], poses[j], K, cmod, pole, lim, opts)
+    return kernels.move_time(code, kind, poses[i], poses[j], K, pole, lim, opts)
 
 
 @njit(parallel=True, cache=True)
@@ -440,7 +438,7 @@ def _reach_rows(tk, lim, out):
 
 
 @njit(parallel=True, cache=True)
-def _best_first(poses, rows, ptr, cand, lb, strategy, kind, offsets, c_mod, pole, lim, opts,
+def _best_first(poses, rows, ptr, cand, lb, strategy, kind, K, pole, lim, opts,
                 nb, tm, count):  # fmt: skip
     """Best-first exact timing: row ``r`` (hole ``rows[r]``) times its candidates
     ``cand[ptr[r]:ptr[r + 1]]`` in increasing order of their lower bounds ``lb`` until the
@@ -456,7 +454,7 @@ def _best_first(poses, rows, ptr, cand, lb, strategy, kind, offsets, c_mod, pole
             j = cand[ptr[r] + e]
             if j == i:
                 continue
-            t = kernels.move_time(strategy, kind, poses[i], poses[j], offsets, c_mod, pole, lim,
+            t = kernels.move_time(strategy, kind, poses[i], poses[j], K, pole, lim,
                                   opts)  # fmt: skip
             count[r] += 1
             if t > tm[r, k - 1] or (t == tm[r, k - 1] and j >= nb[r, k - 1] >= 0):
@@ -517,13 +515,15 @@ def candidate_times(
     scale = np.array([_axis_reach(t_ref, *lim[:, a]) for a in range(5)])
     pts = q / scale
     boxsize = None
-    if machine.c_modulo:
+    if any(machine.modulo):
         lo = pts.min(axis=0)
         pts = pts - lo
         span = pts.max(axis=0)
         boxsize = np.maximum(2.0 * span + 1.0, 1.0)
-        boxsize[4] = 360.0 / scale[4]
-        pts[:, 4] = np.mod(q[:, 4], 360.0) / scale[4]
+        for r, mod in enumerate(machine.modulo):
+            if mod:
+                boxsize[3 + r] = 360.0 / scale[3 + r]
+                pts[:, 3 + r] = np.mod(q[:, 3 + r], 360.0) / scale[3 + r]
     tree = cKDTree(pts, boxsize=boxsize)
     bpath = "joint" if strategy == "s1" else path
     scurve = strategy in ("s2", "s3")  # one s-curve on u: the tighter bound holds
@@ -584,8 +584,9 @@ def candidate_times(
                              count=int(sizes.sum()))  # fmt: skip
             ii = np.repeat(rows, sizes)
             d = np.abs(q[jj] - q[ii])
-            if machine.c_modulo:
-                d[:, 4] = np.abs((d[:, 4] + 180.0) % 360.0 - 180.0)
+            for r, mod in enumerate(machine.modulo):
+                if mod:
+                    d[:, 3 + r] = np.abs((d[:, 3 + r] + 180.0) % 360.0 - 180.0)
             inside = np.all(d <= np.repeat(reach, sizes, axis=0) * (1 + 1e-9), axis=1)
             inside &= ~np.isin(ii * n + jj, seen)
             order = np.argsort(ii[inside], kind="stable")

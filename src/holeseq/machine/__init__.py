@@ -1,5 +1,6 @@
 """Stage 2, the machine: its axes and limits (`Machine`), its kinematics (workpiece <-> machine
-coordinates, eq. (3.8)), its files (TOML, LinuxCNC INI), the controller presets, and where a
+coordinates on any table-table, table-head or head-head chain; the thesis' eq. (3.8) one
+configuration of it), its files (TOML, LinuxCNC INI), the controller presets, and where a
 program's holes are on it (`poses`).
 
 Imports only from the stages before it (`holeseq.nc`) and the foundation modules.
@@ -8,7 +9,7 @@ Imports only from the stages before it (`holeseq.nc`) and the foundation modules
 from __future__ import annotations
 
 from holeseq.machine.controllers import CONTROLLERS, Controller, controller_model, g00_machine
-from holeseq.machine.kinematics import direction_to_angles, tool_direction
+from holeseq.machine.kinematics import Chain, RotaryAxis, direction_to_angles, tool_direction
 from holeseq.machine.linuxcnc import NO_JERK, read_ini
 from holeseq.machine.model import AXES, KINEMATICS, Axis, Machine
 from holeseq.machine.poses import approach_pose, hole_axes, hole_poses, programmed_coordinates
@@ -19,8 +20,10 @@ __all__ = [
     "KINEMATICS",
     "NO_JERK",
     "Axis",
+    "Chain",
     "Controller",
     "Machine",
+    "RotaryAxis",
     "approach_pose",
     "controller_model",
     "direction_to_angles",

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from holeseq.errors import check_choice
-from holeseq.machine.model import AXES, Machine
+from holeseq.machine.model import Machine
 
 __all__ = ["CONTROLLERS", "Controller", "ControllerModel", "controller_model"]
 
@@ -79,7 +79,7 @@ def g00_machine(machine: Machine) -> Machine:
             max_acceleration=machine.axes[a].max_acceleration * fa,
             max_jerk=machine.axes[a].max_jerk * fj,
         )
-        for a in AXES
+        for a in machine.axis_names
     }
     return replace(machine, axes=axes)
 

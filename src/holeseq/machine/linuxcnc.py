@@ -1,36 +1,49 @@
 """LinuxCNC machines from their INI files (the joint limits its G0 does not keep:
 `holeseq.motion.linuxcnc`).
 
-`read_ini` builds a `Machine` from a LinuxCNC 2.9 configuration with ``xyzbc-trt-kins``:
-the joints' travel and limits from ``[JOINT_0..4]`` (X Y Z B C), the programmed
-coordinates' limits from ``[AXIS_X..C]`` (what its planner uses, ``controller.world``), the
-servo period from ``[EMCMOT]``, and the kinematics' pivot offsets and C rotation point from
-the ``setp``/``sets`` of its HAL pins in ``[HAL] HALCMD`` lines and the HAL files the INI
-names. LinuxCNC 2.9 has no jerk limit: the axes get `NO_JERK` (the s-curve strategies then
-plan trapezoids).
+`read_ini` builds a `Machine` from a LinuxCNC 2.9 configuration with one of the 5-axis
+kinematics `KINS` (``xyzbc-trt-kins``, ``xyzac-trt-kins``: tilting rotary tables;
+``5axiskins``: a B/C head): the joints' travel and limits from ``[JOINT_0..4]`` (in the order
+of ``[TRAJ] COORDINATES``), the programmed coordinates' limits from ``[AXIS_*]`` (what its
+planner uses, ``controller.world``), the servo period from ``[EMCMOT]``, and the kinematics'
+offsets (pivots, rotation points, pivot length) from the ``setp``/``sets`` of its HAL pins in
+``[HAL] HALCMD`` lines and the HAL files the INI names. LinuxCNC 2.9 has no jerk limit: the
+axes get `NO_JERK` (the s-curve strategies then plan trapezoids).
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from holeseq.errors import MachineFileError
 from holeseq.files import read_input
-from holeseq.machine.model import AXES, Machine
+from holeseq.machine.kinematics import OFFSET_NAMES
+from holeseq.machine.model import Machine
 
-__all__ = ["NO_JERK", "read_ini"]
+__all__ = ["KINS", "NO_JERK", "read_ini"]
 
 NO_JERK = 1e9  # [mm/s^3, deg/s^3]: what "no jerk limit" is for the s-curve strategies
-KINS_PINS = {
-    "x-offset": "x_offset",
-    "z-offset": "z_offset",
-    "tool-offset": "tool_offset",
-    "x-rot-point": "x_rot_point",
-    "y-rot-point": "y_rot_point",
-    "z-rot-point": "z_rot_point",
+
+
+@dataclass(frozen=True)
+class Kins:
+    """A LinuxCNC kinematics module: our kind, its coordinates, its pins' defaults."""
+
+    kind: str
+    coordinates: str
+    defaults: dict
+
+
+# the pins are the offsets' names with "-" for "_" (xyzbc-trt-kins.x-rot-point, ...);
+# 5axiskins' pivot length is 250 mm unless set (what LinuxCNC 2.9 prints when it loads)
+KINS = {
+    "xyzbc-trt-kins": Kins("xyzbc-trt", "XYZBC", {}),
+    "xyzac-trt-kins": Kins("xyzac-trt", "XYZAC", {}),
+    "5axiskins": Kins("5axiskins", "XYZBC", {"pivot_length": 250.0}),
 }
 
 
@@ -58,7 +71,7 @@ def _parse_ini(path: Path) -> dict[str, list[tuple[str, str, int]]]:
 
 
 def read_ini(path: str | Path) -> Machine:
-    """A `Machine` (kinematics ``xyzbc-trt``) from a LinuxCNC INI file (see the module)."""
+    """A `Machine` (kinematics of `KINS`) from a LinuxCNC INI file (see the module)."""
     path = Path(path)
     ini = _parse_ini(path)
 
@@ -83,18 +96,21 @@ def read_ini(path: str | Path) -> Machine:
         return x
 
     kins, kn = get("KINS", "KINEMATICS")
-    if not kins.split()[0].startswith("xyzbc-trt-kins"):
+    module = kins.split()[0] if kins.split() else ""
+    if module not in KINS:
         raise MachineFileError(
-            f"[KINS] KINEMATICS = {kins!r}: only xyzbc-trt-kins is supported", path=path, line=kn
+            f"[KINS] KINEMATICS = {kins!r}: supported are {', '.join(KINS)}", path=path, line=kn
         )
-    coords, cn = get("TRAJ", "COORDINATES", "XYZBC")
-    if coords.replace(" ", "").upper() != "XYZBC":
+    kin = KINS[module]
+    coords, cn = get("TRAJ", "COORDINATES", kin.coordinates)
+    if coords.replace(" ", "").upper() != kin.coordinates:
         raise MachineFileError(
-            f"[TRAJ] COORDINATES = {coords!r}: expected XYZBC", path=path, line=cn
+            f"[TRAJ] COORDINATES = {coords!r}: {module} needs {kin.coordinates}", path=path, line=cn
         )
+    names = tuple(kin.coordinates)
     axes: dict[str, dict] = {}
     world = np.empty((2, 5))
-    for i, a in enumerate(AXES):
+    for i, a in enumerate(names):
         js, asec = f"JOINT_{i}", f"AXIS_{a}"
         lims = {}
         for key, name in (
@@ -109,28 +125,30 @@ def read_ini(path: str | Path) -> Machine:
         wrapped = get(asec, "WRAPPED_ROTARY", "0")[0].strip() in ("1", "true", "TRUE", "yes")
         t = {"min": num(js, "MIN_LIMIT"), "max": num(js, "MAX_LIMIT"), **lims}
         if wrapped:
-            if a != "C":
-                raise MachineFileError(f"[{asec}] WRAPPED_ROTARY: only C may wrap", path=path)
+            if a in "XYZ":
+                raise MachineFileError(
+                    f"[{asec}] WRAPPED_ROTARY: only a rotary axis may wrap", path=path
+                )
             t = {"modulo": True, **lims}  # a wrapped axis turns without end
         axes[a] = t
         world[0, i] = num(asec, "MAX_VELOCITY", str(lims["max_velocity"]))
         world[1, i] = num(asec, "MAX_ACCELERATION", str(lims["max_acceleration"]))
-    offsets = _kins_pins(path, ini)
+    offsets = _kins_pins(path, ini, module, kin)
     controller = {
         "servo_period": num("EMCMOT", "SERVO_PERIOD", "1000000") * 1e-9,
         "world": {
             a: {"max_velocity": world[0, i], "max_acceleration": world[1, i]}
-            for i, a in enumerate(AXES)
+            for i, a in enumerate(names)
         },
     }
     name, _ = get("EMC", "MACHINE", path.stem)
-    data = {"name": name, "kinematics": "xyzbc-trt", "offsets": offsets, "axes": axes,
+    data = {"name": name, "kinematics": kin.kind, "offsets": offsets, "axes": axes,
             "controller": controller}  # fmt: skip
     return Machine.from_dict(data, source=str(path))
 
 
-def _kins_pins(path: Path, ini: dict) -> dict[str, float]:
-    """The xyzbc-trt-kins pins' values set in HALCMD lines and the INI's own HAL files
+def _kins_pins(path: Path, ini: dict, module: str, kin: Kins) -> dict[str, float]:
+    """The kinematics module's pins' values set in HALCMD lines and the INI's own HAL files
     (``setp pin value``; ``sets signal value`` for a signal ``net`` to a pin)."""
     lines: list[str] = [v for k, v, _ in ini.get("HAL", []) if k == "HALCMD"]
     for k, v, _ in ini.get("HAL", []):
@@ -154,9 +172,10 @@ def _kins_pins(path: Path, ini: dict) -> dict[str, float]:
     for sig, val in signal_val.items():
         for pin in signal_pin.get(sig, []):
             values.setdefault(pin, val)
-    out = dict.fromkeys(KINS_PINS.values(), 0.0)
+    known = OFFSET_NAMES[kin.kind]
+    out = {k: kin.defaults.get(k, 0.0) for k in known}
     for pin, val in values.items():
-        m = re.fullmatch(r"xyzbc-trt-kins\.([a-z-]+)", pin)
-        if m and m.group(1) in KINS_PINS:
-            out[KINS_PINS[m.group(1)]] = val
+        m = re.fullmatch(re.escape(module) + r"\.([a-z-]+)", pin)
+        if m and m.group(1).replace("-", "_") in known:
+            out[m.group(1).replace("-", "_")] = val
     return out

@@ -15,15 +15,25 @@ import numpy as np
 
 from holeseq.errors import MachineFileError, ReachError
 from holeseq.files import read_input
-from holeseq.machine.kinematics import OFFSET_NAMES, kinematic_vector, to_machine_k, to_workpiece_k
+from holeseq.machine.kinematics import (
+    KINDS,
+    OFFSET_NAMES,
+    Chain,
+    RotaryAxis,
+    directions_k,
+    named_chain,
+    rotary_choice,
+    to_machine_k,
+    to_workpiece_k,
+)
 from holeseq.nc.modal import firing_spec
 
 __all__ = ["AXES", "KINEMATICS", "Axis", "Machine"]
 
-AXES = ("X", "Y", "Z", "B", "C")
-OFFSETS = OFFSET_NAMES["table-tilting-rotary"]
-KINEMATICS = tuple(OFFSET_NAMES)
-_UNITS = {"X": "mm", "Y": "mm", "Z": "mm", "B": "deg", "C": "deg"}
+AXES = ("X", "Y", "Z", "B", "C")  # the thesis' machine's; a machine's own are `axis_names`
+LINEAR = ("X", "Y", "Z")
+KINEMATICS = KINDS
+_UNITS = {"X": "mm", "Y": "mm", "Z": "mm", "A": "deg", "B": "deg", "C": "deg"}
 
 
 @dataclass(frozen=True)
@@ -51,21 +61,25 @@ class Machine:
     ----------
     name : str
     kinematics : str
-        ``"table-tilting-rotary"``: B tilts the table about y, C turns it about its normal
-        (the thesis' machine, eq. 3.8). ``"xyzbc-trt"``: the same mechanics as LinuxCNC's
-        xyzbc-trt-kins models it (its rotation senses, pivot offsets, C rotation point).
+        ``"generic"``: the chain given in the machine file (`holeseq.machine.kinematics`: any
+        table-table, table-head or head-head machine). Named kinds expand to it (`chain`):
+        ``"table-tilting-rotary"`` (the thesis' machine, eq. 3.8: B tilts the table about y,
+        C turns it about its normal), and LinuxCNC's ``"xyzbc-trt"``, ``"xyzac-trt"`` and
+        ``"5axiskins"`` (a B/C head).
     offsets : dict
-        ``table-tilting-rotary``: ``dx, dy, dz, df, dc`` [mm], the constants of eq. (3.8).
-        ``xyzbc-trt``: ``x_offset, z_offset, tool_offset, x_rot_point, y_rot_point,
-        z_rot_point`` [mm], LinuxCNC's HAL pins of that name.
+        A named kind's constants [mm]: ``table-tilting-rotary``: ``dx, dy, dz, df, dc`` of
+        eq. (3.8); LinuxCNC's kinds: their HAL pins of that name (``x_offset``,
+        ``x_rot_point``, ..., ``pivot_length``). Empty for ``generic``.
     controller : dict
         Optional controller data: ``g00_accel_factor``, ``g00_jerk_factor`` (Sinumerik
         machine data multiplying the axis limits for G0, default 1), ``servo_period`` [s]
         (LinuxCNC, default 0.001), and ``world`` — the limits of the programmed coordinates
-        ``x y z B C`` (LinuxCNC's ``[AXIS_*]``; shape (2, 5) velocity / acceleration) — where
-        they differ from the axes' (LinuxCNC's ``[JOINT_*]``).
+        (LinuxCNC's ``[AXIS_*]``; shape (2, 5) velocity / acceleration, order `axis_names`)
+        — where they differ from the axes' (LinuxCNC's ``[JOINT_*]``).
     axes : dict of Axis
-        Keyed ``"X" "Y" "Z" "B" "C"``.
+        Keyed by `axis_names`: ``"X" "Y" "Z"`` and the two rotary addresses.
+    geometry : Chain or None
+        The chain of a ``generic`` machine (None for the named kinds).
     """
 
     name: str
@@ -75,6 +89,7 @@ class Machine:
     source: str | None = field(default=None, compare=False)
     controller: dict = field(default_factory=dict)
     firing: tuple[str, ...] | None = None  # [nc] firing: the words that fire the laser
+    geometry: Chain | None = None
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -129,25 +144,45 @@ class Machine:
         kin = data["kinematics"]
         if kin not in KINEMATICS:
             raise err("kinematics", f"unknown kinematics {kin!r} (known: {', '.join(KINEMATICS)})")
-        off_t = data.get("offsets")
-        if off_t is None:
-            raise err("offsets", "missing table [offsets]")
-        if not isinstance(off_t, dict):
-            raise err("offsets", "must be a table")
-        known = OFFSET_NAMES[kin]
-        defaults = {} if kin == "table-tilting-rotary" else dict.fromkeys(known, 0.0)
-        extra = sorted(set(off_t) - set(known))
-        if extra:
-            raise err(f"offsets.{extra[0]}", f"not an offset of {kin} (known: {', '.join(known)})")
-        offsets = {k: number(off_t, k, "offsets.", defaults.get(k)) for k in known}
+        geometry = None
+        if kin == "generic":
+            for key in ("offsets",):
+                if key in data:
+                    raise err(
+                        key, "a generic machine has no [offsets]: its lines are in [[rotary]]"
+                    )
+            geometry = _chain(data, err, number)
+            offsets: dict[str, float] = {}
+            chain = geometry
+        else:
+            for key in GENERIC_KEYS:
+                if key in data:
+                    raise err(key, f'[{key}] belongs to kinematics = "generic", not {kin}')
+            off_t = data.get("offsets")
+            if off_t is None and kin == "table-tilting-rotary":
+                raise err("offsets", "missing table [offsets]")
+            off_t = {} if off_t is None else off_t
+            if not isinstance(off_t, dict):
+                raise err("offsets", "must be a table")
+            known = OFFSET_NAMES[kin]
+            defaults = {} if kin == "table-tilting-rotary" else dict.fromkeys(known, 0.0)
+            extra = sorted(set(off_t) - set(known))
+            if extra:
+                raise err(
+                    f"offsets.{extra[0]}", f"not an offset of {kin} (known: {', '.join(known)})"
+                )
+            offsets = {k: number(off_t, k, "offsets.", defaults.get(k)) for k in known}
+            chain = named_chain(kin, offsets)
+        names = (*LINEAR, *chain.names)
         axes_t = data.get("axes")
         if not isinstance(axes_t, dict):
-            raise err("axes", "missing table [axes.X] ... [axes.C]")
-        unknown = sorted(set(axes_t) - set(AXES))
+            raise err("axes", f"missing table [axes.X] ... [axes.{names[-1]}]")
+        unknown = sorted(set(axes_t) - set(names))
         if unknown:
-            raise err(f"axes.{unknown[0]}", f"unknown axis {unknown[0]!r} (axes are X Y Z B C)")
+            have = " ".join(names)
+            raise err(f"axes.{unknown[0]}", f"unknown axis {unknown[0]!r} (the axes are {have})")
         axes = {}
-        for a in AXES:
+        for a in names:
             t = axes_t.get(a)
             if t is None:
                 raise err(f"axes.{a}", "missing table")
@@ -158,8 +193,8 @@ class Machine:
             modulo = t.get("modulo", False)
             if not isinstance(modulo, bool):
                 raise err(pre + "modulo", f"must be true or false, got {modulo!r}")
-            if modulo and a != "C":
-                raise err(pre + "modulo", "only the C axis may be modulo")
+            if modulo and a in LINEAR:
+                raise err(pre + "modulo", "only a rotary axis may be modulo")
             if modulo and ("min" in t or "max" in t):
                 raise err(
                     pre + ("min" if "min" in t else "max"),
@@ -179,7 +214,7 @@ class Machine:
                     raise err(pre + k, f"{v:g} is outside [{lo_:g}, {hi_:g}] (mm, deg, s)")
                 lims[k] = v
             axes[a] = Axis(a, lo, hi, modulo=modulo, **lims)
-        controller = _controller(data.get("controller", {}), err, number)
+        controller = _controller(data.get("controller", {}), err, number, names)
         firing = None
         nc_t = data.get("nc", {})
         if not isinstance(nc_t, dict):
@@ -201,6 +236,7 @@ class Machine:
             source=source,
             controller=controller,
             firing=firing,
+            geometry=geometry,
         )
 
     @classmethod
@@ -219,15 +255,23 @@ class Machine:
     def to_toml(self) -> str:
         """The machine as a TOML text that `from_toml` reads back."""
         lines = [f"name = {_toml_str(self.name)}", f'kinematics = "{self.kinematics}"', ""]
-        lines.append("[offsets]")
-        lines += [f"{k} = {self.offsets[k]!r}" for k in OFFSET_NAMES[self.kinematics]]
+        if self.geometry is None:
+            lines.append("[offsets]")
+            lines += [f"{k} = {self.offsets[k]!r}" for k in OFFSET_NAMES[self.kinematics]]
+        else:
+            g = self.geometry
+            lines += ["[work]", f"origin = {_toml_vec(g.origin)}"]
+            for r in g.rotary:
+                lines += ["", "[[rotary]]", f'axis = "{r.axis}"', f'carrier = "{r.carrier}"']
+                lines += [f"direction = {_toml_vec(r.direction)}", f"point = {_toml_vec(r.point)}"]
+            lines += ["", "[tool]", f"direction = {_toml_vec(g.tool)}"]
         ctl = {k: v for k, v in self.controller.items() if k != "world"}
         if ctl or "world" in self.controller:
             lines += ["", "[controller]"]
             lines += [f"{k} = {v!r}" for k, v in ctl.items()]
         if "world" in self.controller:
             w = self.controller["world"]
-            for i, a in enumerate(AXES):
+            for i, a in enumerate(self.axis_names):
                 lines += ["", f"[controller.world.{a}]"]
                 lines += [
                     f"max_velocity = {float(w[0][i])!r}",
@@ -235,7 +279,7 @@ class Machine:
                 ]
         if self.firing is not None:
             lines += ["", "[nc]", "firing = [" + ", ".join(_toml_str(w) for w in self.firing) + "]"]
-        for a in AXES:
+        for a in self.axis_names:
             ax = self.axes[a]
             lines += ["", f"[axes.{a}]"]
             if math.isfinite(ax.min):
@@ -251,51 +295,99 @@ class Machine:
             ]
         return "\n".join(lines) + "\n"
 
+    # -- the chain ------------------------------------------------------------------------
+    @cached_property
+    def chain(self) -> Chain:
+        """The kinematic chain (`holeseq.machine.kinematics.Chain`) of any kind."""
+        if self.geometry is not None:
+            return self.geometry
+        return named_chain(self.kinematics, self.offsets)
+
+    @cached_property
+    def axis_names(self) -> tuple[str, str, str, str, str]:
+        """``("X", "Y", "Z", r1, r2)``: the order of every machine-axis array."""
+        return (*LINEAR, *self.chain.names)
+
+    @property
+    def rotary_names(self) -> tuple[str, str]:
+        """The rotary axes' NC addresses, e.g. ``("B", "C")`` or ``("A", "C")``."""
+        return self.chain.names
+
+    @cached_property
+    def modulo(self) -> tuple[bool, bool]:
+        """Whether each rotary axis is modulo (turns without end, the shortest way)."""
+        return tuple(self.axes[a].modulo for a in self.rotary_names)
+
+    @property
+    def rotary_travel(self) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+        """Each rotary axis' travel [deg], None for a modulo one."""
+        return tuple(
+            None if self.axes[a].modulo else (self.axes[a].min, self.axes[a].max)
+            for a in self.rotary_names
+        )
+
     # -- arrays -------------------------------------------------------------------------
     @cached_property
-    def offset_array(self) -> np.ndarray:
-        """The kinematic vector ``K`` (10,) of `holeseq.machine.kinematics` (what the kernels
-        take)."""
-        return _frozen(kinematic_vector(self.kinematics, self.offsets))
+    def kinematic_array(self) -> np.ndarray:
+        """The machine vector ``K`` (`holeseq.machine.kinematics.KVEC`,) the kernels take:
+        the chain and the rotary axes' modulo flags."""
+        return self.chain.vector(self.modulo)
 
     @cached_property
     def max_velocity(self) -> np.ndarray:
-        """Per-axis velocity limits [mm/s, deg/s], shape (5,), order X Y Z B C."""
-        return _frozen([self.axes[a].max_velocity for a in AXES])
+        """Per-axis velocity limits [mm/s, deg/s], shape (5,), order `axis_names`."""
+        return _frozen([self.axes[a].max_velocity for a in self.axis_names])
 
     @cached_property
     def max_acceleration(self) -> np.ndarray:
         """Per-axis acceleration limits [mm/s^2, deg/s^2], shape (5,)."""
-        return _frozen([self.axes[a].max_acceleration for a in AXES])
+        return _frozen([self.axes[a].max_acceleration for a in self.axis_names])
 
     @cached_property
     def max_jerk(self) -> np.ndarray:
         """Per-axis jerk limits [mm/s^3, deg/s^3], shape (5,)."""
-        return _frozen([self.axes[a].max_jerk for a in AXES])
+        return _frozen([self.axes[a].max_jerk for a in self.axis_names])
 
     @cached_property
     def limits(self) -> np.ndarray:
-        """Rows velocity, acceleration, jerk; columns X Y Z B C; shape (3, 5)."""
+        """Rows velocity, acceleration, jerk; columns `axis_names`; shape (3, 5)."""
         return _frozen([self.max_velocity, self.max_acceleration, self.max_jerk])
-
-    @property
-    def c_modulo(self) -> bool:
-        return self.axes["C"].modulo
 
     # -- kinematics ---------------------------------------------------------------------
     def to_machine(self, poses: np.ndarray) -> np.ndarray:
-        """Workpiece ``[x, y, z, b, c]`` → machine ``[X, Y, Z, B, C]`` (eq. 3.8).
+        """Workpiece poses ``[x, y, z, r1, r2]`` → machine axes ``[X, Y, Z, R1, R2]``.
 
         Parameters
         ----------
         poses : array_like, shape (N, 5) or (5,)
-            [mm] and [deg].
+            The tool tip in workpiece coordinates [mm] and the rotary positions [deg].
         """
-        return to_machine_k(poses, self.offset_array)
+        return to_machine_k(poses, self.kinematic_array)
 
     def to_workpiece(self, axes: np.ndarray) -> np.ndarray:
-        """Machine ``[X, Y, Z, B, C]`` → workpiece ``[x, y, z, b, c]`` (inverse of eq. 3.8)."""
-        return to_workpiece_k(axes, self.offset_array)
+        """Machine axes ``[X, Y, Z, R1, R2]`` → workpiece poses (the inverse of `to_machine`)."""
+        return to_workpiece_k(axes, self.kinematic_array)
+
+    def tool_direction(self, poses: np.ndarray) -> np.ndarray:
+        """The beam direction in workpiece coordinates of poses (N, 5) or (5,), shape (N, 3)
+        or (3,) (unit, from the workpiece towards the head)."""
+        p = np.asarray(poses, dtype=float)
+        return directions_k(p[..., 3:5], self.kinematic_array)
+
+    def rotary_for_direction(self, vector, near=None) -> list[tuple[float, float]]:
+        """Every rotary solution ``(r1, r2)`` [deg] of a beam direction in workpiece
+        coordinates inside the axes' travel: both branches, and every whole turn a limited
+        axis allows (on a modulo axis the turn nearest ``near``), nearest ``near`` first
+        (the sum of the two angle changes; without ``near`` the first branch first).
+
+        Raises
+        ------
+        ValueError
+            A zero vector, a direction out of the machine's reach, or every solution outside
+            the travel (the message names the axes, the values and the travel).
+        """
+        return rotary_choice(vector, self.kinematic_array, self.rotary_names,
+                             self.rotary_travel, near)  # fmt: skip
 
     def reach_problems(self, axes: np.ndarray) -> list[tuple[int, str, float, str, float]]:
         """Every (hole index, axis, value, 'min'/'max', limit) outside the travel.
@@ -304,7 +396,7 @@ class Machine:
         """
         q = np.atleast_2d(np.asarray(axes, dtype=float))
         out = []
-        for j, a in enumerate(AXES):
+        for j, a in enumerate(self.axis_names):
             ax = self.axes[a]
             if ax.modulo:
                 continue
@@ -340,10 +432,62 @@ class Machine:
         return q
 
 
+def _chain(data: dict, err, number) -> Chain:
+    """The ``[work]``, ``[[rotary]]`` and ``[tool]`` tables of a generic machine, checked."""
+
+    def vec(table: dict, key: str, prefix: str, default=None) -> tuple[float, float, float]:
+        if key not in table:
+            if default is not None:
+                return default
+            raise err(prefix + key, "missing field")
+        v = table[key]
+        if not isinstance(v, list) or len(v) != 3:
+            raise err(prefix + key, f"must be 3 numbers [x, y, z], got {v!r}")
+        t = {str(i): x for i, x in enumerate(v)}
+        return tuple(number(t, str(i), prefix + key + "[") for i in range(3))
+
+    work = data.get("work", {})
+    if not isinstance(work, dict):
+        raise err("work", "must be a table")
+    _known_keys(work, ("origin",), "work.", err)
+    origin = vec(work, "origin", "work.", (0.0, 0.0, 0.0))
+    rot = data.get("rotary")
+    if not isinstance(rot, list) or not all(isinstance(r, dict) for r in rot):
+        raise err("rotary", "missing [[rotary]] tables (two: the rotary axes, listed outward)")
+    if len(rot) != 2:
+        raise err("rotary", f"a 5-axis machine has two [[rotary]] axes, got {len(rot)}")
+    axes = []
+    for k, r in enumerate(rot):
+        pre = f"rotary[{k + 1}]."
+        _known_keys(r, ROTARY_KEYS, pre, err)
+        for key in ("axis", "carrier", "direction"):
+            if key not in r:
+                raise err(pre + key, "missing field")
+        if r["axis"] not in ("A", "B", "C"):
+            raise err(pre + "axis", f"must be A, B or C, got {r['axis']!r}")
+        if r["carrier"] not in ("table", "head"):
+            raise err(pre + "carrier", f'must be "table" or "head", got {r["carrier"]!r}')
+        d = vec(r, "direction", pre)
+        if math.hypot(*d) < 1e-12:
+            raise err(pre + "direction", f"{list(d)} has zero length")
+        axes.append(RotaryAxis(r["axis"], r["carrier"], d, vec(r, "point", pre, (0.0, 0.0, 0.0))))
+    if axes[0].axis == axes[1].axis:
+        raise err("rotary[2].axis", f"axis {axes[0].axis} is listed twice")
+    tool_t = data.get("tool", {})
+    if not isinstance(tool_t, dict):
+        raise err("tool", "must be a table")
+    _known_keys(tool_t, ("direction",), "tool.", err)
+    tool = vec(tool_t, "direction", "tool.", (0.0, 0.0, 1.0))
+    try:
+        return Chain(tuple(axes), tool=tool, origin=origin)
+    except ValueError as exc:
+        raise err("rotary", str(exc)) from None
+
+
 CONTROLLER_FACTORS = ("g00_accel_factor", "g00_jerk_factor")
 
 
-def _controller(t, err, number) -> dict:
+def _controller(t, err, number, names=AXES) -> dict:
     """The optional ``[controller]`` table, checked (see `Machine`)."""
     if not isinstance(t, dict):
         raise err("controller", "must be a table")
@@ -356,9 +500,9 @@ def _controller(t, err, number) -> dict:
             out[k] = x
         elif k == "world":
             if not isinstance(v, dict):
-                raise err("controller.world", "must be a table of axes X Y Z B C")
+                raise err("controller.world", f"must be a table of axes {' '.join(names)}")
             w = np.full((2, 5), np.nan)
-            for i, a in enumerate(AXES):
+            for i, a in enumerate(names):
                 at = v.get(a)
                 if not isinstance(at, dict):
                     raise err(f"controller.world.{a}", "missing table")
@@ -375,7 +519,9 @@ def _controller(t, err, number) -> dict:
 
 
 # the keys a machine file may hold, per table (anything else is a typo: an error)
-TOP_KEYS = ("name", "kinematics", "offsets", "axes", "controller", "nc")
+GENERIC_KEYS = ("work", "rotary", "tool")
+TOP_KEYS = ("name", "kinematics", "offsets", "axes", "controller", "nc", *GENERIC_KEYS)
+ROTARY_KEYS = ("axis", "carrier", "direction", "point")
 AXIS_KEYS = ("min", "max", "modulo", "max_velocity", "max_acceleration", "max_jerk")
 # every axis limit [mm or deg per s, s^2, s^3] lies in this range: below it a move of a
 # millimetre would take longer than the age of the universe, above it it takes no time at all
@@ -397,6 +543,10 @@ def _frozen(values) -> np.ndarray:
     a = np.array(values, dtype=np.float64)
     a.flags.writeable = False
     return a
+
+
+def _toml_vec(v) -> str:
+    return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
 
 def _toml_str(s: str) -> str:

@@ -3,8 +3,9 @@ says; this turns it into workpiece poses and machine axis positions.
 
 Under TRAORI a program's coordinates are workpiece coordinates; without a transformation,
 machine axes; frames (`holeseq.nc.frames`) place them, and a CYCLE800 swivel points the tool
-of holes without rotary words along its Z. Tool vectors (``A3 B3 C3``) become angles inside
-the machine's B travel, with C kept continuous (and unchanged on the pole b = 0).
+of holes without rotary words along its Z. Tool vectors (``A3 B3 C3``) become the rotary
+axis positions inside their travel nearest the previous hole's (`Machine.rotary_for_direction`:
+the control's choice of the nearer solution; on the pole the undetermined axis stays).
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 
 from holeseq.errors import ReachError
-from holeseq.machine.kinematics import direction_to_angles
 from holeseq.machine.model import Machine
 from holeseq.nc import HoleList, Program
 from holeseq.nc.frames import IDENTITY
@@ -21,16 +21,21 @@ __all__ = ["approach_pose", "hole_axes", "hole_poses", "programmed_coordinates"]
 
 
 def programmed_coordinates(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
-    """The coordinates as programmed ``[X, Y, Z, B, C]`` per hole, frames applied, shape
-    (N, 5): workpiece coordinates under TRAORI (and under a swivel), else machine axes. A
-    hole list's are its workpiece poses."""
+    """The coordinates as programmed ``[X, Y, Z, R1, R2]`` per hole (the machine's rotary
+    addresses), frames applied, shape (N, 5): workpiece coordinates under TRAORI (and under a
+    swivel), else machine axes. A hole list's are its workpiece poses."""
     if isinstance(job, HoleList):
         return job.coords.copy()
     machine = machine or Machine.default()
-    bax, cax = machine.axes["B"], machine.axes["C"]
-    c_range = None if cax.modulo else (cax.min, cax.max)
+    r1, r2 = machine.rotary_names
+    if tuple(job.rotary_axes) != (r1, r2):
+        raise ReachError(
+            f"the program was read for rotary axes {' '.join(job.rotary_axes)}, machine "
+            f"{machine.name!r} has {r1} {r2}: read it with the machine's (rotary=)",
+            path=job.path,
+        )
     out = np.empty((len(job.holes), 5))
-    prev_c: float | None = None
+    prev: tuple[float, float] | None = None
     for i, h in enumerate(job.holes):
         v = h.values
         xyz = np.array((v["X"], v["Y"], v["Z"]))
@@ -43,13 +48,13 @@ def programmed_coordinates(job: Program | HoleList, machine: Machine | None = No
                 vec = np.array((v["A3"], v["B3"], v["C3"]))
                 vec = h.frame.total.R @ vec if framed else vec
             try:
-                b, c = direction_to_angles(vec, (bax.min, bax.max), c_range, prev_c)
+                a, b = machine.rotary_for_direction(vec, prev)[0]
             except ValueError as exc:
                 raise ReachError(str(exc), path=job.path, line=job.blocks[h.motion].line) from None
         else:
-            b, c = v["B"], v["C"]
-        out[i, 3:] = (b, c)
-        prev_c = c
+            a, b = v[r1], v[r2]
+        out[i, 3:] = (a, b)
+        prev = (a, b)
     return out
 
 
@@ -61,7 +66,7 @@ def _in_machine_axes(job: Program) -> np.ndarray:
 
 
 def hole_poses(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
-    """Workpiece poses ``[x, y, z, b, c]`` [mm, deg] of the holes, shape (N, 5)."""
+    """Workpiece poses ``[x, y, z, r1, r2]`` [mm, deg] of the holes, shape (N, 5)."""
     machine = machine or Machine.default()
     p = programmed_coordinates(job, machine)
     if isinstance(job, HoleList):
@@ -73,7 +78,7 @@ def hole_poses(job: Program | HoleList, machine: Machine | None = None) -> np.nd
 
 
 def hole_axes(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
-    """Machine axis positions ``[X, Y, Z, B, C]`` of the holes, shape (N, 5)."""
+    """Machine axis positions ``[X, Y, Z, R1, R2]`` of the holes, shape (N, 5)."""
     machine = machine or Machine.default()
     p = programmed_coordinates(job, machine)
     tcp = np.ones(len(p), dtype=bool) if isinstance(job, HoleList) else ~_in_machine_axes(job)
@@ -95,15 +100,13 @@ def approach_pose(
     p = np.empty(5)
     p[:3] = frame.apply(np.array((v["X"], v["Y"], v["Z"])))
     if kind == "vector":
-        bax, cax = machine.axes["B"], machine.axes["C"]
-        c_range = None if cax.modulo else (cax.min, cax.max)
         try:
             vec = frame.total.R @ np.array((v["A3"], v["B3"], v["C3"]))
-            p[3:] = direction_to_angles(vec, (bax.min, bax.max), c_range, None)
+            p[3:] = machine.rotary_for_direction(vec)[0]
         except ValueError:
             return None
     else:
-        p[3:] = (v["B"], v["C"])
+        p[3:] = (v[machine.rotary_names[0]], v[machine.rotary_names[1]])
     if trafo != "TRAORI":
         p = machine.to_workpiece(p)
     return p, line

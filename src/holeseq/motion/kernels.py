@@ -45,6 +45,7 @@ import math
 import numpy as np
 from numba import njit
 
+from holeseq.machine.kinematics import K_MODULO
 from holeseq.motion.paths import D2R, KIND_JOINT, NPARAM, R2D, _wrap, build_path, path_eval
 from holeseq.motion.scurve import scurve_segments, scurve_time
 
@@ -662,16 +663,14 @@ def linuxcnc_time(d, lim, period):
 
 
 @njit(cache=True)
-def world_delta(p0, p1, offsets, c_modulo, out):
-    """Programmed-coordinate travel ``[dx, dy, dz, dB, dC]`` of a move (B, C as the machine
-    angles, C the shortest way on a modulo axis)."""
-    for k in range(3):
+def world_delta(p0, p1, K, out):
+    """Programmed-coordinate travel ``[dx, dy, dz, dR1, dR2]`` of a move (a modulo rotary axis
+    the shortest way)."""
+    for k in range(5):
         out[k] = p1[k] - p0[k]
-    out[3] = offsets[8] * (p1[3] - p0[3])
-    dc = p1[4] - p0[4]
-    if c_modulo:
-        dc = _wrap(dc * D2R) * R2D
-    out[4] = offsets[9] * dc
+    for k in range(2):
+        if K[K_MODULO + k] > 0.5:
+            out[3 + k] = _wrap(out[3 + k] * D2R) * R2D
 
 
 @njit(cache=True)
@@ -688,7 +687,7 @@ def reversed_is_canonical(p0, p1):
 
 
 @njit(cache=True)
-def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
+def move_time(strategy, kind, p0, p1, K, pole_limit, lim, opts):
     """Travel time [s] of one move: the kernel behind `travel_time` and the matrix loops,
     timed in the canonical direction (`reversed_is_canonical`).
 
@@ -700,13 +699,13 @@ def move_time(strategy, kind, p0, p1, offsets, c_modulo, pole_limit, lim, opts):
         p0, p1 = p1, p0
     if strategy == CODE_LINUXCNC:
         d = np.empty(5)
-        world_delta(p0, p1, offsets, c_modulo, d)
+        world_delta(p0, p1, K, d)
         return linuxcnc_time(d, lim, opts[OPT_SERVO])
     P = np.empty(NPARAM)
     if strategy == CODE_S1:
-        build_path(KIND_JOINT, p0, p1, offsets, c_modulo, pole_limit, P)
+        build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
         return s1_time(P[6:11], lim)
-    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    build_path(kind, p0, p1, K, pole_limit, P)
     M = int(opts[0])
     if strategy == CODE_S2:
         return s2_plan(P, lim, M)[3]
@@ -721,17 +720,17 @@ BOUND_MARGIN = 0.95
 
 
 @njit(cache=True)
-def path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+def path_time_bound(kind, p0, p1, K, pole_limit, lim):
     """A lower bound [s] on any velocity-limited move along the path from p0 to p1, and on
     the joint-space time: ``max(s1, margin * integral of max_i |q_i'(u)| / V_i du)``."""
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(KIND_JOINT, p0, p1, offsets, c_modulo, pole_limit, P)
+    build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
     t1 = s1_time(P[6:11], lim)
     if kind == 0:
         return t1
-    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    build_path(kind, p0, p1, K, pole_limit, P)
     q = np.empty((4, 5))
     total = 0.0
     for m in range(BOUND_INTERVALS):
@@ -746,16 +745,16 @@ def path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
 
 
 @njit(cache=True)
-def s3_candidate_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+def s3_candidate_bound(kind, p0, p1, K, pole_limit, lim):
     """The larger of `path_time_bound` and `scurve_family_bound`: a lower bound of s2 / s3."""
-    a = path_time_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim)
+    a = path_time_bound(kind, p0, p1, K, pole_limit, lim)
     if kind == 0:
         return a
-    return max(a, scurve_family_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim))
+    return max(a, scurve_family_bound(kind, p0, p1, K, pole_limit, lim))
 
 
 @njit(cache=True)
-def scurve_family_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
+def scurve_family_bound(kind, p0, p1, K, pole_limit, lim):
     """A lower bound [s] of s2 and s3 (one s-curve on u for all axes): at the start and the
     end the jerk is ``q_i'(u) u_dddot`` alone, and the peak ``u_dot`` is reached at u = 1/2,
     so any such profile has ``J_u <= J_i / max(|q_i'(0)|, |q_i'(1)|)`` and
@@ -763,7 +762,7 @@ def scurve_family_bound(kind, p0, p1, offsets, c_modulo, pole_limit, lim):
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P)
+    build_path(kind, p0, p1, K, pole_limit, P)
     q = np.empty((4, 5))
     ju = np.inf
     vu = np.inf

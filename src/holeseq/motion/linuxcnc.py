@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from holeseq.machine import AXES, Machine
+from holeseq.machine import Machine
 from holeseq.motion.paths import make_path
 from holeseq.motion.timing import plan_linuxcnc
 
@@ -33,7 +33,7 @@ def joint_excess(machine: Machine, p0, p1, blend: str = "G64", samples: int = 25
     vel = np.abs(d1 * ud[:, None]).max(axis=0) / machine.max_velocity
     acc = np.abs(d2 * ud[:, None] ** 2 + d1 * udd[:, None]).max(axis=0) / machine.max_acceleration
     out = {}
-    for i, ax in enumerate(AXES):
+    for i, ax in enumerate(machine.axis_names):
         if vel[i] > 1.0 + 1e-9 or acc[i] > 1.0 + 1e-9:
             out[ax] = {"velocity": float(vel[i]), "acceleration": float(acc[i])}
     return out

@@ -1,28 +1,34 @@
 """Hole-to-hole paths: geometry only, apart from any timing law.
 
-A path maps ``u`` in [0, 1] to machine axes ``q(u) = [X, Y, Z, B, C]`` with analytic
-``q'``, ``q''``, ``q'''`` (no finite differences). Three kinds:
+A path maps ``u`` in [0, 1] to machine axes ``q(u) = [X, Y, Z, R1, R2]`` with analytic
+``q'``, ``q''``, ``q'''`` (no finite differences), on any machine of
+`holeseq.machine.kinematics` (the chain in its vector ``K``). Three kinds:
 
 ``joint``
-    Straight line in machine axes (C the shortest way round on a modulo axis).
+    Straight line in machine axes (a modulo axis the shortest way round).
 ``tcp-great-circle``
     The thesis' eq. (4.4)–(4.12): tool tip on a straight line in workpiece coordinates, tool
-    vector on the great circle between start and end (Sinumerik ORIWKS / ORIVECT; default).
+    vector on the great circle between start and end (Sinumerik ORIWKS / ORIVECT; default);
+    the rotary angles solve the chain's direction equation at every ``u`` (the branch of the
+    start pose kept).
 ``tcp-axes-linear``
-    Tool tip straight, ``b`` and ``c`` linear in ``u`` (ORIMKS / ORIAXES).
+    Tool tip straight, the rotary axes linear in ``u`` (ORIMKS / ORIAXES).
 
-The machine transform (eq. 3.8, or any kinematics of `holeseq.machine.kinematics`' vector ``K``) is
-two plane rotations, ``R(b, c) = M_B(b) M_C(c)``, and constant shifts, so the
-derivatives of ``q`` follow from Leibniz' rule on ``e^{i phi(u)} r(u)`` in complex arithmetic.
-The tool angles on the great circle follow from ``cos b = v_z`` and ``c = arg(v_x + i v_y)``,
-with derivatives of ``log(v_x + i v_y)``.
+The linear axes are ``L = T(r)(p + origin) - H(r)(0)`` (two affine rotations each, one of
+them the identity where an axis belongs to the other carrier). Their partial derivatives in
+the two angles are ``W1^i R1 W2^j R2 (...)`` (``W`` the cross-product matrix of a line's
+direction), so the u-derivatives follow by the chain rule of two variables (Faà di Bruno).
+On the great circle the angles' own derivatives come from differentiating ``D(r(u)) = v(u)``
+three times, each time a 3×2 linear system in the new derivatives.
 
-Near the pole ``b = 0`` the great circle's ``c`` turns arbitrarily fast. Like the control
-(Sinumerik's TRAFO5_POLE_LIMIT), a great circle that passes within ``pole_limit`` of the pole
-is replaced by axis interpolation of ``b`` and ``c`` (the tool vector stays within about
-``pole_limit`` of the circle). Axis interpolation is also used where the great circle cannot
-end at the programmed axis positions (the other sign of B, or C a whole turn away on a
-limited C axis). `Path.fallback` says why.
+Where the rotary lines line up with the tool direction (the pole, where the outer angle is
+undetermined) or the two branches of the direction equation meet (the edge of the directions
+the machine reaches; on the thesis' machine the same place, b = 0), the great circle's angles
+turn arbitrarily fast. Like the control (Sinumerik's TRAFO5_POLE_LIMIT), a great circle that
+passes within ``pole_limit`` of either is replaced by axis interpolation (the tool vector
+stays within about ``pole_limit`` of the circle). Axis interpolation is also used where the
+great circle cannot end at the programmed axis positions (the other rotary solution, or a
+whole turn away on a limited axis). `Path.fallback` says why.
 """
 
 from __future__ import annotations
@@ -34,19 +40,43 @@ import numpy as np
 from numba import njit
 
 from holeseq.errors import check_choice
+from holeseq.machine.kinematics import (
+    K_AI,
+    K_AO,
+    K_DEN,
+    K_DIR,
+    K_G,
+    K_HEAD,
+    K_MODULO,
+    K_ORIGIN,
+    K_POINT,
+    K_SWAP,
+    K_TAU,
+    KVEC,
+    chain_direction,
+    chain_to_machine,
+    cross3,
+    dot3,
+    inner_cs,
+    outer_cs,
+    rotate3,
+    solve_z,
+    vec3,
+)
 from holeseq.machine.model import Machine
 
 __all__ = ["PATH_KINDS", "Path", "make_path"]
 
 PATH_KINDS = ("joint", "tcp-great-circle", "tcp-axes-linear")
 KIND_JOINT, KIND_GREAT, KIND_AXES = 0, 1, 2
-NPARAM = 34  # [24:34] hold the kinematic vector K (`holeseq.machine.kinematics`)
-KOFF = 24
+KOFF = 24  # P[KOFF:] holds the machine vector K (`holeseq.machine.kinematics`)
+NPARAM = KOFF + KVEC
 FALLBACKS = {
     0: None,
-    1: "passes within the pole limit of b = 0",
-    2: "the great circle ends on the other sign of B",
-    3: "the great circle ends a whole turn of C away (limited C axis)",
+    1: "passes within the pole limit of a singular tool direction (the pole, or where the "
+    "two rotary solutions meet)",
+    2: "the great circle ends on the other rotary solution",
+    3: "the great circle ends a whole turn of a limited rotary axis away",
     4: "the tool vector turns by 180 deg (no unique great circle)",
     5: "same tool vector, other axis angles",
 }
@@ -66,161 +96,302 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def _dir(b, c):
-    sb = math.sin(b)
-    return sb * math.cos(c), sb * math.sin(c), math.cos(b)
+def _direction_rad(K, a1, a2):
+    return chain_direction(K, math.cos(a1), math.sin(a1), math.cos(a2), math.sin(a2))
 
 
 @njit(cache=True)
-def build_path(kind, p0, p1, offsets, c_modulo, pole_limit, P):
+def _arc_latitudes(ao, v0, T, theta):
+    """Least and greatest ``a_o·v`` on the arc ``v0 cos(theta u) + T sin(theta u)``."""
+    A, B = dot3(ao, v0), dot3(ao, T)
+    e = A * math.cos(theta) + B * math.sin(theta)
+    lo, hi = min(A, e), max(A, e)
+    th = math.atan2(B, A)
+    for tt in (th, th + math.pi, th - math.pi, th + 2.0 * math.pi):
+        if 0.0 <= tt <= theta:
+            x = A * math.cos(tt) + B * math.sin(tt)
+            lo, hi = min(lo, x), max(hi, x)
+    return lo, hi
+
+
+@njit(cache=True)
+def _near_singular(K, lo, hi, pole_limit):
+    """Whether latitudes ``a_o·v`` in [lo, hi] come within ``pole_limit`` [rad] of a singular
+    one: the poles ``±1`` and the edges of the reach, ``g tau ± sqrt(den (1 - tau^2))``."""
+    g, tau, den = K[K_G], K[K_TAU], K[K_DEN]
+    w = math.sqrt(max(0.0, den * (1.0 - tau * tau)))
+    la = math.acos(min(1.0, max(-1.0, hi)))
+    lb = math.acos(min(1.0, max(-1.0, lo)))
+    for s in (1.0, -1.0, g * tau - w, g * tau + w):
+        if s < -1.0 - 1e-12 or s > 1.0 + 1e-12:
+            continue
+        ls = math.acos(min(1.0, max(-1.0, s)))
+        if la - pole_limit < ls < lb + pole_limit:
+            return True
+    return False
+
+
+@njit(cache=True)
+def build_path(kind, p0, p1, K, pole_limit, P):
     """Fill the parameter vector ``P`` (NPARAM floats) of the path from workpiece pose ``p0`` to
-    ``p1`` ([x, y, z, b, c] in mm and deg). Returns the fallback code (0: none)."""
+    ``p1`` ([x, y, z, r1, r2] in mm and deg) on the machine of vector ``K``. Returns the
+    fallback code (0: none)."""
     for k in range(NPARAM):
         P[k] = 0.0
-    K = offsets  # the kinematic vector (10,)
-    for k in range(10):
+    for k in range(KVEC):
         P[KOFF + k] = K[k]
-    b0, c0 = p0[3] * D2R, p0[4] * D2R
-    b1, c1 = p1[3] * D2R, p1[4] * D2R
-    dcw = _wrap(c1 - c0) if c_modulo else c1 - c0
+    a0, b0 = p0[3] * D2R, p0[4] * D2R
+    da = _wrap(p1[3] * D2R - a0) if K[K_MODULO] > 0.5 else p1[3] * D2R - a0
+    db = _wrap(p1[4] * D2R - b0) if K[K_MODULO + 1] > 0.5 else p1[4] * D2R - b0
     if kind == KIND_JOINT:
         P[0] = KIND_JOINT
-        for j in range(2):
-            pp = p0 if j == 0 else p1
-            bb = pp[3] * D2R
-            cc = pp[4] * D2R if j == 0 else c0 + dcw
-            sb, cb, sc, ccs = math.sin(bb), math.cos(bb), math.sin(cc), math.cos(cc)
-            x, y, z = pp[0] + K[0], pp[1] + K[1], pp[2] + K[2]
-            x1 = ccs * x + sc * y - K[3]
-            z1 = z - K[4]
-            base = 1 if j == 0 else 6
-            P[base] = cb * x1 - sb * z1 + K[5]
-            P[base + 1] = -sc * x + ccs * y + K[6]
-            P[base + 2] = sb * x1 + cb * z1 + K[7]
-            P[base + 3], P[base + 4] = K[8] * pp[3], K[9] * cc * R2D
-        for k in range(5):
-            P[6 + k] -= P[1 + k]
+        q = np.empty(5)
+        chain_to_machine(K, p0, q)
+        for i in range(5):
+            P[1 + i] = q[i]
+        e = p1.copy()
+        e[3], e[4] = (a0 + da) * R2D, (b0 + db) * R2D
+        chain_to_machine(K, e, q)
+        for i in range(5):
+            P[6 + i] = q[i] - P[1 + i]
         return 0
     for k in range(3):
         P[1 + k] = p0[k]
         P[4 + k] = p1[k] - p0[k]
     code = 0
     if kind == KIND_GREAT:
-        v0x, v0y, v0z = _dir(b0, c0)
-        v1x, v1y, v1z = _dir(b1, c1)
-        dot = v0x * v1x + v0y * v1y + v0z * v1z
-        cx = v0y * v1z - v0z * v1y
-        cy = v0z * v1x - v0x * v1z
-        cz = v0x * v1y - v0y * v1x
-        theta = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
+        v0 = _direction_rad(K, a0, b0)
+        v1 = _direction_rad(K, p1[3] * D2R, p1[4] * D2R)
+        dot = dot3(v0, v1)
+        cr = cross3(v0, v1)
+        theta = math.atan2(math.sqrt(dot3(cr, cr)), dot)
         if theta < 1e-12:
             # the same vector: constant orientation only if the axes do not move at all
-            # (any motion of B or C, however small, costs time and is interpolated)
-            if b1 == b0 and dcw == 0.0:
+            # (any motion of a rotary axis, however small, costs time and is interpolated)
+            if da == 0.0 and db == 0.0:
                 P[0] = KIND_GREAT
-                P[12], P[13], P[14] = v0x, v0y, v0z
+                P[12], P[13], P[14] = v0[0], v0[1], v0[2]
                 P[18] = 0.0
-                P[19] = 1.0
-                P[20] = c0
-                P[22] = b0
+                P[20], P[22] = a0, b0
                 return 0
             code = 5
         else:
-            tx, ty, tz = v1x - dot * v0x, v1y - dot * v0y, v1z - dot * v0z
-            tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+            t = (v1[0] - dot * v0[0], v1[1] - dot * v0[1], v1[2] - dot * v0[2])
+            tn = math.sqrt(dot3(t, t))
             if tn < 1e-9:
                 # antiparallel: the circle through the axis-interpolated midpoint
-                mx, my, mz = _dir(0.5 * (b0 + b1), c0 + 0.5 * dcw)
-                md = mx * v0x + my * v0y + mz * v0z
-                tx, ty, tz = mx - md * v0x, my - md * v0y, mz - md * v0z
-                tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+                m = _direction_rad(K, a0 + 0.5 * da, b0 + 0.5 * db)
+                md = dot3(m, v0)
+                t = (m[0] - md * v0[0], m[1] - md * v0[1], m[2] - md * v0[2])
+                tn = math.sqrt(dot3(t, t))
                 if tn < 1e-9:
                     code = 4
             if code == 0:
-                tx, ty, tz = tx / tn, ty / tn, tz / tn
-                # closest approach of the arc to either pole (|v_z| largest)
-                best = max(abs(v0z), abs(v1z))
-                th = math.atan2(tz, v0z)
-                for tt in (th, th + math.pi, th - math.pi):
-                    if 0.0 <= tt <= theta:
-                        best = max(best, abs(v0z * math.cos(tt) + tz * math.sin(tt)))
-                rho_min = math.sqrt(max(0.0, 1.0 - best * best))
-                if rho_min < math.sin(pole_limit):
+                t = (t[0] / tn, t[1] / tn, t[2] / tn)
+                lo, hi = _arc_latitudes(vec3(K, K_AO), v0, t, theta)
+                if _near_singular(K, lo, hi, pole_limit):
                     code = 1
                 else:
-                    s = 1.0 if b0 > 0.0 else -1.0
-                    b_end = s * math.acos(min(1.0, max(-1.0, v1z)))
-                    arg0 = math.atan2(s * v0y, s * v0x)
-                    c_end = c0 + _wrap(math.atan2(s * v1y, s * v1x) - arg0)
-                    if abs(b_end - b1) > 1e-7:
-                        code = 2
-                    elif not c_modulo and abs(c_end - c1) > 1e-7:
-                        code = 3
-                    else:
-                        P[0] = KIND_GREAT
-                        P[12], P[13], P[14] = v0x, v0y, v0z
-                        P[15], P[16], P[17] = tx, ty, tz
-                        P[18] = theta
-                        P[19] = s
-                        P[20] = c0
-                        P[21] = arg0
-                        P[22] = b0
+                    code = _great_circle(K, a0, b0, da, db, v0, v1, t, theta, P)
+                    if code == 0:
                         return 0
     P[0] = KIND_AXES
-    P[12], P[13] = b0, b1 - b0
-    P[14], P[15] = c0, dcw
+    P[12], P[13] = a0, da
+    P[14], P[15] = b0, db
     return code
 
 
 @njit(cache=True)
-def _angles(P, u, positions=True):
-    """Tool angles [rad] and their u-derivatives at ``u``: (b, b1, b2, b3, c, c1, c2, c3,
-    cos b, sin b, cos c, sin c); without ``positions`` b and c themselves are 0 on the great
-    circle (the derivatives need only their sines and cosines: two arc tangents saved)."""
-    kind = int(P[0])
-    if kind == KIND_AXES:
-        b, c = P[12] + P[13] * u, P[14] + P[15] * u
-        cs = (math.cos(b), math.sin(b), math.cos(c), math.sin(c))
-        return b, P[13], 0.0, 0.0, c, P[15], 0.0, 0.0, cs[0], cs[1], cs[2], cs[3]
+def _angles_at(K, v, sign):
+    """Outer and inner angles' (cos, sin) at direction ``v`` on branch ``sign``, and ``z``."""
+    z, _, s = solve_z(K, v, sign)
+    ci, si = inner_cs(K, z)
+    co, so, _ = outer_cs(K, z, v, s)
+    return co, so, ci, si, z
+
+
+@njit(cache=True)
+def _great_circle(K, a0, b0, da, db, v0, v1, t, theta, P):
+    """The great circle's branch and angle references in ``P``; the fallback code where it
+    does not end at the programmed axes (2: the other solution, 3: whole turns away)."""
+    swap = K[K_SWAP] > 0.5
+    ro0, ri0 = (b0, a0) if swap else (a0, b0)
+    ro1, ri1 = (b0 + db, a0 + da) if swap else (a0 + da, b0 + db)
+    # the branch the start pose is on
+    best, sign = 1e300, 1.0
+    for sg in (1.0, -1.0):
+        co, so, ci, si, _ = _angles_at(K, v0, sg)
+        d = abs(_wrap(math.atan2(so, co) - ro0)) + abs(_wrap(math.atan2(si, ci) - ri0))
+        if d < best:
+            best, sign = d, sg
+    co, so, ci, si, _ = _angles_at(K, v0, sign)
+    argo0, argi0 = math.atan2(so, co), math.atan2(si, ci)
+    co, so, ci, si, _ = _angles_at(K, v1, sign)
+    ro_end = ro0 + _wrap(math.atan2(so, co) - argo0)
+    ri_end = ri0 + _wrap(math.atan2(si, ci) - argi0)
+    if abs(_wrap(ro_end - ro1)) > 1e-7 or abs(_wrap(ri_end - ri1)) > 1e-7:
+        return 2
+    mo = K[K_MODULO + (1 if swap else 0)] > 0.5
+    mi = K[K_MODULO + (0 if swap else 1)] > 0.5
+    if (not mo and abs(ro_end - ro1) > 1e-7) or (not mi and abs(ri_end - ri1) > 1e-7):
+        return 3
+    P[0] = KIND_GREAT
+    P[12], P[13], P[14] = v0[0], v0[1], v0[2]
+    P[15], P[16], P[17] = t[0], t[1], t[2]
+    P[18] = theta
+    P[19] = sign
+    P[20], P[21], P[22], P[23] = ro0, argo0, ri0, argi0
+    return 0
+
+
+@njit(cache=True)
+def _solve2(d1, d2, m00, m01, m11, det, r):
+    """Least squares ``[d1 d2] x = r`` by the normal equations (``m = J^T J``)."""
+    b0, b1 = dot3(d1, r), dot3(d2, r)
+    return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det
+
+
+@njit(cache=True)
+def _great_angles(P, u, positions):
+    """Rotary angles [rad] and their u-derivatives on the great circle (as `_angles`);
+    without ``positions`` the angles themselves are 0 (two arc tangents saved)."""
+    K = P[KOFF:]
     theta = P[18]
     if theta == 0.0:
-        b, c = P[22], P[20]
-        cs = (math.cos(b), math.sin(b), math.cos(c), math.sin(c))
-        return b, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, cs[0], cs[1], cs[2], cs[3]
-    s = P[19]
+        a, b = P[20], P[22]  # r1, r2 (constant)
+        return (
+            a,
+            0.0,
+            0.0,
+            0.0,
+            b,
+            0.0,
+            0.0,
+            0.0,
+            math.cos(a),
+            math.sin(a),
+            math.cos(b),
+            math.sin(b),
+        )
     ct, st = math.cos(theta * u), math.sin(theta * u)
+    v = (P[12] * ct + P[15] * st, P[13] * ct + P[16] * st, P[14] * ct + P[17] * st)
+    d1 = (theta * (-P[12] * st + P[15] * ct), theta * (-P[13] * st + P[16] * ct),
+          theta * (-P[14] * st + P[17] * ct))  # fmt: skip
     th2 = theta * theta
-    # v = v0 cos(theta u) + T sin(theta u); v'' = -theta^2 v, v''' = -theta^2 v'
-    vx = P[12] * ct + P[15] * st
-    vy = P[13] * ct + P[16] * st
-    vz = P[14] * ct + P[17] * st
-    vx1 = theta * (-P[12] * st + P[15] * ct)
-    vy1 = theta * (-P[13] * st + P[16] * ct)
-    vz1 = theta * (-P[14] * st + P[17] * ct)
-    rho = math.sqrt(vx * vx + vy * vy)
-    cb = vz
-    sb = s * rho
-    b = math.atan2(sb, cb) if positions else 0.0
-    b1 = -vz1 / sb
-    b2 = -(-th2 * vz + cb * b1 * b1) / sb
-    b3 = -(-th2 * vz1 - sb * b1**3 + 3.0 * cb * b1 * b2) / sb
-    # c = arg(z), z = s (v_x + i v_y): derivatives of log z, with z''/z = -theta^2
-    z0 = complex(s * vx, s * vy)
-    l1 = complex(s * vx1, s * vy1) / z0
-    l2 = -th2 - l1 * l1
-    l3 = -th2 * l1 + 3.0 * th2 * l1 + 2.0 * l1 * l1 * l1
-    c = P[20] + _wrap(math.atan2(z0.imag, z0.real) - P[21]) if positions else 0.0
-    # cos c + i sin c = z0 / |z0| (c differs from arg z0 by whole turns)
-    return b, b1, b2, b3, c, l1.imag, l2.imag, l3.imag, cb, sb, z0.real / rho, z0.imag / rho
+    d2 = (-th2 * v[0], -th2 * v[1], -th2 * v[2])
+    d3 = (-th2 * d1[0], -th2 * d1[1], -th2 * d1[2])
+    co, so, ci, si, z = _angles_at(K, v, P[19])
+    ao, ai = vec3(K, K_AO), vec3(K, K_AI)
+    # D_mn = a_o x^m R_o (a_i x^n z): the partials of the direction in (outer, inner)
+    w1 = cross3(ai, z)
+    w2 = cross3(ai, w1)
+    w3 = cross3(ai, w2)
+    D01, D02, D03 = rotate3(ao, co, so, w1), rotate3(ao, co, so, w2), rotate3(ao, co, so, w3)
+    D10 = cross3(ao, v)
+    D20 = cross3(ao, D10)
+    D30 = cross3(ao, D20)
+    D11 = cross3(ao, D01)
+    D21 = cross3(ao, D11)
+    D12 = cross3(ao, D02)
+    m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
+    det = m00 * m11 - m01 * m01
+    o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
+    r2 = (
+        d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
+        d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
+        d2[2] - (D20[2] * o1 * o1 + 2.0 * D11[2] * o1 * i1 + D02[2] * i1 * i1),
+    )
+    o2, i2 = _solve2(D10, D01, m00, m01, m11, det, r2)
+    c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
+    c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
+    r3 = (
+        d3[0] - (D30[0] * c30 + D21[0] * c21 + D12[0] * c12 + D03[0] * c03
+                 + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
+        d3[1] - (D30[1] * c30 + D21[1] * c21 + D12[1] * c12 + D03[1] * c03
+                 + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
+        d3[2] - (D30[2] * c30 + D21[2] * c21 + D12[2] * c12 + D03[2] * c03
+                 + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
+    )  # fmt: skip
+    o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
+    ro = ri = 0.0
+    if positions:
+        ro = P[20] + _wrap(math.atan2(so, co) - P[21])
+        ri = P[22] + _wrap(math.atan2(si, ci) - P[23])
+    if K[K_SWAP] > 0.5:
+        return ri, i1, i2, i3, ro, o1, o2, o3, ci, si, co, so
+    return ro, o1, o2, o3, ri, i1, i2, i3, co, so, ci, si
+
+
+@njit(cache=True)
+def _angles(P, u, positions=True):
+    """Rotary angles [rad] and their u-derivatives at ``u``: (r1, r1', r1'', r1''', r2, r2',
+    r2'', r2''', cos r1, sin r1, cos r2, sin r2)."""
+    if int(P[0]) == KIND_AXES:
+        a, b = P[12] + P[13] * u, P[14] + P[15] * u
+        return (
+            a,
+            P[13],
+            0.0,
+            0.0,
+            b,
+            P[15],
+            0.0,
+            0.0,
+            math.cos(a),
+            math.sin(a),
+            math.cos(b),
+            math.sin(b),
+        )
+    return _great_angles(P, u, positions)
+
+
+@njit(cache=True)
+def _partials(K, part, c1, s1, c2, s2, x, dx):
+    """Partials in (r1, r2) of ``A1(A2(x))`` for the axes of carrier ``part`` (0 table, 1
+    head; the other carrier's axes the identity), and of its rotation applied to ``dx``:
+    ``G`` in the order 00 10 01 20 11 02 30 21 12 03, ``H`` 00 10 01 20 11 02."""
+    zero = (0.0, 0.0, 0.0)
+    use1 = (K[K_HEAD] > 0.5) == (part == 1)
+    use2 = (K[K_HEAD + 1] > 0.5) == (part == 1)
+    w1 = vec3(K, K_DIR[0]) if use1 else zero
+    q1 = vec3(K, K_POINT[0]) if use1 else zero
+    w2 = vec3(K, K_DIR[1]) if use2 else zero
+    q2 = vec3(K, K_POINT[1]) if use2 else zero
+    if not use1:
+        c1, s1 = 1.0, 0.0
+    if not use2:
+        c2, s2 = 1.0, 0.0
+    z0 = rotate3(w2, c2, s2, (x[0] - q2[0], x[1] - q2[1], x[2] - q2[2]))
+    z1 = cross3(w2, z0)
+    z2 = cross3(w2, z1)
+    z3 = cross3(w2, z2)
+    m0 = rotate3(w1, c1, s1, (z0[0] + q2[0] - q1[0], z0[1] + q2[1] - q1[1], z0[2] + q2[2] - q1[2]))
+    m1, m2, m3 = rotate3(w1, c1, s1, z1), rotate3(w1, c1, s1, z2), rotate3(w1, c1, s1, z3)
+    g00 = (m0[0] + q1[0], m0[1] + q1[1], m0[2] + q1[2])
+    g10 = cross3(w1, m0)
+    g20 = cross3(w1, g10)
+    g30 = cross3(w1, g20)
+    g11 = cross3(w1, m1)
+    g21 = cross3(w1, g11)
+    g12 = cross3(w1, m2)
+    zz0 = rotate3(w2, c2, s2, dx)
+    zz1 = cross3(w2, zz0)
+    n0 = rotate3(w1, c1, s1, zz0)
+    n1 = rotate3(w1, c1, s1, zz1)
+    n2 = rotate3(w1, c1, s1, cross3(w2, zz1))
+    h10 = cross3(w1, n0)
+    h20 = cross3(w1, h10)
+    h11 = cross3(w1, n1)
+    return (g00, g10, m1, g20, g11, m2, g30, g21, g12, m3), (n0, h10, n1, h20, h11, n2)
 
 
 @njit(cache=True)
 def path_eval(P, u, out, positions=True):
     """Machine axes and their first three derivatives in ``u`` at ``u``.
 
-    ``out`` is (4, 5): rows q, q', q'', q'''; columns X Y Z [mm] and B C [deg]. Without
-    ``positions`` the B and C entries of row q are 0 (the timing laws need only the
-    derivatives: two arc tangents saved).
+    ``out`` is (4, 5): rows q, q', q'', q'''; columns X Y Z [mm] and the rotary axes [deg].
+    Without ``positions`` the rotary entries of row q are 0 (the timing laws need only the
+    derivatives: two arc tangents saved on the great circle).
     """
     kind = int(P[0])
     if kind == KIND_JOINT:
@@ -230,49 +401,39 @@ def path_eval(P, u, out, positions=True):
             out[2, i] = 0.0
             out[3, i] = 0.0
         return
-    b0, b1, b2, b3, c0, c1, c2, c3, cb, sb, cc, sc = _angles(P, u, positions)
-    wx = P[1] + P[4] * u + P[KOFF]
-    wy = P[2] + P[5] * u + P[KOFF + 1]
-    wz = P[3] + P[6] * u + P[KOFF + 2]
-    # z1 = (wx + i wy) e^{-ic}: the C rotation
-    e0 = complex(cc, -sc)
-    g0 = complex(cb, sb)
-    f1, f2, f3 = -c1, -c2, -c3
-    e1 = 1j * f1 * e0
-    e2 = complex(-f1 * f1, f2) * e0
-    e3 = complex(-3.0 * f1 * f2, f3 - f1**3) * e0
-    r0 = complex(wx, wy)
-    r1 = complex(P[4], P[5])
-    z10 = e0 * r0
-    z11 = e1 * r0 + e0 * r1
-    z12 = e2 * r0 + 2.0 * e1 * r1
-    z13 = e3 * r0 + 3.0 * e2 * r1
-    # z2 = (Re z1 + i wz) e^{ib}: the B rotation
-    g1 = 1j * b1 * g0
-    g2 = complex(-b1 * b1, b2) * g0
-    g3 = complex(-3.0 * b1 * b2, b3 - b1**3) * g0
-    s0 = complex(z10.real - P[KOFF + 3], wz - P[KOFF + 4])
-    s1 = complex(z11.real, P[6])
-    s2 = complex(z12.real, 0.0)
-    s3 = complex(z13.real, 0.0)
-    z20 = g0 * s0
-    z21 = g1 * s0 + g0 * s1
-    z22 = g2 * s0 + 2.0 * g1 * s1 + g0 * s2
-    z23 = g3 * s0 + 3.0 * g2 * s1 + 3.0 * g1 * s2 + g0 * s3
-    out[0, 0] = z20.real + P[KOFF + 5]
-    out[0, 1] = z10.imag + P[KOFF + 6]
-    out[0, 2] = z20.imag + P[KOFF + 7]
-    out[1, 0], out[1, 1], out[1, 2] = z21.real, z11.imag, z21.imag
-    out[2, 0], out[2, 1], out[2, 2] = z22.real, z12.imag, z22.imag
-    out[3, 0], out[3, 1], out[3, 2] = z23.real, z13.imag, z23.imag
-    sB, sC = P[KOFF + 8] * R2D, P[KOFF + 9] * R2D
-    out[0, 3], out[1, 3], out[2, 3], out[3, 3] = b0 * sB, b1 * sB, b2 * sB, b3 * sB
-    out[0, 4], out[1, 4], out[2, 4], out[3, 4] = c0 * sC, c1 * sC, c2 * sC, c3 * sC
+    K = P[KOFF:]
+    r1, a1, a2, a3, r2, b1, b2, b3, c1, s1, c2, s2 = _angles(P, u, positions)
+    x = (P[1] + P[4] * u + K[K_ORIGIN], P[2] + P[5] * u + K[K_ORIGIN + 1],
+         P[3] + P[6] * u + K[K_ORIGIN + 2])  # fmt: skip
+    G, H = _partials(K, 0, c1, s1, c2, s2, x, (P[4], P[5], P[6]))
+    E, _ = _partials(K, 1, c1, s1, c2, s2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    for k in range(3):
+        g00, g10, g01 = G[0][k] - E[0][k], G[1][k] - E[1][k], G[2][k] - E[2][k]
+        g20, g11, g02 = G[3][k] - E[3][k], G[4][k] - E[4][k], G[5][k] - E[5][k]
+        g30, g21, g12, g03 = (
+            G[6][k] - E[6][k],
+            G[7][k] - E[7][k],
+            G[8][k] - E[8][k],
+            G[9][k] - E[9][k],
+        )
+        h00, h10, h01, h20, h11, h02 = H[0][k], H[1][k], H[2][k], H[3][k], H[4][k], H[5][k]
+        out[0, k] = g00
+        out[1, k] = g10 * a1 + g01 * b1 + h00
+        out[2, k] = (g20 * a1 * a1 + 2.0 * g11 * a1 * b1 + g02 * b1 * b1 + g10 * a2 + g01 * b2
+                     + 2.0 * (h10 * a1 + h01 * b1))  # fmt: skip
+        out[3, k] = (
+            g30 * a1**3 + 3.0 * g21 * a1 * a1 * b1 + 3.0 * g12 * a1 * b1 * b1 + g03 * b1**3
+            + 3.0 * (g20 * a1 * a2 + g11 * (a1 * b2 + a2 * b1) + g02 * b1 * b2)
+            + g10 * a3 + g01 * b3
+            + 3.0 * (h20 * a1 * a1 + 2.0 * h11 * a1 * b1 + h02 * b1 * b1 + h10 * a2 + h01 * b2)
+        )  # fmt: skip
+    out[0, 3], out[1, 3], out[2, 3], out[3, 3] = r1 * R2D, a1 * R2D, a2 * R2D, a3 * R2D
+    out[0, 4], out[1, 4], out[2, 4], out[3, 4] = r2 * R2D, b1 * R2D, b2 * R2D, b3 * R2D
 
 
 @njit(cache=True)
 def path_pose(P, u, out):
-    """Workpiece pose ``[x, y, z, b, c]`` [mm, deg] at ``u`` (``out`` shape (5,)); for a joint
+    """Workpiece pose ``[x, y, z, r1, r2]`` [mm, deg] at ``u`` (``out`` shape (5,)); for a joint
     path, the machine axes (the caller transforms them)."""
     kind = int(P[0])
     if kind == KIND_JOINT:
@@ -321,7 +482,7 @@ class Path:
     fallback : str or None
         Why axis interpolation replaced the great circle, if it did.
     p0, p1 : ndarray, shape (5,)
-        Workpiece poses [mm, deg].
+        Workpiece poses ``[x, y, z, r1, r2]`` [mm, deg].
     """
 
     kind: str
@@ -338,7 +499,7 @@ class Path:
         return d[0], d[1], d[2], d[3]
 
     def workpiece(self, u) -> np.ndarray:
-        """Workpiece poses ``[x, y, z, b, c]`` along the path, shape (M, 5)."""
+        """Workpiece poses ``[x, y, z, r1, r2]`` along the path, shape (M, 5)."""
         us = np.atleast_1d(np.asarray(u, dtype=float))
         out = path_pose_many(self.params, us)
         if int(self.params[0]) == KIND_JOINT:
@@ -368,7 +529,7 @@ def make_path(
     ----------
     machine : Machine
     p0, p1 : array_like, shape (5,)
-        ``[x, y, z, b, c]`` [mm, deg].
+        ``[x, y, z, r1, r2]`` [mm, deg].
     path : str
         One of `PATH_KINDS`.
     pole_limit : float
@@ -384,8 +545,7 @@ def make_path(
         PATH_KINDS.index(path),
         a,
         b,
-        machine.offset_array,
-        machine.c_modulo,
+        machine.kinematic_array,
         pole_limit * D2R,
         P,
     )

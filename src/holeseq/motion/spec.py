@@ -83,8 +83,7 @@ class KernelArgs:
 
     code: int  # `kernels.STRATEGY_CODES` value
     kind: int  # index of the path kind
-    K: np.ndarray  # (10,) kinematic vector (`Machine.offset_array`)
-    c_modulo: bool
+    K: np.ndarray  # the machine vector (`Machine.kinematic_array`)
     pole_limit: float  # [rad]
     limits: np.ndarray  # (3, 5): velocity, acceleration, jerk per axis
     options: np.ndarray  # `Knobs.array`
@@ -93,10 +92,10 @@ class KernelArgs:
         return (self.code, self.kind)
 
     def tail(self) -> tuple:
-        return (self.K, self.c_modulo, self.pole_limit, self.limits, self.options)
+        return (self.K, self.pole_limit, self.limits, self.options)
 
     def flat(self, *between) -> tuple:
-        """``(code, kind, *between, K, c_modulo, pole_limit, limits, options)``: the poses (or
+        """``(code, kind, *between, K, pole_limit, limits, options)``: the poses (or
         pose arrays) of a call go ``between``."""
         return (*self.head(), *between, *self.tail())
 
@@ -136,8 +135,7 @@ class TimingSpec:
         return KernelArgs(
             kernels.STRATEGY_CODES[self.strategy.value],
             PATH_KINDS.index(self.path.value),
-            machine.offset_array,
-            machine.c_modulo,
+            machine.kinematic_array,
             DEFAULT_POLE_LIMIT_DEG * D2R,
             lim,
             self.knobs.array(servo),

@@ -125,7 +125,7 @@ def plan_linuxcnc(machine: Machine, path: Path, *, blend: str = "G64") -> Plan:
     lim = world_limits(machine, blend)
     period = float(machine.controller.get("servo_period", 0.001))
     d = np.empty(5)
-    kernels.world_delta(path.p0, path.p1, machine.offset_array, machine.c_modulo, d)
+    kernels.world_delta(path.p0, path.p1, machine.kinematic_array, d)
     T = float(kernels.linuxcnc_time(d, lim, period))
     with np.errstate(divide="ignore"):
         ad = np.abs(d)

@@ -9,7 +9,7 @@ import numpy as np
 
 from holeseq.errors import check_choice
 from holeseq.files import atomic_write
-from holeseq.machine.model import AXES, Machine
+from holeseq.machine.model import Machine
 from holeseq.motion import kernels
 from holeseq.motion.paths import PATH_KINDS, make_path
 from holeseq.motion.spec import KernelArgs, TimingSpec
@@ -102,7 +102,7 @@ class Trajectory:
         """Peak |value| / limit per axis for velocity, acceleration and jerk."""
         m = self.machine
         out = {}
-        for i, a in enumerate(AXES):
+        for i, a in enumerate(m.axis_names):
             out[a] = {
                 "velocity": float(np.max(np.abs(self.velocity[:, i])) / m.max_velocity[i]),
                 "acceleration": float(
@@ -118,15 +118,16 @@ class Trajectory:
         if self.duration == 0:
             return None
         r = self.peak_ratios()
-        return max(AXES, key=lambda a: max(r[a].values()))
+        return max(r, key=lambda a: max(r[a].values()))
 
     def to_csv(self, path: str | FsPath) -> None:
         """Write the samples (t, machine axes and derivatives, workpiece, u) atomically."""
 
+        names = self.machine.axis_names
         cols = ["t_s"]
-        cols += [f"{a}" for a in AXES]
-        cols += [f"v{a}" for a in AXES] + [f"a{a}" for a in AXES] + [f"j{a}" for a in AXES]
-        cols += ["x", "y", "z", "b", "c", "u"]
+        cols += [f"{a}" for a in names]
+        cols += [f"v{a}" for a in names] + [f"a{a}" for a in names] + [f"j{a}" for a in names]
+        cols += ["x", "y", "z", *(a.lower() for a in names[3:]), "u"]
         data = np.column_stack(
             [
                 self.t,
@@ -178,13 +179,13 @@ def trajectory(
         wp = machine.to_workpiece(q)
     else:
         wp = pl.path.workpiece(u)
-    mod = machine.c_modulo
     q[0] = machine.to_machine(p0)
     wp[0] = p0
     q_end = machine.to_machine(p1)
-    q_end[4] = _exact_end(q[-1, 4], p1[4], mod)
     w_end = p1.copy()
-    w_end[4] = _exact_end(wp[-1, 4], p1[4], mod)
+    for k, mod in enumerate(machine.modulo):
+        q_end[3 + k] = _exact_end(q[-1, 3 + k], p1[3 + k], mod)
+        w_end[3 + k] = _exact_end(wp[-1, 3 + k], p1[3 + k], mod)
     q[-1], wp[-1] = q_end, w_end
     u[0], u[-1] = 0.0, 1.0
     return Trajectory(

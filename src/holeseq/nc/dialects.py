@@ -10,7 +10,7 @@ from pathlib import Path
 from holeseq.errors import InputError, check_choice
 from holeseq.nc import holelist, sinumerik
 from holeseq.nc.holelist import HoleList
-from holeseq.nc.program import Program
+from holeseq.nc.program import ANGLE_AXES, Program
 
 __all__ = ["DIALECTS", "Dialect", "dialect_for", "format", "parse", "read"]
 
@@ -18,7 +18,8 @@ __all__ = ["DIALECTS", "Dialect", "dialect_for", "format", "parse", "read"]
 @dataclass(frozen=True)
 class Dialect:
     """One NC dialect: its file extensions and its three functions, each of one signature:
-    ``parse(text, path, firing)``, ``read(path, firing)``, ``format(job, order)``."""
+    ``parse(text, path, firing, rotary)``, ``read(path, firing, rotary)``, ``format(job,
+    order)`` (``rotary``: the machine's rotary addresses, ``Machine.rotary_names``)."""
 
     name: str
     extensions: tuple[str, ...]
@@ -47,17 +48,30 @@ def dialect_for(path: str | Path, dialect: str | None = None) -> Dialect:
     return DIALECTS["sinumerik"]
 
 
-def parse(text: str, path: str | Path = "<string>", dialect: str | None = None, firing=None):
+def parse(
+    text: str,
+    path: str | Path = "<string>",
+    dialect: str | None = None,
+    firing=None,
+    rotary: tuple[str, str] = ANGLE_AXES,
+):
     """Parse program text in the dialect named (or guessed from ``path``'s extension);
-    ``firing``: the words that fire the laser (Sinumerik; default `DEFAULT_FIRING`)."""
-    return dialect_for(path, dialect).parse(text, path, firing)
+    ``firing``: the words that fire the laser (Sinumerik; default `DEFAULT_FIRING`);
+    ``rotary``: the machine's rotary addresses (default B, C)."""
+    return dialect_for(path, dialect).parse(text, path, firing, rotary)
 
 
-def read(path: str | Path, dialect: str | None = None, firing=None) -> Program | HoleList:
+def read(
+    path: str | Path,
+    dialect: str | None = None,
+    firing=None,
+    rotary: tuple[str, str] = ANGLE_AXES,
+) -> Program | HoleList:
     """Read an NC program (Sinumerik: ``.mpf .spf .nc ...``) or a CSV hole list (``.csv``);
     ``firing``: the words that fire the laser (default `DEFAULT_FIRING`; a machine file's
-    ``[nc] firing`` or the CLI's ``--firing`` replace it)."""
-    return dialect_for(path, dialect).read(path, firing)
+    ``[nc] firing`` or the CLI's ``--firing`` replace it); ``rotary``: the machine's rotary
+    addresses (`Machine.rotary_names`; default B, C)."""
+    return dialect_for(path, dialect).read(path, firing, rotary)
 
 
 def format(job: Program | HoleList, order) -> str:

@@ -1,5 +1,7 @@
 """CSV hole lists: ``id,x,y,z,b,c[,group]`` with a header row, [mm] and [deg], workpiece
-coordinates. Groups (integers) keep their order; holes are re-ordered only within a group."""
+coordinates: the tool tip and the rotary axis positions, the columns named by the machine's
+rotary addresses (``a,c`` on an A/C machine). Groups (integers) keep their order; holes are
+re-ordered only within a group."""
 
 from __future__ import annotations
 
@@ -53,6 +55,7 @@ class HoleList:
     firing_words: tuple[str, ...] = ()
     layout: list = field(default_factory=list)
     pinned_last: frozenset = frozenset()
+    rotary_axes: tuple[str, str] = ("B", "C")  # the machine's rotary addresses (columns)
     firing_unknown: int = 0
     other_dwell_s: float = 0.0
 
@@ -85,10 +88,12 @@ def _ordered_unique(a: np.ndarray) -> list[int]:
     return seen
 
 
-def parse_csv(text: str, path: str | Path = "<string>", firing=None) -> HoleList:
+def parse_csv(text: str, path: str | Path = "<string>", firing=None, rotary=("B", "C")) -> HoleList:
     """Parse a CSV hole list; `NCError` with file, line and column for bad values. (A hole
-    list has no firing blocks: ``firing`` is taken for the dialects' one signature.)"""
+    list has no firing blocks: ``firing`` is taken for the dialects' one signature;
+    ``rotary``: the machine's rotary addresses, the last two columns' names.)"""
     path = str(path)
+    columns = ("id", "x", "y", "z", *(a.lower() for a in rotary))
     rows = list(csv.reader(io.StringIO(text)))
     # Skip blank lines but keep line numbers.
     numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
@@ -96,14 +101,15 @@ def parse_csv(text: str, path: str | Path = "<string>", firing=None) -> HoleList
         raise NCError("empty hole list (no header row)", path=path)
     hline, header = numbered[0]
     names = [h.strip().lower() for h in header]
-    missing = [c for c in COLUMNS if c not in names]
+    missing = [c for c in columns if c not in names]
     if missing:
         raise NCError(
-            f"header must name the columns id,x,y,z,b,c[,group]; missing {', '.join(missing)}",
+            f"header must name the columns {','.join(columns)}[,group]; "
+            f"missing {', '.join(missing)}",
             path=path,
             line=hline,
         )
-    col = {c: names.index(c) for c in COLUMNS}
+    col = {c: names.index(c) for c in columns}
     has_group = "group" in names
     if has_group:
         col["group"] = names.index("group")
@@ -121,7 +127,7 @@ def parse_csv(text: str, path: str | Path = "<string>", firing=None) -> HoleList
             )
         seen[hid] = lineno
         vals = []
-        for c in COLUMNS[1:]:
+        for c in columns[1:]:
             s = r[col[c]].strip()
             try:
                 v = float(s)
@@ -165,17 +171,18 @@ def parse_csv(text: str, path: str | Path = "<string>", firing=None) -> HoleList
         header=header,
         lines=lines,
         has_group=has_group,
+        rotary_axes=tuple(rotary),
     )
 
 
-def read_csv(path: str | Path, firing=None) -> HoleList:
-    """Read a CSV hole list (``firing``: see `parse_csv`)."""
+def read_csv(path: str | Path, firing=None, rotary=("B", "C")) -> HoleList:
+    """Read a CSV hole list (``firing``, ``rotary``: see `parse_csv`)."""
     p = Path(path)
     try:
         text = read_input(p, error=NCError).decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise NCError(f"cannot read ({exc})", path=p) from None
-    return parse_csv(text, p)
+    return parse_csv(text, p, firing, rotary)
 
 
 def format_csv(holes: HoleList, order) -> str:

@@ -14,9 +14,10 @@ from holeseq.nc.frames import IDENTITY, Frame
 __all__ = ["Block", "Hole", "Program", "Separator", "Token"]
 
 LINEAR_AXES = ("X", "Y", "Z")
-ANGLE_AXES = ("B", "C")
+ANGLE_AXES = ("B", "C")  # the default rotary addresses (the thesis' machine); `Program.rotary_axes`
+ROTARY_ADDRESSES = ("A", "B", "C")
 VECTOR_AXES = ("A3", "B3", "C3")
-AXIS_WORDS = frozenset(LINEAR_AXES + ANGLE_AXES + VECTOR_AXES)  # every word that positions
+AXIS_WORDS = frozenset(LINEAR_AXES + ROTARY_ADDRESSES + VECTOR_AXES)  # every word that positions
 
 
 @dataclass(frozen=True)
@@ -159,6 +160,7 @@ class Program:
     bom: bool = False  # the file began with a UTF-8 byte-order mark (written back)
     # groups whose last hole stays last: a later group keeps an axis where it left it
     pinned_last: frozenset = frozenset()
+    rotary_axes: tuple[str, str] = ANGLE_AXES  # the machine's rotary addresses it was read with
 
     # -- structure ----------------------------------------------------------------------
     @property

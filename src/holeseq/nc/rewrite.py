@@ -17,7 +17,7 @@ def render(job: Program | HoleList, order) -> tuple[str, VerifyReport]:
     """The text of ``job`` with its holes in ``order``, and the `VerifyReport` of `verify`
     having proved it the same job (parsed back from the text itself)."""
     text = format(job, order)
-    again = parse(text, job.path, job.dialect, job.firing_words or None)
+    again = parse(text, job.path, job.dialect, job.firing_words or None, job.rotary_axes)
     return text, verify(job, again)
 
 

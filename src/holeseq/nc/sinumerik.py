@@ -54,6 +54,7 @@ from holeseq.nc.program import (
     ANGLE_AXES,
     AXIS_WORDS,
     LINEAR_AXES,
+    ROTARY_ADDRESSES,
     VECTOR_AXES,
     Block,
     Hole,
@@ -73,8 +74,8 @@ _LABEL = re.compile(r"\s*[A-Z_][A-Z0-9_]*:(?!=)")
 _MODE_CALL = re.compile(r"(DC|AC|ACP|ACN|IC)\((.*)\)\Z")
 _DECL = re.compile(r"(N\d+\s+)?(DEF|PROC)\b")
 
-KNOWN_ADDRESSES = set("NGMHTDFSXYZBCIJKLP")
-UNKNOWN_AXES = set("AUVW")
+KNOWN_ADDRESSES = set("NGMHTDFSXYZABCIJKLP")
+UNKNOWN_AXES = set("UVW")
 CONTROL_FLOW = {
     "GOTO", "GOTOF", "GOTOB", "GOTOC", "GOTOS", "IF", "ELSE", "ENDIF", "WHILE", "ENDWHILE",
     "FOR", "ENDFOR", "LOOP", "ENDLOOP", "REPEAT", "REPEATB", "UNTIL", "CASE", "DEFAULT",
@@ -163,12 +164,18 @@ def _number(text: str) -> float | None:
 
 
 class _Lexer:
-    def __init__(self, path: str, firing: Firing) -> None:
+    def __init__(self, path: str, firing: Firing, rotary: tuple[str, str] = ANGLE_AXES) -> None:
         self.path = path
         self.firing = firing
+        self.rotary = tuple(rotary)
+        # A, B, C words the machine does not have are errors, as are U V W
+        self.unknown_axes = (UNKNOWN_AXES | set(ROTARY_ADDRESSES)) - set(self.rotary)
 
     def err(self, line: int, msg: str) -> NCError:
         return NCError(msg, path=self.path, line=line)
+
+    def _axes_hint(self) -> str:
+        return f" (the machine's axes are X Y Z {' '.join(self.rotary)}; see the machine file)"
 
     def block(self, lineno: int, raw: str) -> Block:
         text = raw
@@ -292,13 +299,14 @@ class _Lexer:
         return blk
 
     def _address(self, lineno: int, letter: str, text: str, value: float) -> Token:
-        if letter in UNKNOWN_AXES:
-            raise self.err(lineno, f"axis word {text!r}: axis {letter} is not a machine axis")
+        if letter in self.unknown_axes:
+            raise self.err(lineno, f"axis word {text!r}: axis {letter} is not a machine axis"
+                           + self._axes_hint())  # fmt: skip
         if letter not in KNOWN_ADDRESSES:
             raise self.err(lineno, f"unknown address word {text!r}")
         if not math.isfinite(value):
             raise self.err(lineno, f"{letter} value {text[1:]!r} is not finite")
-        if letter in "XYZBC" and abs(value) > MAX_COORDINATE:
+        if letter in "XYZABC" and abs(value) > MAX_COORDINATE:
             raise self.err(lineno, f"{letter} value {_clip(text[1:])!r} is beyond any travel")
         return Token("address", letter, text, value)
 
@@ -316,8 +324,9 @@ class _Lexer:
             raise self.err(lineno, f"{name} value {_clip(arg)!r} is not finite")
         if value is not None and name in AXIS_WORDS and abs(value) > MAX_COORDINATE:
             raise self.err(lineno, f"{name} value {_clip(arg)!r} is beyond any travel")
-        if name in UNKNOWN_AXES:
-            raise self.err(lineno, f"axis word {text!r}: axis {name} is not a machine axis")
+        if name in self.unknown_axes:
+            raise self.err(lineno, f"axis word {text!r}: axis {name} is not a machine axis"
+                           + self._axes_hint())  # fmt: skip
         if value is None and name in AXIS_WORDS:
             if re.fullmatch(r"[+-]?[0-9.]+[0-9.EX+-]*", inner):
                 raise self.err(lineno, f"malformed number {arg!r} for {name}")
@@ -414,7 +423,7 @@ def _why(blk: Block, changed: list[str], firing: Firing) -> str:
     )
 
 
-def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
+def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AXES) -> Program:
     """Parse a Sinumerik program from its text (see the module docstring for the subset).
 
     Parameters
@@ -422,13 +431,16 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
     firing : iterable of str, optional
         The words that fire the laser (`DEFAULT_FIRING` when not given); they replace the
         defaults.
+    rotary : (str, str)
+        The machine's rotary axis addresses (``Machine.rotary_names``), e.g. ``("A", "C")``.
     """
+    rotary_axes = tuple(rotary)
     path = str(path)
     fire = firing_spec(DEFAULT_FIRING if firing is None else firing)
     bom = text.startswith("\ufeff")  # a UTF-8 byte-order mark: read past it, kept on write
     if bom:
         text = text[1:]
-    lexer = _Lexer(path, fire)
+    lexer = _Lexer(path, fire, rotary_axes)
     newline = "\r\n" if "\r\n" in text else "\n"
     trailing = text.endswith("\n")
     # only LF ends a block (CR LF too); FF, VT, NEL, U+2028 are characters of the line
@@ -484,12 +496,14 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
                     raise lexer.err(b.line, f"axis {t.name} written twice in one block")
                 own[t.name] = t
         has_vec = any(k in own for k in VECTOR_AXES)
-        has_ang = any(k in own for k in ANGLE_AXES)
+        has_ang = any(k in own for k in rotary_axes)
         if has_vec and has_ang:
-            raise lexer.err(b.line, "tool orientation given both as B/C and as A3/B3/C3")
+            raise lexer.err(
+                b.line, f"tool orientation given both as {'/'.join(rotary_axes)} and as A3/B3/C3"
+            )
         for name, t in own.items():
             value = t.value
-            if t.mode == "IC" or (incremental and t.name in LINEAR_AXES + ANGLE_AXES):
+            if t.mode == "IC" or (incremental and t.name in LINEAR_AXES + rotary_axes):
                 value = None  # position depends on where the machine was: not resolvable
             words[name] = (t.text, value, b.line, "IC" if (t.mode == "IC" or incremental) else "")
         if has_vec:
@@ -610,7 +624,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         # pose is known either way
         w, kind, _, stale_at, frame = resolved[before[-1]]
         trafo = "TRAORI" if trafo_at[before[-1]][0] == "TRAORI" else "none"
-        needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
+        needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else rotary_axes)
         if (
             kind is not None
             and (kind != "vector" or trafo == "TRAORI")
@@ -654,6 +668,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None) -> Program:
         firing_words=fire.words,
         bom=bom,
         pinned_last=frozenset(pinned),
+        rotary_axes=rotary_axes,
     )
     _warn(prog)
     return prog
@@ -667,10 +682,10 @@ def _hole(lexer, blocks, mi, body, res, group, mode, snapshot) -> Hole:
         # 3-axis and 3+2 drilling: the rotary axes stay where they are
         kind = "angles"
         w = {**w}
-        for a in ANGLE_AXES:
+        for a in lexer.rotary:
             w.setdefault(a, (f"{a}0", 0.0, b.line, "implicit"))
     hw, hv = {}, {}
-    needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else ANGLE_AXES)
+    needed = LINEAR_AXES + (VECTOR_AXES if kind == "vector" else lexer.rotary)
     for name in needed:
         if name not in w:
             raise lexer.err(b.line, f"hole: axis {name} was never programmed")
@@ -689,7 +704,7 @@ def _hole(lexer, blocks, mi, body, res, group, mode, snapshot) -> Hole:
         hw[name], hv[name] = text_, value
     if kind == "vector" and trafo != "TRAORI":
         raise lexer.err(b.line, "tool vector A3/B3/C3 needs TRAORI")
-    never = tuple(a for a in ANGLE_AXES if w[a][3] == "implicit") if kind == "angles" else ()
+    never = tuple(a for a in lexer.rotary if w[a][3] == "implicit") if kind == "angles" else ()
     return Hole(-1, group, mi, body, hw, hv, kind, state=snapshot, never=never,
                 transformation="TRAORI" if trafo == "TRAORI" else "none",
                 orientation_mode=ori or "ORIWKS", frame=frame,
@@ -717,7 +732,7 @@ def _keep_unwritten_axes(lexer, blocks, holes: list[Hole], resolved) -> set[int]
         if any(h.orientation == "vector" for h in members):
             written |= set(VECTOR_AXES)
         for h in members:
-            axes = LINEAR_AXES + (VECTOR_AXES if h.orientation == "vector" else ANGLE_AXES)
+            axes = LINEAR_AXES + (VECTOR_AXES if h.orientation == "vector" else lexer.rotary)
             kept = []
             for a in axes:
                 if a in written:
@@ -736,15 +751,15 @@ def _keep_unwritten_axes(lexer, blocks, holes: list[Hole], resolved) -> set[int]
             h.stale = tuple(a for a in h.stale if a in h.implicit)
             line = blocks[h.motion].line
             rotary_kept = h.orientation == "angles" and any(
-                a in h.implicit and (a in h.stale or a in h.never) for a in ANGLE_AXES
+                a in h.implicit and (a in h.stale or a in h.never) for a in lexer.rotary
             )
             if h.frame.unknown and rotary_kept:
                 raise lexer.err(line, (
                     f"hole without rotary words under a frame holeseq does not compute "
-                    f"({h.frame.unknown}): write B and C (or A3 B3 C3) in its block, or the "
-                    "frame as TRANS/ROT/AROT or CYCLE800 axis by axis"))  # fmt: skip
+                    f"({h.frame.unknown}): write the rotary axes (or A3 B3 C3) in its block, or "
+                    "the frame as TRANS/ROT/AROT or CYCLE800 axis by axis"))  # fmt: skip
             if h.frame.swivel is not None:
-                if h.orientation == "vector" or not set(ANGLE_AXES) <= set(h.implicit):
+                if h.orientation == "vector" or not set(lexer.rotary) <= set(h.implicit):
                     if h.transformation != "TRAORI":
                         raise lexer.err(line, (
                             "rotary words under a swivelled plane (CYCLE800) without TRAORI "
@@ -848,15 +863,16 @@ def _decode(data: bytes) -> tuple[str, str]:
         return data.decode("latin-1"), "latin-1"
 
 
-def read(path: str | Path, firing=None) -> Program:
+def read(path: str | Path, firing=None, rotary=ANGLE_AXES) -> Program:
     """Read a Sinumerik program file; `NCError` (file, line, reason) for what is refused.
-    ``firing``: the words that fire the laser (see `parse`)."""
+    ``firing``: the words that fire the laser, ``rotary`` the machine's rotary addresses (see
+    `parse`)."""
     p = Path(path)
     data = read_input(p, error=NCError)
     if b"\x00" in data:
         raise NCError("not a text file (NUL byte)", path=p)
     text, enc = _decode(data)
-    prog = parse(text, p, firing)
+    prog = parse(text, p, firing, rotary)
     prog.encoding = enc
     return prog
 
@@ -877,7 +893,7 @@ def _motion_text(prog: Program, hole: Hole) -> str:
         parts.append(t.text)
     if not any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens):
         parts.insert(0, "G0")
-    order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else ANGLE_AXES)
+    order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else prog.rotary_axes)
     parts += [hole.words[a] for a in order if a not in own and a not in hole.implicit]
     return " ".join(parts)
 

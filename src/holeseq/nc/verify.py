@@ -51,7 +51,7 @@ def _signature(prog: Program, h) -> tuple:
     return (h.orientation, h.key(), _motion_words(prog, h), body, h.state, h.stale)
 
 
-def verify(original, reordered, firing=None) -> VerifyReport:
+def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
     """Check that ``reordered`` is ``original`` with holes re-ordered within their groups.
 
     Parameters
@@ -59,6 +59,8 @@ def verify(original, reordered, firing=None) -> VerifyReport:
     original, reordered : Program or HoleList (or paths to read)
     firing : iterable of str, optional
         The firing words to read paths with (default: the original's, or `DEFAULT_FIRING`).
+    rotary : (str, str)
+        The machine's rotary addresses to read paths with (default: the original's).
 
     Checks: the same header, separators and footer (block for block, N numbers aside); the
     same groups in the same order; in every group the same multiset of holes, a hole being its
@@ -73,11 +75,14 @@ def verify(original, reordered, firing=None) -> VerifyReport:
     VerificationError
         Naming the first difference found.
     """
-    a = read(original, firing=firing) if not isinstance(original, (Program, HoleList)) else original
+    if isinstance(original, (Program, HoleList)):
+        a = original
+    else:
+        a = read(original, firing=firing, rotary=rotary)
     if firing is None and isinstance(a, Program):
         firing = a.firing_words or None
     b = (
-        read(reordered, firing=firing)
+        read(reordered, firing=firing, rotary=a.rotary_axes)
         if not isinstance(reordered, (Program, HoleList))
         else reordered
     )

@@ -11,8 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from holeseq.files import atomic_write
-from holeseq.machine.kinematics import tool_direction
-from holeseq.machine.model import AXES
 from holeseq.pipeline.optimizer import OptimizeResult
 
 __all__ = ["render_report", "write_report"]
@@ -99,7 +97,7 @@ def _figures(res: OptimizeResult) -> list[str]:
     out = []
     p = res.poses
     span = float(np.ptp(p[:, :3], axis=0).max()) or 1.0
-    d = tool_direction(p[:, 3], p[:, 4]) * 0.04 * span
+    d = res.machine.tool_direction(p) * 0.04 * span
     fig = make_subplots(rows=1, cols=2, specs=[[{"type": "scene"}, {"type": "scene"}]],
                         subplot_titles=("planner's order", "optimized"))  # fmt: skip
     vmax = float(max(res.original_move_s.max(initial=0), res.optimized_move_s.max(initial=0)))
@@ -196,7 +194,7 @@ def render_report(res: OptimizeResult, job, verify_note: str, summary: dict | No
         f"<tr><td>{a}</td><td>{m.axes[a].min:g} … {m.axes[a].max:g}</td>"
         f"<td>{m.axes[a].max_velocity:g}</td><td>{m.axes[a].max_acceleration:g}</td>"
         f"<td>{m.axes[a].max_jerk:g}</td><td>{'yes' if m.axes[a].modulo else ''}</td></tr>"
-        for a in AXES
+        for a in m.axis_names
     )
     numbers = [
         ("holes / groups", f"{s['holes']} / {s['groups']}"),

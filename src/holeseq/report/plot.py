@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from holeseq.machine.model import AXES
 from holeseq.motion.trajectory import Trajectory
 
 __all__ = ["plot_move"]
@@ -36,7 +35,7 @@ def plot_move(traj: Trajectory, out: str | Path) -> None:
     # normalise rotary and linear axes on one plot: show value / limit for the rates
     for r in range(4):
         a = ax[r, 0]
-        for i, name in enumerate(AXES):
+        for i, name in enumerate(m.axis_names):
             y = mach[r][:, i]
             if lims[r] is None:
                 a.plot(t, y - y[0], color=colors[i], label=f"{name} - {name}0")

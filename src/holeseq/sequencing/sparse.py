@@ -79,7 +79,7 @@ def _reverse(o, pos, ec, a, b):
 
 
 @njit(cache=True)
-def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K, cmod,
+def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K,
                   pole, lim, opts):  # fmt: skip
     """Neighbour-list 2-opt from every hole of ``act``."""
     n = o.shape[0]
@@ -95,7 +95,7 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, 
                 if tac < old - 1e-12:
                     b = o[ia + 1]
                     tbd = (
-                        oracle_time(poses, b, o[ic + 1], code, kind, K, cmod, pole, lim, opts)
+                        oracle_time(poses, b, o[ic + 1], code, kind, K, pole, lim, opts)
                         if ic < n - 1
                         else 0.0
                     )
@@ -114,7 +114,7 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, 
                 if tac < old - 1e-12:
                     b = o[ia - 1]
                     tdb = (
-                        oracle_time(poses, o[ic - 1], b, code, kind, K, cmod, pole, lim, opts)
+                        oracle_time(poses, o[ic - 1], b, code, kind, K, pole, lim, opts)
                         if ic > 0
                         else 0.0
                     )
@@ -128,7 +128,7 @@ def _two_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, 
 
 
 @njit(cache=True)
-def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K, cmod,
+def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, kind, K,
                  pole, lim, opts):  # fmt: skip
     """Move a segment of 1-3 holes next to a candidate ``c`` of its first hole ``s0``: after
     ``c`` (``c -> s0 ... s1 -> d``) or, reversed, before it (``d -> s1 ... s0 -> c``)."""
@@ -148,7 +148,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
             removed = (ec[i - 1] if i > 0 else 0.0) + (ec[j] if j < n - 1 else 0.0)
             joined = 0.0
             if p >= 0 and nx >= 0:
-                joined = oracle_time(poses, p, nx, code, kind, K, cmod, pole, lim, opts)
+                joined = oracle_time(poses, p, nx, code, kind, K, pole, lim, opts)
             base = removed - joined
             if base <= 1e-12:
                 continue
@@ -166,11 +166,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                         best, bc, after = base - tcs, c, True
                 elif not (i <= ic + 1 <= j):
                     d = o[ic + 1]
-                    add = (
-                        tcs
-                        + oracle_time(poses, s1, d, code, kind, K, cmod, pole, lim, opts)
-                        - ec[ic]
-                    )
+                    add = tcs + oracle_time(poses, s1, d, code, kind, K, pole, lim, opts) - ec[ic]
                     if base - add > best:
                         best, bc, after = base - add, c, True
                 if ic == 0:  # before the first hole, reversed
@@ -179,9 +175,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                 elif not (i <= ic - 1 <= j):
                     d = o[ic - 1]
                     add = (
-                        tcs
-                        + oracle_time(poses, d, s1, code, kind, K, cmod, pole, lim, opts)
-                        - ec[ic - 1]
+                        tcs + oracle_time(poses, d, s1, code, kind, K, pole, lim, opts) - ec[ic - 1]
                     )
                     if base - add > best:
                         best, bc, after = base - add, c, False
@@ -203,7 +197,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
                         m += 1
             # edge costs: the old ones where the pair was an edge, the oracle for the new few
             for k in range(n - 1):
-                ec_new[k] = _kept(o, pos, ec, tmp[k], tmp[k + 1], poses, code, kind, K, cmod,
+                ec_new[k] = _kept(o, pos, ec, tmp[k], tmp[k + 1], poses, code, kind, K,
                                   pole, lim, opts)  # fmt: skip
             for k in range(n):
                 o[k] = tmp[k]
@@ -215,7 +209,7 @@ def _or_opt_pass(o, pos, ec, neighbors, ntimes, poses, fixed_start, act, code, k
 
 
 @njit(cache=True)
-def _segment_swap(o, pos, ec, p1, p2, p3, poses, code, kind, K, cmod, pole, lim, opts):
+def _segment_swap(o, pos, ec, p1, p2, p3, poses, code, kind, K, pole, lim, opts):
     """``A B C D -> A C B D`` with ``B = o[p1+1..p2]``, ``C = o[p2+1..p3]``; edge costs kept
     but for the three new ones."""
     n = o.shape[0]
@@ -232,12 +226,12 @@ def _segment_swap(o, pos, ec, p1, p2, p3, poses, code, kind, K, cmod, pole, lim,
     for k in range(n):
         pos[o[k]] = k
     for k in range(max(p1, 0), min(p3 + 1, n - 1)):
-        ec[k] = _kept(old, old_pos, old_ec, o[k], o[k + 1], poses, code, kind, K, cmod, pole,
+        ec[k] = _kept(old, old_pos, old_ec, o[k], o[k + 1], poses, code, kind, K, pole,
                       lim, opts)  # fmt: skip
 
 
 @njit(cache=True)
-def _kept(o, pos, ec, a, b, poses, code, kind, K, cmod, pole, lim, opts):
+def _kept(o, pos, ec, a, b, poses, code, kind, K, pole, lim, opts):
     """Cost of the move ``a -> b``: the path's own where it was an edge of ``o``, else the
     oracle's."""
     n = o.shape[0]
@@ -246,14 +240,14 @@ def _kept(o, pos, ec, a, b, poses, code, kind, K, cmod, pole, lim, opts):
         return ec[pa]
     if pa > 0 and o[pa - 1] == b:
         return ec[pa - 1]
-    return oracle_time(poses, a, b, code, kind, K, cmod, pole, lim, opts)
+    return oracle_time(poses, a, b, code, kind, K, pole, lim, opts)
 
 
 @njit(cache=True)
-def _edges(o, poses, code, kind, K, cmod, pole, lim, opts):
+def _edges(o, poses, code, kind, K, pole, lim, opts):
     ec = np.empty(max(o.shape[0] - 1, 0))
     for k in range(o.shape[0] - 1):
-        ec[k] = oracle_time(poses, o[k], o[k + 1], code, kind, K, cmod, pole, lim, opts)
+        ec[k] = oracle_time(poses, o[k], o[k + 1], code, kind, K, pole, lim, opts)
     return ec
 
 

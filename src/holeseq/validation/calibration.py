@@ -27,7 +27,7 @@ from scipy.optimize import least_squares
 from holeseq.costs.retime import move_times
 from holeseq.errors import check_choice
 from holeseq.machine.controllers import CONTROLLERS, controller_model
-from holeseq.machine.model import AXES, Machine
+from holeseq.machine.model import Machine
 from holeseq.motion.trajectory import travel_time
 from holeseq.validation.comparison import Validation, validate
 from holeseq.validation.trace import Trace, peaks, split_moves
@@ -67,9 +67,7 @@ class Calibration:
 
 def _world_peaks(machine: Machine, trace: Trace, moves) -> np.ndarray:
     """Peak velocity and acceleration (2, 5) of the programmed coordinates over the moves."""
-    w = machine.to_workpiece(trace.q)
-    w[:, 3] *= machine.offset_array[8]
-    w[:, 4] *= machine.offset_array[9]
+    w = machine.to_workpiece(trace.q)  # the programmed coordinates (TCP mode)
     out = np.zeros((2, 5))
     for m in moves:
         v, a = peaks(trace.t[m.samples], w[m.samples])
@@ -138,19 +136,23 @@ def calibrate(
             seen = validate(mm, trace, models, moves=moves).model[controller][idx]
             shift = seen - raw_times(fitted)
 
-        def residual(x, shift=shift):
+        # the solver works in y = x - x0 + 1: its finite-difference step is relative to y, and
+        # at y = 1 it is 1e-3 in log space (at x = 0, a factor of 1, it would be 1e-8, where
+        # s3's search can jump by tens of microseconds)
+        def residual(y, shift=shift):
+            x = y - 1.0 + x0
             m = build(np.exp(x))
             r = (raw_times(m) + shift - measured) / max(trace.period, 1e-3)
             return np.concatenate([r, PULL * np.sqrt(idx.size) * (x - x0)])
 
         sol = least_squares(
             residual,
-            np.clip(x, lo, x0 + SPAN),
-            bounds=(lo, x0 + SPAN),
+            np.clip(x, lo, x0 + SPAN) - x0 + 1.0,
+            bounds=(lo - x0 + 1.0, SPAN + 1.0),
             diff_step=1e-3,
             max_nfev=max_evaluations,
         )
-        x = sol.x
+        x = sol.x - 1.0 + x0
         fitted = build(np.exp(x))
         if not before.noise_corrected:
             break
@@ -182,7 +184,11 @@ def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
         w0 = np.array(machine.controller.get("world", machine.limits[:2]), dtype=float)
         seen = _world_peaks(machine, trace, moves)
         w = np.maximum(seen, w0)
-        names = [f"world.{a}.{k}" for k in ("max_velocity", "max_acceleration") for a in AXES]
+        names = [
+            f"world.{a}.{k}"
+            for k in ("max_velocity", "max_acceleration")
+            for a in machine.axis_names
+        ]
 
         def build(v):
             ww = np.asarray(v).reshape(2, 5)
@@ -195,12 +201,12 @@ def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
     lim[0] = np.maximum(vseen, lim[0])
     lim[1] = np.maximum(aseen, lim[1])
     keys = ("max_velocity", "max_acceleration", "max_jerk")
-    names = [f"{a}.{k}" for k in keys for a in AXES]
+    names = [f"{a}.{k}" for k in keys for a in machine.axis_names]
 
     def build(v):
         vv = np.asarray(v).reshape(3, 5)
         return machine.with_limits(**{a: {k: float(vv[r, i]) for r, k in enumerate(keys)}
-                                      for i, a in enumerate(AXES)})  # fmt: skip
+                                      for i, a in enumerate(machine.axis_names)})  # fmt: skip
 
     floor = np.concatenate([vseen, aseen, np.zeros(5)])
     return names, lim.ravel(), floor, build
