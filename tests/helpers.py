@@ -73,3 +73,61 @@ def run(capsys, *args):
     code = main([str(a) for a in args])
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+def nutating() -> Machine:
+    """A table-table machine whose tilting axis is 45 deg off the vertical (a nutating table):
+    not orthogonal, so it reaches only a cone of tool directions."""
+    data = tomllib.loads((EXAMPLES / "machine-ac-trunnion.toml").read_text())
+    data["rotary"][0].update(axis="B", direction=[0.0, 1.0, 1.0], point=[0.0, 0.0, 80.0])
+    data["axes"]["B"] = {**data["axes"].pop("A"), "min": -200.0, "max": 200.0}
+    return Machine.from_dict(data)
+
+
+def kind_machines() -> dict[str, Machine]:
+    """One machine of every kind: the named ones (the thesis', LinuxCNC's three) and the
+    examples' generic ones, and a nutating table."""
+    lcnc = {"x_offset": 20.0, "y_offset": -7.0, "z_offset": 15.0, "tool_offset": 3.0,
+            "x_rot_point": 5.0, "y_rot_point": -3.0, "z_rot_point": 2.0}  # fmt: skip
+    base = tomllib.loads((EXAMPLES / "machine.toml").read_text())
+    out = {"thesis": M_OFF}
+    for kind, names, rot in (
+        ("xyzbc-trt", XYZBC_NAMES, "BC"),
+        ("xyzac-trt", XYZAC_NAMES, "AC"),
+        ("5axiskins", ("pivot_length",), "BC"),
+    ):
+        d = {**base, "kinematics": kind, "name": kind}
+        d["offsets"] = {k: lcnc.get(k, 180.0) for k in names}
+        d["axes"] = {**base["axes"]}
+        if rot == "AC":
+            d["axes"]["A"] = d["axes"].pop("B")
+        out[kind] = Machine.from_dict(d)
+    for f in ("ac-trunnion", "head-head", "head-table"):
+        out[f] = Machine.from_toml(EXAMPLES / f"machine-{f}.toml")
+    out["nutating"] = nutating()
+    return out
+
+
+XYZBC_NAMES = ("x_offset", "z_offset", "tool_offset", "x_rot_point", "y_rot_point", "z_rot_point")
+XYZAC_NAMES = ("y_offset", "z_offset", "tool_offset", "x_rot_point", "y_rot_point", "z_rot_point")
+
+
+def machine_moves(m: Machine, n: int, seed: int, spread: float = 30.0):
+    """Hole pairs on machine ``m``: rotary positions inside its travel (a modulo axis within
+    a turn), the second pose near the first or far, as a drilled part's."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([-180.0 if t is None else t[0] for t in m.rotary_travel])
+    hi = np.array([180.0 if t is None else t[1] for t in m.rotary_travel])
+    lo, hi = np.maximum(lo, -170.0), np.minimum(hi, 170.0)
+    out = []
+    for _ in range(n):
+        r0 = rng.uniform(lo, hi)
+        p0 = np.r_[rng.uniform(-60, 60, 2), rng.uniform(-10, 10), r0]
+        scale = spread * 10 ** rng.uniform(-2, 0.5)
+        p1 = p0 + np.r_[rng.normal(0, scale, 3), rng.normal(0, scale, 2)]
+        p1[3:] = np.clip(p1[3:], lo, hi)
+        out.append((p0, p1))
+    return out

@@ -307,7 +307,9 @@ def _pose(text: str, option: str) -> list[float]:
 
     parts = text.replace(" ", "").split(",")
     if len(parts) != 5:
-        raise InputError(f"{option} {text!r}: give five numbers x,y,z,b,c [mm, deg]")
+        raise InputError(
+            f"{option} {text!r}: give five numbers x,y,z and the two rotary axes [mm, deg]"
+        )
     out = []
     for name, p in zip(WCS, parts, strict=True):
         try:
@@ -342,15 +344,16 @@ def move_data(traj) -> dict:
     "--from",
     "p_from",
     required=True,
-    metavar="x,y,z,b,c",
-    help="Start hole in workpiece coordinates [mm, deg].",
+    metavar="x,y,z,r1,r2",
+    help="Start hole: the tool tip in workpiece coordinates [mm] and the machine's two "
+    "rotary axes in their order (B, C on the thesis' machine) [deg].",
 )
 @click.option(
     "--to",
     "p_to",
     required=True,
-    metavar="x,y,z,b,c",
-    help="End hole in workpiece coordinates [mm, deg].",
+    metavar="x,y,z,r1,r2",
+    help="End hole, as --from.",
 )
 @click.option(
     "--strategy",
@@ -670,7 +673,7 @@ def validate(machine_path, trace_path, columns, units, models, path_kind, json_p
     outputs = OutputSet({"--json": json_path, "--report": report},
                         {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
     machine = _machine(machine_path)
-    tr = read_trace(trace_path, columns, units)
+    tr = read_trace(trace_path, columns, units, machine.axis_names)
     avail = default_models(machine, path_kind, linuxcnc=True)
     chosen = default_models(machine, path_kind)
     if models:
@@ -738,7 +741,7 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     outputs = OutputSet({"-o": output, "--json": json_path},
                         {"machine file": machine_path, "trace": trace_path}, force)  # fmt: skip
     machine = _machine(machine_path)
-    tr = read_trace(trace_path, columns, units)
+    tr = read_trace(trace_path, columns, units, machine.axis_names)
     try:
         cal = validation.calibrate(machine, tr, controller, path=path_kind, blend=blend, fit=fit)
     except ValueError as exc:
@@ -804,23 +807,26 @@ def sample() -> None:
 @click.option("--seed", default=0, show_default=True, help="Seed of the position scatter.")
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
               help="Output file: .mpf (Sinumerik program) or .csv (hole list).")  # fmt: skip
-def sample_panel(holes: int, seed: int, output: str) -> None:
+@_machine_option
+def sample_panel(holes: int, seed: int, output: str, machine_path: str | None) -> None:
     """A combustor panel: a curved sheet with rows of film-cooling holes at compound angles
     (four angle families), in the planner's zig-zag order with firing blocks, split in two
-    groups by a retract over a clamp bar."""
+    groups by a retract over a clamp bar. With --machine, programmed for that machine: its
+    rotary addresses and, per hole, the rotary solution a CAM post would choose."""
 
+    machine = _machine(machine_path)
     spec = PanelSpec(holes=holes, seed=seed)
     out = Path(output)
     if out.suffix.lower() == ".csv":
-        poses, _, grp = panel_holes(spec)
-        rows = ["id,x,y,z,b,c,group"]
+        poses, _, grp = panel_holes(spec, machine)
+        rows = ["id,x,y,z," + ",".join(a.lower() for a in machine.rotary_names) + ",group"]
         rows += [
             f"{i + 1},{p[0]:.3f},{p[1]:.3f},{p[2]:.3f},{p[3]:.3f},{p[4]:.3f},{g}"
             for i, (p, g) in enumerate(zip(poses, grp, strict=True))
         ]
         text = "\n".join(rows) + "\n"
     else:
-        text = panel_program(spec, name=out.stem.upper())
+        text = panel_program(spec, name=out.stem.upper(), machine=machine)
     nc.atomic_write(out, text)
     click.echo(f"wrote {out} ({holes} holes)")
 

@@ -209,3 +209,65 @@ def test_optimize_bound_is_a_bound_for_linuxcnc(tmp_path):
     s = optimize(job, m, controller="linuxcnc", time_limit=2, quiet=True).summary()
     assert s["strategy"] == "linuxcnc"
     assert s["lower_bound_s"] < s["optimized_travel_s"] <= s["original_travel_s"]
+
+
+def _rest_pairs(name: str):
+    """LinuxCNC's own joint and world positions at rest (tools/linuxcnc/record.py --name
+    kins-...): columns X Y Z and its two rotary joints, then the world coordinates."""
+    with gzip.open(DATA / f"{name}.csv.gz", "rt") as f:
+        d = np.genfromtxt(f, delimiter=",", names=True)
+    cols = d.dtype.names
+    return (
+        cols[1:6],
+        np.column_stack([d[k] for k in cols[1:6]]),
+        np.column_stack([d[k] for k in cols[6:11]]),
+    )
+
+
+@pytest.mark.parametrize(
+    ("ini", "data", "kind", "offsets"),
+    [
+        ("holeseq-xyzac.ini", "kins-xyzac", "xyzac-trt",
+         {"y_offset": 12.0, "z_offset": 15.0, "tool_offset": 0.0, "x_rot_point": 5.0,
+          "y_rot_point": -3.0, "z_rot_point": 2.0}),
+        ("holeseq-5axis.ini", "kins-5axis", "5axiskins", {"pivot_length": 150.0}),
+    ],
+)  # fmt: skip
+def test_other_kinematics_against_linuxcnc(ini, data, kind, offsets):
+    """xyzac-trt-kins (an A/C table) and 5axiskins (a B/C head): our chain of each, read from
+    the INI, gives LinuxCNC's joints from its world positions and back, to the sampler's
+    printed digits."""
+    m = read_ini(INI.parent / ini)
+    assert m.kinematics == kind and m.offsets == offsets
+    letters, J, W = _rest_pairs(data)
+    order = [letters.index(a) for a in m.axis_names]  # the machine's arrays in its order
+    J, W = J[:, order], W[:, order]
+    assert len(J) >= 30 and np.ptp(W[:, 3:], axis=0).min() > 60.0  # the rotary axes did turn
+    assert np.abs(m.to_machine(W) - J).max() < 2e-6
+    assert np.abs(m.to_workpiece(J) - W).max() < 2e-6
+    # the head swings the tool tip: the joints are not the world coordinates
+    assert np.abs(J[:, :3] - W[:, :3]).max() > 20.0
+    assert Machine.from_dict(__import__("tomllib").loads(m.to_toml())) == m
+
+
+@pytest.mark.skipif(shutil.which("linuxcnc") is None or not Path("/usr/bin/python3").exists(),
+                    reason="LinuxCNC (Debian's linuxcnc-uspace) not installed")  # fmt: skip
+@pytest.mark.parametrize("ini", ["holeseq-xyzac.ini", "holeseq-5axis.ini"])
+def test_live_linuxcnc_kinematics(tmp_path, ini):
+    """Fresh joint and world positions from LinuxCNC itself, on the A/C table and the B/C
+    head: our kinematics agree."""
+    r = subprocess.run(["/usr/bin/python3", str(RECORDER), "--out", str(tmp_path), "--moves", "4",
+                        "--seed", "11", "--modes", "G61", "--ini", ini, "--name", "k"],
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = read_ini(INI.parent / ini)
+    with gzip.open(tmp_path / "k-G61.csv.gz", "rt") as f:
+        d = np.genfromtxt(f, delimiter=",", names=True)
+    cols = d.dtype.names
+    order = [cols[1:6].index(a) for a in m.axis_names]
+    J = np.column_stack([d[k] for k in cols[1:6]])[:, order]
+    W = np.column_stack([d[k] for k in cols[6:11]])[:, order]
+    busy = np.r_[False, np.any(J[1:] != J[:-1], axis=1) | np.any(W[1:] != W[:-1], axis=1)]
+    rest = np.convolve(busy.astype(float), np.ones(7), "same") == 0
+    assert rest.sum() > 10
+    assert np.abs(m.to_machine(W[rest]) - J[rest]).max() < 2e-6

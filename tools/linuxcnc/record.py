@@ -1,17 +1,20 @@
 #!/usr/bin/python3
-"""Record hole-to-hole traces from a headless LinuxCNC 2.9 simulation (xyzbc-trt, TCP mode).
+"""Record hole-to-hole traces from a headless LinuxCNC 2.9 simulation (TCP mode).
 
 Runs with Debian's python3 (the `linuxcnc` module lives there):
 
     /usr/bin/python3 tools/linuxcnc/record.py --out tests/data/linuxcnc --moves 40 --seed 1
+    /usr/bin/python3 tools/linuxcnc/record.py --ini holeseq-xyzac.ini --modes G61 \
+        --name kins-xyzac --out tests/data/linuxcnc --moves 30 --seed 2
 
 For each blend mode (G61 exact stop, G64 blending) it writes a G-code program of rapid moves
-(G0) between random poses, each followed by a dwell, runs it on the simulated machine of
-``holeseq-xyzbc.ini`` while `halsampler` logs every servo cycle (1 ms), and writes
-``trace-<mode>.csv.gz`` (t_s, the joints X Y Z B C, the world coordinates x y z b c; the
-moves and 25 ms of rest either side of each) and
-``program-<mode>.ngc``. Needs linuxcnc-uspace; as root, RTAPI_UID must name a normal user
-(the script sets it to 1000 if unset).
+(G0) between random poses, each followed by a dwell, runs it on the simulated machine of the
+INI (here: ``holeseq-xyzbc.ini``, xyzbc-trt-kins; ``holeseq-xyzac.ini``, xyzac-trt-kins;
+``holeseq-5axis.ini``, 5axiskins, a B/C head) while `halsampler` logs every servo cycle
+(1 ms), and writes ``<name>-<mode>.csv.gz`` (t_s, the joints X Y Z and the two rotary ones,
+the world coordinates x y z and the two rotary ones; the moves and 25 ms of rest either side
+of each) and ``program-<mode>.ngc`` (name ``trace``). Needs linuxcnc-uspace; as root,
+RTAPI_UID must name a normal user (the script sets it to 1000 if unset).
 """
 
 from __future__ import annotations
@@ -31,17 +34,32 @@ HERE = Path(__file__).resolve().parent
 KEEP_REST = 25  # samples [1 ms] of rest kept before and after every move
 
 
-def program(mode: str, moves: int, seed: int) -> str:
+def coordinates(ini: Path) -> str:
+    """The INI's [TRAJ] COORDINATES, e.g. XYZBC, XYZAC, XYZBCW."""
+    sec = None
+    for raw in ini.read_text().splitlines():
+        line = raw.split("#")[0].strip()
+        if line.startswith("["):
+            sec = line.strip("[]")
+        elif sec == "TRAJ" and line.replace(" ", "").startswith("COORDINATES="):
+            return line.split("=", 1)[1].strip().replace(" ", "")
+    return "XYZBC"
+
+
+def program(mode: str, moves: int, seed: int, rotary: str = "BC") -> str:
+    r1, r2 = rotary
     rng = random.Random(seed)
     lines = ["%", f"({mode} rapid moves with dwells, seed {seed})", "G21 G90 G17 G40 G49", mode]
-    lines.append("G0 X0 Y0 Z0 B0 C0")
+    lines.append(f"G0 X0 Y0 Z0 {r1}0 {r2}0")
     lines.append("G4 P0.3")
     for _ in range(moves):
         scale = rng.choice([0.3, 3.0, 10.0, 40.0])
         x, y, z = (round(rng.uniform(-1, 1) * scale, 3) for _ in range(3))
-        b = round(rng.uniform(-60, 60) if rng.random() < 0.7 else 0.0, 3)
+        a = round(rng.uniform(-60, 60) if rng.random() < 0.7 else 0.0, 3)
         c = round(rng.uniform(-180, 180) if rng.random() < 0.7 else 0.0, 3)
-        lines.append(f"G0 X{x} Y{y} Z{z} B{b} C{c}")
+        if r1 == "C":  # a C head first: C turns, the tilt second
+            a, c = c, a
+        lines.append(f"G0 X{x} Y{y} Z{z} {r1}{a} {r2}{c}")
         lines.append("G4 P0.3")
     lines += ["M2", "%"]
     return "\n".join(lines) + "\n"
@@ -57,12 +75,15 @@ def wait(stat, cond, timeout: float, what: str) -> None:
     raise TimeoutError(what)
 
 
-def run(mode: str, moves: int, seed: int, out: Path) -> None:
+def run(
+    mode: str, moves: int, seed: int, out: Path, ini: str = "holeseq-xyzbc.ini", name: str = "trace"
+) -> None:
     work = Path(tempfile.mkdtemp(prefix="holeseq-lcnc-"))
     work.chmod(0o777)  # rtapi_app drops to RTAPI_UID and works in here
-    for f in ("holeseq-xyzbc.ini", "holeseq.tbl"):
+    for f in (ini, "holeseq.tbl"):
         shutil.copy(HERE / f, work / f)
-    ngc = program(mode, moves, seed)
+    letters = coordinates(HERE / ini)[:5]
+    ngc = program(mode, moves, seed, letters[3:5])
     (work / "prog.ngc").write_text(ngc)
     env = dict(os.environ)
     if os.geteuid() == 0:
@@ -71,7 +92,7 @@ def run(mode: str, moves: int, seed: int, out: Path) -> None:
     env.pop("DISPLAY", None)
     os.environ["HOME"] = env["HOME"] = str(work)  # the tool table's mmap is found there
     lc = subprocess.Popen(
-        ["linuxcnc", str(work / "holeseq-xyzbc.ini")],
+        ["linuxcnc", str(work / ini)],
         cwd=work,
         env=env,
         stdin=subprocess.PIPE,
@@ -84,7 +105,7 @@ def run(mode: str, moves: int, seed: int, out: Path) -> None:
 
         # a stat made before the task and io programs are up never recovers: wait for them
         for _ in range(300):
-            if (work / "holeseq-xyzbc_cmds.hal").exists():
+            if (work / (Path(ini).stem + "_cmds.hal")).exists():
                 break
             time.sleep(0.1)
         time.sleep(5.0)
@@ -131,13 +152,13 @@ def run(mode: str, moves: int, seed: int, out: Path) -> None:
     for i in moving:
         keep.update(range(max(0, i - 1 - KEEP_REST), min(len(rows), i + KEEP_REST + 1)))
     out.mkdir(parents=True, exist_ok=True)
-    with gzip.open(out / f"trace-{mode}.csv.gz", "wt") as f:
-        f.write("t_s,X,Y,Z,B,C,x,y,z,b,c\n")
+    with gzip.open(out / f"{name}-{mode}.csv.gz", "wt") as f:
+        f.write("t_s," + ",".join(letters) + "," + ",".join(letters.lower()) + "\n")
         for i in sorted(keep):
             r = rows[i]
             f.write(f"{(int(r[0]) - n0) * 0.001:.3f}," + ",".join(r[1:]) + "\n")
-    (out / f"program-{mode}.ngc").write_text(ngc)
-    print(f"{mode}: {len(keep)} of {len(rows)} samples -> {out / f'trace-{mode}.csv.gz'}")
+    (out / f"{'program' if name == 'trace' else name}-{mode}.ngc").write_text(ngc)
+    print(f"{mode}: {len(keep)} of {len(rows)} samples -> {out / f'{name}-{mode}.csv.gz'}")
     shutil.rmtree(work, ignore_errors=True)
 
 
@@ -147,9 +168,11 @@ def main() -> None:
     ap.add_argument("--moves", type=int, default=16)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--modes", default="G61,G64")
+    ap.add_argument("--ini", default="holeseq-xyzbc.ini", help="an INI beside this script")
+    ap.add_argument("--name", default="trace", help="the files' name: <name>-<mode>.csv.gz")
     args = ap.parse_args()
     for mode in args.modes.split(","):
-        run(mode, args.moves, args.seed, args.out)
+        run(mode, args.moves, args.seed, args.out, args.ini, args.name)
 
 
 if __name__ == "__main__":

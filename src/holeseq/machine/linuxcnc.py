@@ -43,7 +43,9 @@ class Kins:
 KINS = {
     "xyzbc-trt-kins": Kins("xyzbc-trt", "XYZBC", {}),
     "xyzac-trt-kins": Kins("xyzac-trt", "XYZAC", {}),
-    "5axiskins": Kins("5axiskins", "XYZBC", {"pivot_length": 250.0}),
+    # 5axiskins' sixth coordinate W moves the tool along its axis: a holeseq program never
+    # writes it (the NC reader refuses W words), so it stays at 0
+    "5axiskins": Kins("5axiskins", "XYZBCW", {"pivot_length": 250.0}),
 }
 
 
@@ -107,7 +109,7 @@ def read_ini(path: str | Path) -> Machine:
         raise MachineFileError(
             f"[TRAJ] COORDINATES = {coords!r}: {module} needs {kin.coordinates}", path=path, line=cn
         )
-    names = tuple(kin.coordinates)
+    names = tuple(kin.coordinates[:5])
     axes: dict[str, dict] = {}
     world = np.empty((2, 5))
     for i, a in enumerate(names):

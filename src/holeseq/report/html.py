@@ -89,6 +89,14 @@ def _static_png(res: OptimizeResult) -> bytes:
     return buf.getvalue()
 
 
+def _chain_text(m) -> str:
+    """The machine's kinematics in words: its rotary axes and their carriers, and a named
+    kind's offsets."""
+    axes = ", ".join(f"{r.axis} turns the {r.carrier}" for r in m.chain.rotary)
+    offs = ", ".join(f"{k} = {v:g}" for k, v in m.offsets.items())
+    return axes + (f"; offsets {offs} mm" if offs else "")
+
+
 def _figures(res: OptimizeResult) -> list[str]:
     import plotly.graph_objects as go
     import plotly.io as pio
@@ -253,8 +261,7 @@ cycle {_secs(s["original_cycle_s"])} → {_secs(s["optimized_cycle_s"])}</p>
 <table><tr><th>method</th><th>travel [s]</th><th>written order vs this, eq. (5.3)</th></tr>
 {"".join(method_rows)}</table>
 <h2>Machine, timing and assumptions</h2>
-<p>Machine <b>{_esc(m.name)}</b> ({_esc(m.kinematics)}), offsets
-{_esc(", ".join(f"{k} = {v:g}" for k, v in m.offsets.items()))} mm.
+<p>Machine <b>{_esc(m.name)}</b> ({_esc(m.kinematics)}, {_esc(_chain_text(m))}).
 Timing: {_timing_text(s)}.</p>
 <table><tr><th>axis</th><th>travel</th><th>max velocity</th><th>max acceleration</th>
 <th>max jerk</th><th>modulo</th></tr>{limits}</table>

@@ -106,18 +106,25 @@ def _parse_units(units: str | None, path: Path) -> tuple[float, float, float]:
     return scale["time"], scale["length"], scale["angle"]
 
 
-def read_trace(path: str | Path, columns: str | None = None, units: str | None = None) -> Trace:
+def read_trace(
+    path: str | Path,
+    columns: str | None = None,
+    units: str | None = None,
+    axes: tuple[str, ...] = AXES,
+) -> Trace:
     """Read a measured trace (see the module docstring).
 
     Parameters
     ----------
     columns : str, optional
-        Comma-separated names or 0-based indices of the columns ``t, X, Y, Z, B, C`` (in that
+        Comma-separated names or 0-based indices of the columns ``t`` and ``axes`` (in that
         order); needed for files without a header. For ``halsampler -t`` output without a
         time column, ``n`` as the time column is the sample number, scaled by ``units``'
         time unit (e.g. ``ms`` for a 1 ms servo thread).
     units : str, optional
         Comma-separated units of time (s, ms, us), length (mm, m, um, in), angle (deg, rad).
+    axes : tuple of 5 str
+        The machine's axes in its order (`Machine.axis_names`): the trace's ``q`` columns.
     """
     path = Path(path)
     text = _open_text(path)
@@ -139,9 +146,11 @@ def read_trace(path: str | Path, columns: str | None = None, units: str | None =
     names = first if header else [str(i) for i in range(len(first))]
     want = [c.strip() for c in columns.split(",")] if columns else None
     if want is not None and len(want) != 6:
-        raise InputError(f"--columns {columns!r}: give six columns (t, X, Y, Z, B, C)", path=path)
+        raise InputError(
+            f"--columns {columns!r}: give six columns (t, {', '.join(axes)})", path=path
+        )
     idx = []
-    for k, role in enumerate(("t", *AXES)):
+    for k, role in enumerate(("t", *axes)):
         if want is not None:
             w = want[k]
             if w.isdigit() and int(w) < len(names):
@@ -169,12 +178,12 @@ def read_trace(path: str | Path, columns: str | None = None, units: str | None =
                 data[r, k] = float(cells[i])
             except (IndexError, ValueError):
                 cell = cells[i].strip() if i < len(cells) else "(missing)"
-                role = ("t", *AXES)[k]
+                role = ("t", *axes)[k]
                 raise InputError(
                     f"{role} = {cell!r} is not a number", path=path, line=start + r
                 ) from None
             if not np.isfinite(data[r, k]):
-                raise InputError(f"{('t', *AXES)[k]} is not finite", path=path, line=start + r)
+                raise InputError(f"{('t', *axes)[k]} is not finite", path=path, line=start + r)
     t = data[:, 0] * ts
     if t.size < 3:
         raise InputError(f"trace has {t.size} samples; a move needs more", path=path)
