@@ -251,7 +251,7 @@ def _solve2(d1, d2, m00, m01, m11, det, r):
     return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _great_angles(P, u, positions):
     """Rotary angles [rad] and their u-derivatives on the great circle (as `_angles`);
     without ``positions`` the angles themselves are 0 (two arc tangents saved)."""
@@ -282,16 +282,16 @@ def _great_angles(P, u, positions):
     d3 = (-th2 * d1[0], -th2 * d1[1], -th2 * d1[2])
     co, so, ci, si, z = _angles_at(K, v, P[19])
     ao, ai = vec3(K, K_AO), vec3(K, K_AI)
-    # D_mn = a_o x^m R_o (a_i x^n z): the partials of the direction in (outer, inner)
-    w1 = cross3(ai, z)
-    w2 = cross3(ai, w1)
-    w3 = cross3(ai, w2)
-    D01, D02, D03 = rotate3(ao, co, so, w1), rotate3(ao, co, so, w2), rotate3(ao, co, so, w3)
+    # D_mn = A_o^m R_o A_i^n z: the partials of the direction in (outer, inner), with
+    # R_o z = v, a_i·z = tau and A^3 = -A (so D30 = -D10, D03 = -D01)
+    D01 = rotate3(ao, co, so, cross3(ai, z))
+    rai = rotate3(ao, co, so, ai)
+    tau = K[K_TAU]
+    D02 = (tau * rai[0] - v[0], tau * rai[1] - v[1], tau * rai[2] - v[2])
     D10 = cross3(ao, v)
-    D20 = cross3(ao, D10)
-    D30 = cross3(ao, D20)
+    D20 = _w2(ao, v)
     D11 = cross3(ao, D01)
-    D21 = cross3(ao, D11)
+    D21 = _w2(ao, D01)
     D12 = cross3(ao, D02)
     m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
     det = m00 * m11 - m01 * m01
@@ -305,11 +305,11 @@ def _great_angles(P, u, positions):
     c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
     c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
     r3 = (
-        d3[0] - (D30[0] * c30 + D21[0] * c21 + D12[0] * c12 + D03[0] * c03
+        d3[0] - (-D10[0] * c30 + D21[0] * c21 + D12[0] * c12 - D01[0] * c03
                  + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
-        d3[1] - (D30[1] * c30 + D21[1] * c21 + D12[1] * c12 + D03[1] * c03
+        d3[1] - (-D10[1] * c30 + D21[1] * c21 + D12[1] * c12 - D01[1] * c03
                  + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
-        d3[2] - (D30[2] * c30 + D21[2] * c21 + D12[2] * c12 + D03[2] * c03
+        d3[2] - (-D10[2] * c30 + D21[2] * c21 + D12[2] * c12 - D01[2] * c03
                  + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
     )  # fmt: skip
     o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
@@ -346,43 +346,98 @@ def _angles(P, u, positions=True):
 
 
 @njit(cache=True)
-def _partials(K, part, c1, s1, c2, s2, x, dx):
-    """Partials in (r1, r2) of ``A1(A2(x))`` for the axes of carrier ``part`` (0 table, 1
-    head; the other carrier's axes the identity), and of its rotation applied to ``dx``:
-    ``G`` in the order 00 10 01 20 11 02 30 21 12 03, ``H`` 00 10 01 20 11 02."""
+def _rotmat(w, c, s):
+    """The rotation matrix (row-major 9-tuple) about the unit ``w`` by the angle of cosine
+    ``c`` and sine ``s``: ``c I + s W + (1 - c) w w^T``."""
+    k = 1.0 - c
+    return (
+        c + k * w[0] * w[0], k * w[0] * w[1] - s * w[2], k * w[0] * w[2] + s * w[1],
+        k * w[1] * w[0] + s * w[2], c + k * w[1] * w[1], k * w[1] * w[2] - s * w[0],
+        k * w[2] * w[0] - s * w[1], k * w[2] * w[1] + s * w[0], c + k * w[2] * w[2],
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _apply(R, v):
+    return (
+        R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
+        R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+        R[6] * v[0] + R[7] * v[1] + R[8] * v[2],
+    )
+
+
+@njit(cache=True)
+def _w2(w, m):
+    """``W^2 m = w (w·m) - m`` (``W`` the cross-product matrix of the unit ``w``; ``W^3 = -W``)."""
+    d = dot3(w, m)
+    return (w[0] * d - m[0], w[1] * d - m[1], w[2] * d - m[2])
+
+
+@njit(cache=True, inline="always")
+def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a3, b1, b2, b3):
+    """Add ``sign`` times ``A1(A2(x))`` and its u-derivatives to ``out`` rows 0-3, columns
+    0-2: the affine rotations of the axes ``use1``, ``use2`` (the others the identity), ``x``
+    moving by ``dx`` per unit u when ``moving``.
+
+    The partials in (r1, r2) are ``W1^i R1 W2^j R2 (...)``; the u-derivatives follow by the
+    chain rule of two variables (Faà di Bruno), with ``x`` linear in u."""
     zero = (0.0, 0.0, 0.0)
-    use1 = (K[K_HEAD] > 0.5) == (part == 1)
-    use2 = (K[K_HEAD + 1] > 0.5) == (part == 1)
-    w1 = vec3(K, K_DIR[0]) if use1 else zero
-    q1 = vec3(K, K_POINT[0]) if use1 else zero
-    w2 = vec3(K, K_DIR[1]) if use2 else zero
-    q2 = vec3(K, K_POINT[1]) if use2 else zero
-    if not use1:
-        c1, s1 = 1.0, 0.0
-    if not use2:
-        c2, s2 = 1.0, 0.0
-    z0 = rotate3(w2, c2, s2, (x[0] - q2[0], x[1] - q2[1], x[2] - q2[2]))
-    z1 = cross3(w2, z0)
-    z2 = cross3(w2, z1)
-    z3 = cross3(w2, z2)
-    m0 = rotate3(w1, c1, s1, (z0[0] + q2[0] - q1[0], z0[1] + q2[1] - q1[1], z0[2] + q2[2] - q1[2]))
-    m1, m2, m3 = rotate3(w1, c1, s1, z1), rotate3(w1, c1, s1, z2), rotate3(w1, c1, s1, z3)
-    g00 = (m0[0] + q1[0], m0[1] + q1[1], m0[2] + q1[2])
-    g10 = cross3(w1, m0)
-    g20 = cross3(w1, g10)
-    g30 = cross3(w1, g20)
-    g11 = cross3(w1, m1)
-    g21 = cross3(w1, g11)
-    g12 = cross3(w1, m2)
-    zz0 = rotate3(w2, c2, s2, dx)
-    zz1 = cross3(w2, zz0)
-    n0 = rotate3(w1, c1, s1, zz0)
-    n1 = rotate3(w1, c1, s1, zz1)
-    n2 = rotate3(w1, c1, s1, cross3(w2, zz1))
-    h10 = cross3(w1, n0)
-    h20 = cross3(w1, h10)
-    h11 = cross3(w1, n1)
-    return (g00, g10, m1, g20, g11, m2, g30, g21, g12, m3), (n0, h10, n1, h20, h11, n2)
+    # the inner axis' rotation and its partials: z_j = W2^j R2 (x - q2)
+    if use2:
+        w2, q2 = vec3(K, K_DIR[1]), vec3(K, K_POINT[1])
+        z0 = rotate3(w2, c2, s2, (x[0] - q2[0], x[1] - q2[1], x[2] - q2[2]))
+        z1 = cross3(w2, z0)
+        z2 = _w2(w2, z0)
+        base = (z0[0] + q2[0], z0[1] + q2[1], z0[2] + q2[2])
+    else:
+        w2 = zero
+        z1 = z2 = zero
+        base = x
+    if use1:
+        w1, q1 = vec3(K, K_DIR[0]), vec3(K, K_POINT[0])
+        R1 = _rotmat(w1, c1, s1)
+        m0 = _apply(R1, (base[0] - q1[0], base[1] - q1[1], base[2] - q1[2]))
+        g00 = (m0[0] + q1[0], m0[1] + q1[1], m0[2] + q1[2])
+        g10 = cross3(w1, m0)
+        g20 = _w2(w1, m0)
+        m1 = _apply(R1, z1) if use2 else zero
+        m2 = _apply(R1, z2) if use2 else zero
+        g11 = cross3(w1, m1)
+        g21 = _w2(w1, m1)
+        g12 = cross3(w1, m2)
+    else:
+        R1 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        w1 = zero
+        g00, m1, m2 = base, z1, z2
+        g10 = g20 = g11 = g21 = g12 = zero
+    # g30 = -g10 and g03 = -m1 (W^3 = -W)
+    h00 = h10 = h01 = h20 = h11 = h02 = zero
+    if moving:
+        zz0 = rotate3(w2, c2, s2, dx) if use2 else dx
+        h00 = _apply(R1, zz0)
+        if use2:
+            h01 = _apply(R1, cross3(w2, zz0))
+            h02 = _apply(R1, _w2(w2, zz0))
+        if use1:
+            h10 = cross3(w1, h00)
+            h20 = _w2(w1, h00)
+            h11 = cross3(w1, h01)
+    # coefficients of the chain rule, common to the three coordinates
+    e11, e12, e22 = a1 * a1, 2.0 * a1 * b1, b1 * b1
+    f30, f21, f12, f03 = -(a1**3), 3.0 * a1 * a1 * b1, 3.0 * a1 * b1 * b1, -(b1**3)
+    f20, f11, f02 = 3.0 * a1 * a2, 3.0 * (a1 * b2 + a2 * b1), 3.0 * b1 * b2
+    for k in (0, 1, 2):  # unrolled: the tuples are indexed by constants
+        out[0, k] += sign * g00[k]
+        out[1, k] += sign * (g10[k] * a1 + m1[k] * b1 + h00[k])
+        out[2, k] += sign * (
+            g20[k] * e11 + g11[k] * e12 + m2[k] * e22 + g10[k] * a2 + m1[k] * b2
+            + 2.0 * (h10[k] * a1 + h01[k] * b1)
+        )  # fmt: skip
+        out[3, k] += sign * (
+            g10[k] * (f30 + a3) + g21[k] * f21 + g12[k] * f12 + m1[k] * (f03 + b3)
+            + g20[k] * f20 + g11[k] * f11 + m2[k] * f02
+            + 3.0 * (h20[k] * e11 + h11[k] * e12 + h02[k] * e22 + h10[k] * a2 + h01[k] * b2)
+        )  # fmt: skip
 
 
 @njit(cache=True)
@@ -405,28 +460,16 @@ def path_eval(P, u, out, positions=True):
     r1, a1, a2, a3, r2, b1, b2, b3, c1, s1, c2, s2 = _angles(P, u, positions)
     x = (P[1] + P[4] * u + K[K_ORIGIN], P[2] + P[5] * u + K[K_ORIGIN + 1],
          P[3] + P[6] * u + K[K_ORIGIN + 2])  # fmt: skip
-    G, H = _partials(K, 0, c1, s1, c2, s2, x, (P[4], P[5], P[6]))
-    E, _ = _partials(K, 1, c1, s1, c2, s2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    for k in range(3):
-        g00, g10, g01 = G[0][k] - E[0][k], G[1][k] - E[1][k], G[2][k] - E[2][k]
-        g20, g11, g02 = G[3][k] - E[3][k], G[4][k] - E[4][k], G[5][k] - E[5][k]
-        g30, g21, g12, g03 = (
-            G[6][k] - E[6][k],
-            G[7][k] - E[7][k],
-            G[8][k] - E[8][k],
-            G[9][k] - E[9][k],
-        )
-        h00, h10, h01, h20, h11, h02 = H[0][k], H[1][k], H[2][k], H[3][k], H[4][k], H[5][k]
-        out[0, k] = g00
-        out[1, k] = g10 * a1 + g01 * b1 + h00
-        out[2, k] = (g20 * a1 * a1 + 2.0 * g11 * a1 * b1 + g02 * b1 * b1 + g10 * a2 + g01 * b2
-                     + 2.0 * (h10 * a1 + h01 * b1))  # fmt: skip
-        out[3, k] = (
-            g30 * a1**3 + 3.0 * g21 * a1 * a1 * b1 + 3.0 * g12 * a1 * b1 * b1 + g03 * b1**3
-            + 3.0 * (g20 * a1 * a2 + g11 * (a1 * b2 + a2 * b1) + g02 * b1 * b2)
-            + g10 * a3 + g01 * b3
-            + 3.0 * (h20 * a1 * a1 + 2.0 * h11 * a1 * b1 + h02 * b1 * b1 + h10 * a2 + h01 * b2)
-        )  # fmt: skip
+    for r in range(4):
+        for k in range(3):
+            out[r, k] = 0.0
+    head1, head2 = K[K_HEAD] > 0.5, K[K_HEAD + 1] > 0.5
+    # L = T(r)(p + origin) - H(r)(0)
+    _add_part(out, 1.0, K, not head1, not head2, c1, s1, c2, s2, x, (P[4], P[5], P[6]), True,
+              a1, a2, a3, b1, b2, b3)  # fmt: skip
+    if head1 or head2:
+        _add_part(out, -1.0, K, head1, head2, c1, s1, c2, s2, (0.0, 0.0, 0.0), x, False,
+                  a1, a2, a3, b1, b2, b3)  # fmt: skip
     out[0, 3], out[1, 3], out[2, 3], out[3, 3] = r1 * R2D, a1 * R2D, a2 * R2D, a3 * R2D
     out[0, 4], out[1, 4], out[2, 4], out[3, 4] = r2 * R2D, b1 * R2D, b2 * R2D, b3 * R2D
 

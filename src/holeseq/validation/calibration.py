@@ -136,9 +136,10 @@ def calibrate(
             seen = validate(mm, trace, models, moves=moves).model[controller][idx]
             shift = seen - raw_times(fitted)
 
-        # the solver works in y = x - x0 + 1: its finite-difference step is relative to y, and
-        # at y = 1 it is 1e-3 in log space (at x = 0, a factor of 1, it would be 1e-8, where
-        # s3's search can jump by tens of microseconds)
+        # the solver works in y = x - x0 + 1: its finite-difference step is relative to y, so
+        # 0.5 % in log space whatever the start (at x = 0, a factor of 1, a step relative to x
+        # would be 1e-8, where s3's shape search can jump by tens of microseconds: steps
+        # must be larger than those jumps' reach)
         def residual(y, shift=shift):
             x = y - 1.0 + x0
             m = build(np.exp(x))
@@ -149,7 +150,7 @@ def calibrate(
             residual,
             np.clip(x, lo, x0 + SPAN) - x0 + 1.0,
             bounds=(lo - x0 + 1.0, SPAN + 1.0),
-            diff_step=1e-3,
+            diff_step=5e-3,
             max_nfev=max_evaluations,
         )
         x = sol.x - 1.0 + x0
