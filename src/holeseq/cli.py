@@ -152,6 +152,25 @@ def cli() -> None:
 
 
 # -- inspect --------------------------------------------------------------------------------
+def _kinematics_data(machine: Machine, poses) -> dict:
+    """The machine's chain, and how many holes its rotary axes could reach otherwise: other
+    solutions of the same beam direction inside the travel (the other branch, whole turns of
+    a limited axis)."""
+    others = 0
+    for p in poses:
+        try:
+            sols = machine.rotary_for_direction(machine.tool_direction(p), near=tuple(p[3:]))
+        except ValueError:
+            continue
+        others += len(sols) > 1
+    return {
+        "kind": machine.kinematics,
+        "chain": machine.chain.kind,
+        "rotary_axes": [f"{r.axis} ({r.carrier})" for r in machine.chain.rotary],
+        "holes_with_other_rotary_solutions": others,
+    }
+
+
 def inspect_data(job, machine: Machine) -> dict:
     """What `holeseq inspect` reports, as plain data."""
     poses = hole_poses(job, machine)
@@ -166,6 +185,7 @@ def inspect_data(job, machine: Machine) -> dict:
         "program": str(job.path),
         "dialect": job.dialect,
         "machine": machine.name,
+        "kinematics": _kinematics_data(machine, poses),
         "holes": job.n_holes,
         "groups": len(job.groups),
         "group_sizes": [len(g) for g in job.groups],
@@ -247,6 +267,14 @@ def inspect(program: str, machine_path: str | None, as_json: bool, firing: str |
 
     con = Console()
     con.print(f"[bold]{data['program']}[/bold] ({data['dialect']}), machine {machine.name!r}")
+    kin = data["kinematics"]
+    con.print(
+        f"kinematics {kin['kind']} ({kin['chain']}: {', '.join(kin['rotary_axes'])}); "
+        f"{kin['holes_with_other_rotary_solutions']} hole(s) reachable with other rotary "
+        "positions too (kept as programmed)",
+        markup=False,
+        highlight=False,
+    )
     sections = data["sections"]
     if len(sections) == 1:
         con.print(

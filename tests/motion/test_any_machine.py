@@ -91,3 +91,13 @@ def test_s1_is_fastest_and_s3_keeps_every_limit(name):
             tr = trajectory(m, p0, p1, "s3", path, dt=max(t3 / 4000, 1e-7))
             peak = max(max(r.values()) for r in tr.peak_ratios().values())
             assert peak <= 1 + 1e-3, (name, path, p0, p1, tr.peak_ratios())
+
+
+@pytest.mark.parametrize("name", ["ac-trunnion", "head-head", "head-table", "nutating"])
+def test_s4_is_no_slower_than_s3(name):
+    """The time-optimal parameterisation on the same path, on every kind."""
+    m = MACHINES[name]
+    for p0, p1 in machine_moves(m, 2, seed=8):
+        t3 = travel_time(m, p0, p1, "s3")
+        t4 = travel_time(m, p0, p1, "s4")
+        assert 0 < t4 <= t3 * (1 + 1e-3)

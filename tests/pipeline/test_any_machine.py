@@ -31,6 +31,8 @@ def test_sample_part_optimized_end_to_end(tmp_path, capsys, kind):
     assert code == 0, err
     data = json.loads(out)
     assert data["holes"] == 80 and set(data["machine_range"]) == set(m.axis_names)
+    assert data["kinematics"]["chain"] == m.chain.kind
+    assert 0 < data["kinematics"]["holes_with_other_rotary_solutions"] <= 80
     assert all("separator" in w for w in data["warnings"])  # the retract over the clamp
     out_p, js = tmp_path / "opt.mpf", tmp_path / "s.json"
     code, _, err = run(capsys, "optimize", part, "--machine", mfile, "-o", out_p,
@@ -59,3 +61,15 @@ def test_program_for_another_machine_is_a_clear_error(tmp_path, capsys):
     assert code == 2
     assert "axis B is not a machine axis (the machine's axes are X Y Z A C" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_move_on_any_machine(capsys, kind):
+    mfile = EXAMPLES / f"machine-{kind}.toml"
+    m = Machine.from_toml(mfile)
+    code, out, err = run(capsys, "move", "--machine", mfile, "--from", "0,0,0,10,20",
+                         "--to", "20,-10,5,30,40", "--json")  # fmt: skip
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["duration_s"] > 0 and set(d["ratios"]) == set(m.axis_names)
+    np.testing.assert_allclose(d["machine_to"], m.to_machine([20, -10, 5, 30, 40]), atol=1e-9)

@@ -16,6 +16,8 @@ from holeseq.validation.calibration import calibrate
 from holeseq.validation.comparison import validate
 from holeseq.validation.trace import read_trace, simulate_trace
 
+from ..helpers import EXAMPLES, machine_moves
+
 DATA = Path(__file__).parents[1] / "data" / "linuxcnc"
 INI = Path(__file__).parents[2] / "tools" / "linuxcnc" / "holeseq-xyzbc.ini"
 M = Machine.default()
@@ -180,3 +182,21 @@ def test_cli_validate_and_calibrate(capsys, tmp_path):
     capsys.readouterr()
     code = main(["validate", "--trace", str(DATA / "trace-G61.csv.gz"), "--models", "s9"])
     assert code == 2 and "unknown model 's9'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["ac-trunnion", "head-head", "head-table"])
+def test_validate_and_calibrate_on_any_machine(kind):
+    """A trace of the machine's own s3 moves, in its axis order, comes back with near-zero
+    error; calibrating limits made wrong by 30 % brings the error down."""
+    m = Machine.from_toml(EXAMPLES / f"machine-{kind}.toml")
+    P = np.array([p for pair in machine_moves(m, 8, seed=2, spread=10.0) for p in pair])
+    tr = simulate_trace(m, P, "s3", period=0.002, seed=1)
+    v = validate(m, tr, {"s3": {"strategy": "s3"}})
+    assert len(v.moves) == len(P) - 1
+    tab = v.table()["s3"]["all"]  # within the sampling period, as on the thesis' machine
+    assert abs(tab["mean_ms"]) < 1.0 and tab["std_ms"] < 2.0
+    wrong = m.with_limits(**{a: {"max_velocity": m.axes[a].max_velocity * 1.3}
+                             for a in m.axis_names})  # fmt: skip
+    cal = calibrate(wrong, tr, "sinumerik-traori")
+    s = cal.summary()
+    assert abs(s["after"]["mean_ms"]) < abs(s["before"]["mean_ms"])
