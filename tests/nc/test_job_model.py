@@ -53,17 +53,26 @@ def test_cam_programs_read_reorder_and_verify(name, tmp_path):
         rep = nc.write(p, order, out)
         assert (rep.holes, rep.groups) == (p.n_holes, len(p.groups))
         q = nc.read(out)
-        np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
-        # header and footer intact, every comment kept
+        if p.orientation_mode == "ORIVECT" or any(h.orientation == "vector" for h in p.holes):
+            # tool vectors: the rotary solution is the control's, nearest the hole before;
+            # the tool tip and the beam are the program's
+            m = Machine.default()
+            a, b = hole_poses(q, m), hole_poses(p, m)[order]
+            np.testing.assert_allclose(a[:, :3], b[:, :3], atol=1e-12)
+            np.testing.assert_allclose(m.tool_direction(a), m.tool_direction(b), atol=1e-12)
+        else:
+            np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
+        # header and footer intact, every comment kept (; and, in ISO, ( ))
         a, b = (PROGRAMS / name).read_text(), out.read_text()
-        assert sorted(re.findall(r";.*", a)) == sorted(re.findall(r";.*", b))
+        comments = r";.*" if p.dialect == "sinumerik" else r";.*|\([^)]*\)"
+        assert sorted(re.findall(comments, a)) == sorted(re.findall(comments, b))
     # and optimized: never slower, the bound below, the written program the same job
     res = optimize(p, Machine.default(), time_limit=0.3, quiet=True)
     s = res.summary()
     assert s["optimized_travel_s"] <= s["original_travel_s"]
     assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
     assert (s["optimized_cycle_s"] is None) == (exp["firing_unknown"] > 0)
-    nc.verify(p, parse(format_program(p, res.order), "o.mpf"))
+    nc.verify(p, nc.parse(nc.format(p, res.order), "o" + (PROGRAMS / name).suffix))
 
 
 def test_several_traori_sections_are_several_stretches():

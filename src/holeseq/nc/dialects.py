@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from holeseq.errors import InputError, check_choice
-from holeseq.nc import holelist, sinumerik
+from holeseq.nc import holelist, iso, sinumerik
 from holeseq.nc.holelist import HoleList
 from holeseq.nc.program import ANGLE_AXES, Program
 
@@ -33,15 +33,27 @@ DIALECTS: dict[str, Dialect] = {
         "sinumerik", sinumerik.EXTENSIONS, sinumerik.parse, sinumerik.read,
         sinumerik.format_program,
     ),
+    "iso": Dialect("iso", iso.EXTENSIONS, iso.parse, iso.read, iso.format_program),
     "csv": Dialect("csv", (".csv",), holelist.parse_csv, holelist.read_csv, holelist.format_csv),
 }  # fmt: skip
+# extensions both ISO and Sinumerik programs use: the content decides (`iso.sniff`)
+AMBIGUOUS = (".nc", ".txt", ".cnc")
 
 
-def dialect_for(path: str | Path, dialect: str | None = None) -> Dialect:
+def dialect_for(path: str | Path, dialect: str | None = None, text: str | None = None) -> Dialect:
+    """The dialect named, else the one of the file's extension; for an extension several use
+    (`AMBIGUOUS`), the text's (`iso.sniff`), read from ``path`` when not given."""
     if dialect is not None:
         check_choice(dialect, DIALECTS, "NC dialect", InputError)
         return DIALECTS[dialect]
     ext = Path(path).suffix.lower()
+    if ext in AMBIGUOUS:
+        if text is None:
+            try:
+                text = Path(path).read_bytes()[:20000].decode("utf-8", errors="replace")
+            except OSError:
+                text = ""
+        return DIALECTS["iso" if iso.sniff(text) else "sinumerik"]
     for d in DIALECTS.values():
         if ext in d.extensions:
             return d
@@ -58,7 +70,7 @@ def parse(
     """Parse program text in the dialect named (or guessed from ``path``'s extension);
     ``firing``: the words that fire the laser (Sinumerik; default `DEFAULT_FIRING`);
     ``rotary``: the machine's rotary addresses (default B, C)."""
-    return dialect_for(path, dialect).parse(text, path, firing, rotary)
+    return dialect_for(path, dialect, text).parse(text, path, firing, rotary)
 
 
 def read(

@@ -134,8 +134,18 @@ class Firing:
         if t.kind == "address":
             if self.address(t):
                 return True
-            # L100 P3: the repeat count of a firing subprogram call
-            return t.name == "P" and k > 0 and toks[k - 1].name == "L" and self.address(toks[k - 1])
+            # L100 P3: the repeat count of a firing subprogram call; M64 P1, M66 P0 L3 Q5: the
+            # output, input, wait mode and timeout of a firing M word (ISO, LinuxCNC)
+            if t.name not in ("P", "Q", "L", "E"):
+                return False
+            j = k - 1
+            while j >= 0 and toks[j].kind == "address" and toks[j].name in ("P", "Q", "E", "L"):
+                if toks[j].name == "L" and self.address(toks[j]):
+                    break  # a firing subprogram call: its P
+                j -= 1
+            if j < 0 or toks[j].kind != "address" or not self.address(toks[j]):
+                return False
+            return toks[j].name == "M" or (toks[j].name == "L" and t.name == "P")
         if t.kind == "ident":
             if t.name in NEUTRAL or t.name in self.names:
                 return True

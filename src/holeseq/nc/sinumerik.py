@@ -36,6 +36,7 @@ import itertools
 import math
 import re
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 from holeseq.errors import NCError
@@ -164,6 +165,8 @@ def _number(text: str) -> float | None:
 
 
 class _Lexer:
+    expression_word = "R-parameter expression"  # what a computed coordinate is called
+
     def __init__(self, path: str, firing: Firing, rotary: tuple[str, str] = ANGLE_AXES) -> None:
         self.path = path
         self.firing = firing
@@ -423,24 +426,35 @@ def _why(blk: Block, changed: list[str], firing: Firing) -> str:
     )
 
 
-def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AXES) -> Program:
+def parse(
+    text: str,
+    path: str | Path = "<string>",
+    firing=None,
+    rotary=ANGLE_AXES,
+    *,
+    syntax: Syntax | None = None,
+) -> Program:
     """Parse a Sinumerik program from its text (see the module docstring for the subset).
 
     Parameters
     ----------
     firing : iterable of str, optional
-        The words that fire the laser (`DEFAULT_FIRING` when not given); they replace the
-        defaults.
+        The words that fire the laser (the syntax's default when not given); they replace
+        the defaults.
     rotary : (str, str)
         The machine's rotary axis addresses (``Machine.rotary_names``), e.g. ``("A", "C")``.
+    syntax : Syntax, optional
+        Another dialect's lexer, modal state and dwell rule on this job model
+        (`holeseq.nc.iso`); default Sinumerik's.
     """
+    syn = syntax or SINUMERIK
     rotary_axes = tuple(rotary)
     path = str(path)
-    fire = firing_spec(DEFAULT_FIRING if firing is None else firing)
+    fire = firing_spec(syn.default_firing if firing is None else firing)
     bom = text.startswith("\ufeff")  # a UTF-8 byte-order mark: read past it, kept on write
     if bom:
         text = text[1:]
-    lexer = _Lexer(path, fire, rotary_axes)
+    lexer = syn.lexer(path, fire, rotary_axes)
     newline = "\r\n" if "\r\n" in text else "\n"
     trailing = text.endswith("\n")
     # only LF ends a block (CR LF too); FF, VT, NEL, U+2028 are characters of the line
@@ -451,7 +465,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AX
     blocks = [lexer.block(i + 1, raw) for i, raw in enumerate(raw_lines)]
 
     # Modal state, block by block, and the word that last set each axis (None: an expression)
-    state = ModalState()
+    state = syn.state()
     words: dict[str, tuple] = {}
     orient_kind: str | None = None
     resolved: dict[int, tuple] = {}  # motion block index -> axis words, orientation kind
@@ -465,7 +479,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AX
         if b.kind == "firing" and any(
             t.kind == "address" and t.name == "G" and t.value == 4 for t in b.tokens
         ):
-            _dwell(b, state)
+            syn.dwell(b, state)
         elif b.kind == "firing" and any(
             (t.kind == "ident" and t.name in fire.names)
             or (t.kind == "address" and t.name == "L")
@@ -484,7 +498,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AX
         tr = "TRAORI" if tr == "TRAORI" else "none" if tr == "TRAFOOF" else tr
         trafo_at.append((tr, state.get("orientation mode")))
         mc = state.get("modal call", "")
-        mcall_at.append(bool(mc) and any(c in str(mc) for c in DRILL_CYCLES | fire.names))
+        mcall_at.append(bool(mc) and any(c in str(mc) for c in syn.cycles | fire.names))
         if b.kind != "motion":
             continue
         b.rapid = state.get("motion") == 0
@@ -669,6 +683,7 @@ def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AX
         bom=bom,
         pinned_last=frozenset(pinned),
         rotary_axes=rotary_axes,
+        dialect=syn.name,
     )
     _warn(prog)
     return prog
@@ -695,7 +710,7 @@ def _hole(lexer, blocks, mi, body, res, group, mode, snapshot) -> Hole:
             what = (
                 "incremental coordinate"
                 if flag == "IC"
-                else "R-parameter expression"
+                else lexer.expression_word
                 if own_here
                 else "value from an expression"
             )
@@ -877,6 +892,23 @@ def read(path: str | Path, firing=None, rotary=ANGLE_AXES) -> Program:
     return prog
 
 
+@dataclass(frozen=True)
+class Syntax:
+    """What a dialect brings to this job model: its lexer (blocks and tokens), its modal state
+    (what each word changes), its dwell rule, its default firing words and the modal
+    drilling cycles whose positions are holes."""
+
+    name: str
+    lexer: type
+    state: type
+    dwell: object
+    default_firing: tuple[str, ...]
+    cycles: frozenset
+
+
+SINUMERIK = Syntax("sinumerik", _Lexer, ModalState, _dwell, DEFAULT_FIRING, frozenset(DRILL_CYCLES))
+
+
 # --------------------------------------------------------------------------------------
 # Writing
 # --------------------------------------------------------------------------------------
@@ -891,7 +923,11 @@ def _motion_text(prog: Program, hole: Hole) -> str:
         if t.kind in ("address", "assign") and t.name in AXIS_WORDS:
             own.add(t.name)
         parts.append(t.text)
-    if not any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens):
+    # G0 written where the block relied on the modal G0; not in an ISO canned cycle, where
+    # G0 would end the cycle
+    in_cycle = hole.modal_cycle and prog.dialect != "sinumerik"
+    has_g0 = any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens)
+    if not in_cycle and not has_g0:
         parts.insert(0, "G0")
     order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else prog.rotary_axes)
     parts += [hole.words[a] for a in order if a not in own and a not in hole.implicit]

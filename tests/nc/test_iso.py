@@ -1,0 +1,159 @@
+"""ISO programs (Fanuc-style, LinuxCNC RS274NGC) on the job model: what is read, what is
+refused, and that the rewrite is the same job."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+
+from holeseq import NCError, VerificationError, nc
+from holeseq.machine import hole_poses
+from holeseq.nc import iso
+
+from ..helpers import DATA
+
+PROGRAMS = DATA / "programs"
+HEAD = "%\n(test)\nG21 G90 G17\nG43.4 H1\nG0 X0 Y0 Z50 B0 C0\n"
+TAIL = "G0 Z50\nG49\nM2\n%\n"
+
+
+def hole(x, y, b=10.0, c=20.0, fire="M64 P0\nG4 P0.2\nM65 P0\n"):
+    return f"G0 X{x} Y{y} Z0 B{b} C{c}\n{fire}"
+
+
+def program(*holes, head=HEAD, tail=TAIL):
+    return head + "".join(holes) + tail
+
+
+def test_comments_framing_numbers_and_block_skip():
+    text = ("%\nO0042 (PART 42)\nN10 G21 G90 (mm, absolute) G17\n/N20 M1\nG43.4 H1\n"
+            "N30 G0 X1 (first) Y2 Z0 B10 C20 ; hole one\nN40 M64 P0\nN50 G4 P0.5\nN60 M65 P0\n"
+            "N70 G0 X3 Y4 Z0 B12 C25\nN80 M64 P0\nN90 G4 X0.25\nN100 M65 P0\nM30\n%\n")  # fmt: skip
+    p = iso.parse(text, "p.ngc")
+    assert p.dialect == "iso" and p.n_holes == 2 and p.numbered
+    assert p.firing_time_s == pytest.approx(0.75)  # G4 P and G4 X in seconds
+    np.testing.assert_allclose(hole_poses(p)[:, :2], [[1, 2], [3, 4]])
+    out = nc.format(p, [1, 0])
+    assert "(first)" in out and "; hole one" in out and out.startswith("%\nO0042 (PART 42)\n")
+    nc.verify(p, iso.parse(out, "p.ngc"))
+
+
+def test_parameters_are_constants_or_refused():
+    text = program(hole(1, 2, fire="M64 P0\nG4 P#1\nM65 P0\n"), hole("#2", 5),
+                   head=HEAD + "#1 = 0.4\n#2=7.5\n")  # fmt: skip
+    p = iso.parse(text, "p.ngc")
+    assert p.firing_time_s == pytest.approx(0.4 + 0.2)
+    assert hole_poses(p)[1, 0] == 7.5
+    with pytest.raises(
+        NCError,
+        match=r"p.ngc:\d+: hole coordinate 'X#3': expression or computed # parameter is not",
+    ):
+        iso.parse(program(hole(1, 2), hole("#3", 5), head=HEAD + "#3 = [#2 * 2]\n"), "p.ngc")
+    with pytest.raises(NCError, match=r"hole coordinate 'X\[1\+2\]'"):
+        iso.parse(program(hole("[1+2]", 2), hole(1, 5)), "p.ngc")
+
+
+@pytest.mark.parametrize(
+    ("insert", "match"),
+    [
+        ("o100 while [#1 LT 3]\n", r"o-word 'O100 WHILE \[#1 LT 3\]' \(while\): subprograms, loops"),
+        ("o<pulse> call\n", r"subprogram call 'O<PULSE> CALL': list its name in \[nc\] firing"),
+        ("O2000\n", r"program number after the first block"),
+        ("G0 X1 (open\n", "unterminated comment"),
+        ("G0 X1 Y2 I0.2 K0.9\n", r"tool vector 'I0.2 K0.9': write I, J and K together"),
+        ("G0 X1 Y2 Z0 A5 C0\nM64 P0\n", r"axis A is not a machine axis \(the machine's axes are X Y Z B C"),
+        ("G0 X1 Y2 Z0 B0 C0 W3\n", r"axis W is not a machine axis"),
+        ("G0 G#5 X1\n", r"a computed G word is not supported"),
+        ("G0 X1 Y2 Z0 B0 C0 $3\n", r"unexpected character '\$'"),
+    ],
+)  # fmt: skip
+def test_refusals_name_line_and_reason(insert, match):
+    text = program(hole(1, 2), insert + hole(3, 4))
+    with pytest.raises(NCError, match=match):
+        iso.parse(text, "p.ngc")
+
+
+def test_firing_subprogram_call_when_listed():
+    text = program(hole(1, 2, fire="o<pulse> call\n"), hole(3, 4, fire="o<pulse> call\n"))
+    p = iso.parse(text, "p.ngc", firing=["PULSE"])
+    assert p.n_holes == 2 and p.firing_unknown == 2
+
+
+def test_m66_wait_with_its_words_fires_when_listed():
+    fire = "M64 P0\nM66 P0 L3 Q5\nM65 P0\n"
+    text = program(hole(1, 2, fire=fire), hole(3, 4, fire=fire))
+    p = iso.parse(text, "p.ngc", firing=["M64", "M65", "M66"])
+    assert p.n_holes == 2 and len(p.groups) == 1
+    # not listed: the wait is a state change, holes are not moved across it
+    q = iso.parse(text, "p.ngc")
+    assert [len(g) for g in q.groups] == [1, 1]
+    assert "M66" in next(item for kind, item in q.layout if kind == "separator").reason
+
+
+def test_incremental_and_inch_holes_are_refused():
+    with pytest.raises(NCError, match=r"incremental coordinate is not supported"):
+        iso.parse(program(hole(1, 2), "G91\n" + hole(3, 4)), "p.ngc")
+    with pytest.raises(NCError, match=r"hole under G20 \(inch\)"):
+        iso.parse(program(hole(1, 2), head=HEAD.replace("G21", "G20")), "p.ngc")
+
+
+def test_blocks_that_move_by_themselves_are_never_holes():
+    """G28 Z0 (home through Z0) followed by a firing block is a state change that splits
+    the holes, not a hole at Z0."""
+    text = program(hole(1, 2), "G28 Z0\nM64 P0\nG4 P0.1\nM65 P0\n", hole(3, 4), hole(5, 6))
+    p = iso.parse(text, "p.ngc")
+    assert p.n_holes == 3 and [len(g) for g in p.groups] == [1, 2]
+    sep = next(item for kind, item in p.layout if kind == "separator")
+    assert "G28" in sep.reason
+
+
+def test_canned_cycle_positions_are_holes_and_stay_in_the_cycle(tmp_path):
+    """Every position after G81 is a hole; the rewrite adds no G0 to them (in ISO, G0 would
+    end the cycle), and a rewrite that does is refused by verify."""
+    p = nc.read(PROGRAMS / "fanuc_g81.nc")
+    assert p.n_holes == 5 and all(h.modal_cycle for h in p.holes)
+    order = [4, 2, 0, 3, 1]
+    out = nc.format(p, order)
+    body = [ln for ln in out.splitlines() if ln.startswith(("N70", "N80", "N90", "N100", "N110"))]
+    assert len(body) == 5 and not any("G0" in ln for ln in body)
+    q = nc.parse(out, "o.nc")
+    np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
+    nc.verify(p, q)
+    bad = out.replace("N80 X", "N80 G0 X", 1)
+    with pytest.raises(VerificationError, match="not the same job"):
+        nc.verify(p, nc.parse(bad, "o.nc"))
+
+
+def test_dialect_from_extension_and_content(tmp_path):
+    sin = "G90\nTRAORI\nG0 X1 Y2 Z0 B10 C20\nM64\nG4 F0.2\nM65\nTRAFOOF\nM30\n"
+    a, b, c = tmp_path / "a.nc", tmp_path / "b.nc", tmp_path / "c.ngc"
+    a.write_text(program(hole(1, 2)))
+    b.write_text(sin)
+    c.write_text(program(hole(1, 2)))
+    assert nc.read(a).dialect == "iso" and nc.read(c).dialect == "iso"
+    assert nc.read(b).dialect == "sinumerik"
+    assert nc.read(a, dialect="iso").n_holes == 1
+
+
+def test_shuffles_of_a_long_program_verify():
+    """A program of 60 holes in three stretches (a gas change, a G54 -> G55 offset change),
+    shuffled within them many times: every rewrite re-reads as the same job."""
+    rng = random.Random(3)
+    parts = [hole(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-30, 30),
+                  rng.uniform(-180, 180)) for _ in range(20)]  # fmt: skip
+    parts += ["M8\n"] + [hole(k, -k) for k in range(20)]
+    parts += ["G55\n"] + [hole(-k, k, 5, 5 * k) for k in range(20)]
+    p = iso.parse(program(*parts), "p.ngc")
+    assert [len(g) for g in p.groups] == [20, 20, 20]
+    for seed in range(30):
+        r = random.Random(seed)
+        order = []
+        for g in p.groups:
+            m = g.tolist()
+            r.shuffle(m)
+            order += m
+        q = iso.parse(nc.format(p, order), "p.ngc")
+        nc.verify(p, q)
+        np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
