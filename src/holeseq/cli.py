@@ -146,8 +146,9 @@ def _echo_json(data: dict) -> None:
 def cli() -> None:
     """Shorter cycle times for 5-axis percussion laser drilling.
 
-    Reads a planner's NC program (Sinumerik) or CSV hole list and the machine's data (a TOML
-    machine file), and inspects, times and re-orders the holes.
+    Reads a planner's NC program (Sinumerik, or ISO: Fanuc-style and LinuxCNC) or CSV hole
+    list and the machine's data (a TOML machine file or a LinuxCNC INI), and inspects, times
+    and re-orders the holes.
     """
 
 
@@ -834,7 +835,8 @@ def sample() -> None:
               help="Number of holes.")  # fmt: skip
 @click.option("--seed", default=0, show_default=True, help="Seed of the position scatter.")
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
-              help="Output file: .mpf (Sinumerik program) or .csv (hole list).")  # fmt: skip
+              help="Output file: .mpf (Sinumerik program), .ngc (LinuxCNC), .tap/.nc (ISO, "
+                   "G43.4) or .csv (hole list).")  # fmt: skip
 @_machine_option
 def sample_panel(holes: int, seed: int, output: str, machine_path: str | None) -> None:
     """A combustor panel: a curved sheet with rows of film-cooling holes at compound angles
@@ -854,7 +856,15 @@ def sample_panel(holes: int, seed: int, output: str, machine_path: str | None) -
         ]
         text = "\n".join(rows) + "\n"
     else:
-        text = panel_program(spec, name=out.stem.upper(), machine=machine)
+        ext = out.suffix.lower()
+        dialect = (
+            "linuxcnc"
+            if ext == ".ngc"
+            else "iso"
+            if ext in (".tap", ".iso", ".gcode", ".nc")
+            else "sinumerik"
+        )
+        text = panel_program(spec, name=out.stem.upper(), machine=machine, dialect=dialect)
     nc.atomic_write(out, text)
     click.echo(f"wrote {out} ({holes} holes)")
 

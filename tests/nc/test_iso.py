@@ -7,6 +7,8 @@ import random
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from holeseq import NCError, VerificationError, nc
 from holeseq.machine import hole_poses
@@ -131,10 +133,28 @@ def test_dialect_from_extension_and_content(tmp_path):
     a, b, c = tmp_path / "a.nc", tmp_path / "b.nc", tmp_path / "c.ngc"
     a.write_text(program(hole(1, 2)))
     b.write_text(sin)
-    c.write_text(program(hole(1, 2)))
-    assert nc.read(a).dialect == "iso" and nc.read(c).dialect == "iso"
+    c.write_text(program(hole(1, 2), head=HEAD.replace("G43.4 H1", "G43 H1")))
+    assert nc.read(a).dialect == "iso" and nc.read(c).dialect == "linuxcnc"
     assert nc.read(b).dialect == "sinumerik"
     assert nc.read(a, dialect="iso").n_holes == 1
+
+
+def test_linuxcnc_programs_are_in_world_coordinates_from_the_start(tmp_path):
+    """LinuxCNC's 5-axis kinematics run in world coordinates: without any G43.4 a program's
+    holes are the tool tip and the rotary joints (timed axis-linear, as its G0 runs); G43.4,
+    G43.5 and I J K vectors are refused with the reason."""
+    p = nc.read(PROGRAMS / "linuxcnc_tcp.ngc")
+    assert p.dialect == "linuxcnc" and p.transformation == "TRAORI"
+    assert p.sections == [("TRAORI", "ORIAXES")] * len(p.groups)
+    f = tmp_path / "t.ngc"
+    f.write_text(program(hole(1, 2)))
+    with pytest.raises(NCError, match=r"t.ngc:4: G43.4: LinuxCNC 2.9 has no G43.4/G43.5"):
+        nc.read(f)
+    f.write_text(program("G0 X1 Y2 Z0 I0 J0 K1\nM64 P0\n", head="G21 G90\n"))
+    with pytest.raises(NCError, match=r"LinuxCNC programs give the rotary axes, not a tool vector"):
+        nc.read(f)
+    with pytest.raises(NCError, match=r"t.ngc:2: tool vector I J K needs G43.5"):
+        nc.read(f, dialect="iso")  # as a Fanuc-style program: a vector needs TCP
 
 
 def test_shuffles_of_a_long_program_verify():
@@ -157,3 +177,100 @@ def test_shuffles_of_a_long_program_verify():
         q = iso.parse(nc.format(p, order), "p.ngc")
         nc.verify(p, q)
         np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
+
+
+# -- a property and a fuzz, as for the Sinumerik dialect --------------------------------------
+# A small simulation of an ISO control written for this test (not the reader's): each state
+# word sets its group; an axis is where the last block that wrote it put it, until a block
+# that re-maps or may move the axes (tool length, work offset, TCP on/off, G92, G28, a word
+# not understood) leaves it somewhere not known.
+ISO_GROUPS = {"M8": "gas", "M9": "gas", "G61": "path", "G64": "path", "G43 H2": "offset",
+              "G43 H3": "offset", "G54": "wcs", "G55": "wcs", "G49": "trafo",
+              "G43.4 H1": "trafo", "G92 X0": "g92", "G28 Z0": "g28", "M66 P0 L3 Q5": "m66"}  # fmt: skip
+ISO_MOVES = {"G43 H2", "G43 H3", "G54", "G55", "G49", "G43.4 H1", "G92 X0", "G28 Z0",
+             "M66 P0 L3 Q5"}  # fmt: skip
+ISO_CHANGES = ["M8", "M9", "G61", "G64", "G43 H2", "G43 H3", "G54", "G55", "G49\nG43.4 H1",
+               "G92 X0", "G28 Z0", "M66 P0 L3 Q5", "(a comment line)"]  # fmt: skip
+
+
+def simulate_iso(text: str) -> dict:
+    """Hole (its X) -> the state when it fires: modal groups and axis positions."""
+    state, seen, x, pos, events = {}, {}, None, {}, 0
+    for line in text.split("\n"):
+        code = line.split(";")[0]
+        while "(" in code:
+            code = code[: code.index("(")] + code[code.index(")") + 1 :]
+        code = code.strip()
+        if not code or code == "%":
+            continue
+        if code.startswith("G0 "):
+            for w in code.split()[1:]:
+                pos[w[0]] = float(w[1:])
+            x = pos["X"] if " X" in code else None
+            continue
+        if code.split()[0] in ("M62", "M63", "M64", "M65") or code.startswith("G4"):
+            if x is not None:
+                seen.setdefault(x, (tuple(sorted(state.items())), tuple(sorted(pos.items()))))
+            continue
+        if code in ("M8", "M9") and x is not None:  # a hole's own gas on/off
+            state["gas"] = code
+            continue
+        for part in code.split("\n"):
+            if part in ISO_GROUPS:
+                state[ISO_GROUPS[part]] = part
+            if part in ISO_MOVES:
+                events += 1
+                pos = {a: ("unknown", events) for a in pos}
+        x = None
+    return seen
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(st.just("hole"), st.just("hole"), st.sampled_from(ISO_CHANGES)),
+                min_size=2, max_size=30), st.integers(0, 10_000))  # fmt: skip
+def test_every_iso_hole_fires_in_the_state_it_had(items, seed):
+    rng = random.Random(seed)
+    lines, k = ["G0 X0 Y0 Z50 B0 C0", "M8"], 0
+    for it in items:
+        if it == "hole":
+            k += 1
+            fire = rng.choice(["M64 P0\nG4 P0.1\nM65 P0", "M62 P1", "G4 P0.2",
+                               "M8\nM64 P0\nG4 P0.1\nM65 P0\nM9", "M9\nM64 P0\nM8"])  # fmt: skip
+            axes = [f"{a}{rng.randint(-9, 40)}" for a in "YZBC" if rng.random() < 0.6]
+            lines.append(" ".join(["G0", f"X{k}", *axes]) + f" (hole {k})\n{fire}")
+        else:
+            lines.append(it)
+    if k == 0:
+        return
+    text = "%\nG21 G90 G17\nG43.4 H1\n" + "\n".join(lines) + "\nG0 Z50\nM2\n%\n"
+    p = iso.parse(text, "p.ngc")
+    assert p.n_holes == k
+    order = []
+    r = random.Random(seed)
+    for g, members in enumerate(p.groups):
+        m = members.tolist()
+        last = m.pop() if g in p.pinned_last else None
+        r.shuffle(m)
+        order += m + ([] if last is None else [last])
+    out = nc.format(p, order)
+    nc.verify(p, iso.parse(out, "o.ngc"))
+    assert simulate_iso(out) == simulate_iso(text)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from([*list("XYZBCGMNFPHIJKQR0123456789.-#=[] ();\n/%O"),
+                                 "M64 P0\n", "G0 ", "G43.4 H1\n", "G81 R1 Z-1\n", "G80\n",
+                                 "#1=2\n", "o100 call\n", "G4 P0.1\n", "G28 ", "G91\n"]),
+                max_size=60).map("".join))  # fmt: skip
+def test_fuzzed_iso_programs_raise_only_nc_errors_and_verify(text):
+    try:
+        p = iso.parse(text, "fuzz.ngc")
+    except NCError:
+        return
+    order = []
+    for g, members in enumerate(p.groups):
+        m = members.tolist()
+        last = m.pop() if g in p.pinned_last else None
+        order += m[::-1] + ([] if last is None else [last])
+    q = iso.parse(nc.format(p, order), "fuzz2.ngc")
+    nc.verify(p, q)

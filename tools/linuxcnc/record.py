@@ -76,14 +76,20 @@ def wait(stat, cond, timeout: float, what: str) -> None:
 
 
 def run(
-    mode: str, moves: int, seed: int, out: Path, ini: str = "holeseq-xyzbc.ini", name: str = "trace"
+    mode: str,
+    moves: int,
+    seed: int,
+    out: Path,
+    ini: str = "holeseq-xyzbc.ini",
+    name: str = "trace",
+    given: Path | None = None,
 ) -> None:
     work = Path(tempfile.mkdtemp(prefix="holeseq-lcnc-"))
     work.chmod(0o777)  # rtapi_app drops to RTAPI_UID and works in here
     for f in (ini, "holeseq.tbl"):
         shutil.copy(HERE / f, work / f)
     letters = coordinates(HERE / ini)[:5]
-    ngc = program(mode, moves, seed, letters[3:5])
+    ngc = given.read_text() if given is not None else program(mode, moves, seed, letters[3:5])
     (work / "prog.ngc").write_text(ngc)
     env = dict(os.environ)
     if os.geteuid() == 0:
@@ -152,6 +158,22 @@ def run(
     for i in moving:
         keep.update(range(max(0, i - 1 - KEEP_REST), min(len(rows), i + KEEP_REST + 1)))
     out.mkdir(parents=True, exist_ok=True)
+    if given is not None:
+        # a whole program: every sample where the joints start or stop moving (the last at
+        # rest, the first moving, the last moving, the first at rest), with the first and
+        # last samples: the program's moves and its rests between them, compactly
+        edges = {0, len(rows) - 1}
+        for i in range(1, len(rows) - 1):
+            if (joints[i] != joints[i - 1]) != (joints[i + 1] != joints[i]):
+                edges.update((i - 1, i, i + 1))
+        with gzip.open(out / f"{name}.csv.gz", "wt") as f:
+            f.write("t_s," + ",".join(letters) + "\n")
+            for i in sorted(edges):
+                r = rows[i]
+                f.write(f"{(int(r[0]) - n0) * 0.001:.3f}," + ",".join(r[1:6]) + "\n")
+        print(f"{given.name}: {len(edges)} of {len(rows)} samples -> {out / f'{name}.csv.gz'}")
+        shutil.rmtree(work, ignore_errors=True)
+        return
     with gzip.open(out / f"{name}-{mode}.csv.gz", "wt") as f:
         f.write("t_s," + ",".join(letters) + "," + ",".join(letters.lower()) + "\n")
         for i in sorted(keep):
@@ -170,7 +192,13 @@ def main() -> None:
     ap.add_argument("--modes", default="G61,G64")
     ap.add_argument("--ini", default="holeseq-xyzbc.ini", help="an INI beside this script")
     ap.add_argument("--name", default="trace", help="the files' name: <name>-<mode>.csv.gz")
+    ap.add_argument(
+        "--program", type=Path, help="run this program instead (one file: <name>.csv.gz)"
+    )
     args = ap.parse_args()
+    if args.program is not None:
+        run("", 0, 0, args.out, args.ini, args.name, args.program.resolve())
+        return
     for mode in args.modes.split(","):
         run(mode, args.moves, args.seed, args.out, args.ini, args.name)
 

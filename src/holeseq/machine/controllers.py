@@ -22,7 +22,23 @@ from dataclasses import dataclass, field, replace
 from holeseq.errors import check_choice
 from holeseq.machine.model import Machine
 
-__all__ = ["CONTROLLERS", "Controller", "ControllerModel", "controller_model"]
+__all__ = [
+    "CONTROLLERS",
+    "LINUXCNC_DWELL_CYCLES",
+    "Controller",
+    "ControllerModel",
+    "between_blocks_s",
+    "controller_model",
+]
+
+
+# LinuxCNC spends time between blocks beyond the moves and the dwells themselves: around a
+# G4 dwell, from the end of the move before it to the start of the move after it, the task
+# loop's [TASK] CYCLE_TIME comes in. Measured on three whole programs of 150 holes each
+# (tests/data/linuxcnc/run-*.ngc: the planner's order and the optimized one with M64/M65, the
+# planner's with M62/M63; one G4 per hole): 17.7, 18.0 and 18.5 ms per hole beyond the dwell
+# (std 3 ms, the cycle's phase) at CYCLE_TIME 10 ms, whatever the outputs: 1.8 task cycles.
+LINUXCNC_DWELL_CYCLES = 1.8
 
 
 @dataclass(frozen=True)
@@ -97,3 +113,12 @@ def controller_model(
     if c.strategy == "linuxcnc" and blend is not None:
         opts["blend"] = blend
     return ControllerModel(m, c.strategy, path, opts)
+
+
+def between_blocks_s(controller: str, machine: Machine, dwells: int) -> float:
+    """The time [s] the control spends between blocks, beyond moves and dwells, in a
+    program with ``dwells`` G4 blocks: LinuxCNC's `LINUXCNC_DWELL_CYCLES` task cycles around
+    each; 0 for the other models (not measured: not counted)."""
+    if controller != "linuxcnc":
+        return 0.0
+    return dwells * LINUXCNC_DWELL_CYCLES * float(machine.controller.get("task_cycle", 0.010))

@@ -138,6 +138,7 @@ def read_ini(path: str | Path) -> Machine:
     offsets = _kins_pins(path, ini, module, kin)
     controller = {
         "servo_period": num("EMCMOT", "SERVO_PERIOD", "1000000") * 1e-9,
+        "task_cycle": num("TASK", "CYCLE_TIME", "0.010"),
         "world": {
             a: {"max_velocity": world[0, i], "max_acceleration": world[1, i]}
             for i, a in enumerate(names)

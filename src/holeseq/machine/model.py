@@ -73,9 +73,11 @@ class Machine:
     controller : dict
         Optional controller data: ``g00_accel_factor``, ``g00_jerk_factor`` (Sinumerik
         machine data multiplying the axis limits for G0, default 1), ``servo_period`` [s]
-        (LinuxCNC, default 0.001), and ``world`` — the limits of the programmed coordinates
-        (LinuxCNC's ``[AXIS_*]``; shape (2, 5) velocity / acceleration, order `axis_names`)
-        — where they differ from the axes' (LinuxCNC's ``[JOINT_*]``).
+        (LinuxCNC, default 0.001), ``task_cycle`` [s] (LinuxCNC's ``[TASK] CYCLE_TIME``,
+        default 0.010: around a dwell it spends 1.8 of them between the moves), and ``world``
+        — the limits of the programmed coordinates (LinuxCNC's ``[AXIS_*]``; shape (2, 5)
+        velocity / acceleration, order `axis_names`) — where they differ from the axes'
+        (LinuxCNC's ``[JOINT_*]``).
     axes : dict of Axis
         Keyed by `axis_names`: ``"X" "Y" "Z"`` and the two rotary addresses.
     geometry : Chain or None
@@ -493,7 +495,7 @@ def _controller(t, err, number, names=AXES) -> dict:
         raise err("controller", "must be a table")
     out: dict = {}
     for k, v in t.items():
-        if k in CONTROLLER_FACTORS or k == "servo_period":
+        if k in CONTROLLER_FACTORS or k in ("servo_period", "task_cycle"):
             x = number(t, k, "controller.")
             if x <= 0:
                 raise err(f"controller.{k}", f"must be > 0, got {x:g}")
@@ -513,7 +515,7 @@ def _controller(t, err, number, names=AXES) -> dict:
                     w[r, i] = x
             out["world"] = w.tolist()
         else:
-            known = ", ".join((*CONTROLLER_FACTORS, "servo_period", "world"))
+            known = ", ".join((*CONTROLLER_FACTORS, "servo_period", "task_cycle", "world"))
             raise err(f"controller.{k}", f"unknown field (known: {known})")
     return out
 

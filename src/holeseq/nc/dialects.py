@@ -34,6 +34,8 @@ DIALECTS: dict[str, Dialect] = {
         sinumerik.format_program,
     ),
     "iso": Dialect("iso", iso.EXTENSIONS, iso.parse, iso.read, iso.format_program),
+    "linuxcnc": Dialect("linuxcnc", iso.LINUXCNC_EXTENSIONS, iso.parse_linuxcnc,
+                        iso.read_linuxcnc, iso.format_program),
     "csv": Dialect("csv", (".csv",), holelist.parse_csv, holelist.read_csv, holelist.format_csv),
 }  # fmt: skip
 # extensions both ISO and Sinumerik programs use: the content decides (`iso.sniff`)

@@ -58,6 +58,7 @@ class HoleList:
     rotary_axes: tuple[str, str] = ("B", "C")  # the machine's rotary addresses (columns)
     firing_unknown: int = 0
     other_dwell_s: float = 0.0
+    dwell_blocks: int = 0
 
     @property
     def n_holes(self) -> int:

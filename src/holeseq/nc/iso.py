@@ -1,6 +1,12 @@
-"""ISO programs: Fanuc-style G-code and LinuxCNC's RS274NGC, read as the control runs them, on
-the job model of the Sinumerik dialect (the same modal state, holes, groups, writer and
-verify; `holeseq.nc.sinumerik.Syntax`).
+"""ISO programs: Fanuc-style G-code (dialect ``iso``) and LinuxCNC's RS274NGC (``linuxcnc``),
+read as the control runs them, on the job model of the Sinumerik dialect (the same modal
+state, holes, groups, writer and verify; `holeseq.nc.sinumerik.Syntax`).
+
+The two differ in how a program says tool-centre-point control: on a Fanuc-style control by
+``G43.4`` / ``G43.5`` (below); LinuxCNC 2.9 has neither: its 5-axis kinematics
+(xyzbc-trt-kins, xyzac-trt-kins, 5axiskins) work in world coordinates from the start, so a
+LinuxCNC program's coordinates are always the tool tip and the rotary joints
+(`LinuxCNCState`), and ``G43.4``, ``G43.5`` and ``I J K`` vectors are refused there.
 
 Read: ``( )`` and ``;`` comments, ``%`` framing, an ``O`` program number on the first block,
 block skip ``/``, ``N`` numbers, ``G0``/``G00`` with ``X Y Z`` and the machine's rotary words
@@ -40,9 +46,22 @@ from holeseq.nc.sinumerik import (
 )
 from holeseq.nc.sinumerik import parse as _parse
 
-__all__ = ["DEFAULT_FIRING", "EXTENSIONS", "SYNTAX", "format_program", "parse", "read", "sniff"]
+__all__ = [
+    "DEFAULT_FIRING",
+    "EXTENSIONS",
+    "LINUXCNC",
+    "LINUXCNC_EXTENSIONS",
+    "SYNTAX",
+    "format_program",
+    "parse",
+    "parse_linuxcnc",
+    "read",
+    "read_linuxcnc",
+    "sniff",
+]
 
-EXTENSIONS = (".ngc", ".tap", ".iso", ".gcode", ".g")
+EXTENSIONS = (".tap", ".iso", ".gcode", ".g")
+LINUXCNC_EXTENSIONS = (".ngc",)
 # LinuxCNC's synchronized and immediate digital outputs (the usual laser gate) and dwells
 DEFAULT_FIRING = ("G4", "M62", "M63", "M64", "M65")
 CYCLES = frozenset(f"G{k}" for k in range(81, 90))
@@ -113,10 +132,29 @@ class IsoState(ModalState):
         return super()._word(t, toks, k, firing, is_dwell)
 
 
+class LinuxCNCState(IsoState):
+    """LinuxCNC 2.9's modal state: its 5-axis kinematics (xyzbc-trt, xyzac-trt, 5axiskins)
+    run in world coordinates, the tool tip and the rotary joints, from the start: a program's
+    coordinates are tool-centre-point ones, its G0 straight in them (axis-linear). G49 only
+    cancels the tool length offset."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.groups["transformation"] = "TRAORI"
+        self.groups["orientation mode"] = "ORIAXES"
+
+    def _word(self, t: Token, toks, k: int, firing, is_dwell: bool):
+        if t.kind == "address" and t.name == "G" and round(float(t.value), 3) == 49.0:
+            return self._set("offset", 49.0)
+        return super()._word(t, toks, k, firing, is_dwell)
+
+
 class IsoLexer(_Lexer):
     """Blocks and tokens of ISO G-code (see the module docstring)."""
 
     expression_word = "expression or computed # parameter"
+    vector_needs = "tool vector I J K needs G43.5 (tool-centre-point control)"
+    linuxcnc = False
 
     def __init__(self, path: str, firing, rotary=ANGLE_AXES) -> None:
         super().__init__(path, firing, rotary)
@@ -185,8 +223,21 @@ class IsoLexer(_Lexer):
         if any(t.name == "G" and t.value == 4.0 for t in tokens):
             # G4 X1.5 (Fanuc): X is the dwell's time, not an axis
             tokens = [Token(t.kind, "P", t.text, t.value) if t.name == "X" else t for t in tokens]
+        if self.linuxcnc:
+            tcp = next(
+                (t for t in tokens if t.name == "G" and round(t.value, 3) in (43.4, 43.5)), None
+            )
+            if tcp is not None:
+                raise self.err(lineno, f"{tcp.text}: LinuxCNC 2.9 has no G43.4/G43.5; its "
+                               "tool-centre-point control is the kinematics (xyzbc-trt-kins, "
+                               "...): write the program without it, or read it as ISO "
+                               "(--dialect iso)")  # fmt: skip
         vec = [t for t in tokens if t.name in "IJK"]
         arc = any(t.name == "G" and t.value in (2.0, 3.0) for t in tokens)
+        if vec and not arc and self.linuxcnc:
+            words = " ".join(t.text for t in vec)
+            raise self.err(lineno, f"{words!r}: LinuxCNC programs give the rotary axes, not a "
+                           "tool vector (I J K are arc centres)")  # fmt: skip
         if vec and not arc:
             # I J K outside an arc: the tool vector (G43.5), all three together
             if sorted(t.name for t in vec) != ["I", "J", "K"]:
@@ -305,12 +356,29 @@ def _dwell(blk: Block, state) -> None:
     blk.dwell_known = False
 
 
+class LinuxCNCLexer(IsoLexer):
+    linuxcnc = True
+
+
 SYNTAX = Syntax("iso", IsoLexer, IsoState, _dwell, DEFAULT_FIRING, CYCLES)
+LINUXCNC = Syntax("linuxcnc", LinuxCNCLexer, LinuxCNCState, _dwell, DEFAULT_FIRING, CYCLES)
 
 
 def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AXES) -> Program:
-    """Parse an ISO program (Fanuc-style or LinuxCNC) from its text (see the module)."""
-    prog = _parse(text, path, firing, rotary, syntax=SYNTAX)
+    """Parse an ISO program (Fanuc-style: TCP by G43.4/G43.5) from its text (see the
+    module)."""
+    return _checked(_parse(text, path, firing, rotary, syntax=SYNTAX), path)
+
+
+def parse_linuxcnc(
+    text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AXES
+) -> Program:
+    """Parse a LinuxCNC RS274NGC program: ISO words, world (tool-centre-point) coordinates
+    from the start (`LinuxCNCState`), no G43.4/G43.5 or I J K tool vectors."""
+    return _checked(_parse(text, path, firing, rotary, syntax=LINUXCNC), path)
+
+
+def _checked(prog: Program, path) -> Program:
     for h in prog.holes:
         groups = dict(h.state[0]) if h.state else {}
         if groups.get("units") == "20.0":
@@ -321,6 +389,15 @@ def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AX
 
 def read(path: str | Path, firing=None, rotary=ANGLE_AXES) -> Program:
     """Read an ISO program file (see `parse`)."""
+    return _read(path, firing, rotary, parse)
+
+
+def read_linuxcnc(path: str | Path, firing=None, rotary=ANGLE_AXES) -> Program:
+    """Read a LinuxCNC program file (see `parse_linuxcnc`)."""
+    return _read(path, firing, rotary, parse_linuxcnc)
+
+
+def _read(path, firing, rotary, parser) -> Program:
     p = Path(path)
     data = read_input(p, error=NCError)
     if b"\x00" in data:
@@ -329,7 +406,7 @@ def read(path: str | Path, firing=None, rotary=ANGLE_AXES) -> Program:
         text, enc = data.decode("utf-8"), "utf-8"
     except UnicodeDecodeError:
         text, enc = data.decode("latin-1"), "latin-1"
-    prog = parse(text, p, firing, rotary)
+    prog = parser(text, p, firing, rotary)
     prog.encoding = enc
     return prog
 

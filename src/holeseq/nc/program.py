@@ -211,6 +211,14 @@ class Program:
         return float(sum(b.dwell_s for b in self.blocks)) - self.firing_time_s
 
     @property
+    def dwell_blocks(self) -> int:
+        """The program's G4 blocks, anywhere (what a control may spend time around)."""
+        return sum(
+            any(t.kind == "address" and t.name == "G" and t.value == 4 for t in b.tokens)
+            for b in self.blocks
+        )
+
+    @property
     def header(self) -> list[Block]:
         return self.blocks[: self.header_end]
 
@@ -251,6 +259,8 @@ class Job(Protocol):
     def firing_unknown(self) -> int: ...
     @property
     def other_dwell_s(self) -> float: ...
+    @property
+    def dwell_blocks(self) -> int: ...
 
 
 def check_order(prog, order: list[int]) -> None:

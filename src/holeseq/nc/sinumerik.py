@@ -166,6 +166,7 @@ def _number(text: str) -> float | None:
 
 class _Lexer:
     expression_word = "R-parameter expression"  # what a computed coordinate is called
+    vector_needs = "tool vector A3/B3/C3 needs TRAORI"
 
     def __init__(self, path: str, firing: Firing, rotary: tuple[str, str] = ANGLE_AXES) -> None:
         self.path = path
@@ -718,7 +719,7 @@ def _hole(lexer, blocks, mi, body, res, group, mode, snapshot) -> Hole:
             raise lexer.err(b.line, f"hole coordinate {text_!r}{where}: {what} is not supported")
         hw[name], hv[name] = text_, value
     if kind == "vector" and trafo != "TRAORI":
-        raise lexer.err(b.line, "tool vector A3/B3/C3 needs TRAORI")
+        raise lexer.err(b.line, lexer.vector_needs)
     never = tuple(a for a in lexer.rotary if w[a][3] == "implicit") if kind == "angles" else ()
     return Hole(-1, group, mi, body, hw, hv, kind, state=snapshot, never=never,
                 transformation="TRAORI" if trafo == "TRAORI" else "none",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from holeseq.machine import approach_pose, hole_poses
+from holeseq.machine.controllers import between_blocks_s
 from holeseq.machine.model import Machine
 from holeseq.pipeline.timing import (
     describe_timings,
@@ -19,7 +20,8 @@ __all__ = ["estimate"]
 
 def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | None = None,
              start: str = "program", controller: str | None = None) -> dict:  # fmt: skip
-    """Cycle-time estimate of the program as it stands: travel (program order) + firing."""
+    """Cycle-time estimate of the program as it stands: travel (program order) + firing + the
+    time the control spends between blocks (`between_blocks_s`: LinuxCNC's around dwells)."""
     timings = group_timings(job, machine, strategy, path, controller)
     machine, strategy = timings[0].machine, timings[0].strategy
     poses = hole_poses(job, machine)
@@ -36,6 +38,7 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
     travel = float(moves.sum())
     firing = float(job.firing_time_s)
     unknown = int(job.firing_unknown)
+    between = between_blocks_s(timings[0].controller, machine, job.dwell_blocks)
     k = int(np.argmax(moves)) if moves.size else 0
     return {
         "holes": int(n),
@@ -44,7 +47,8 @@ def estimate(job, machine: Machine, *, strategy: str | None = None, path: str | 
         "travel_s": travel,
         "firing_time_s": firing,
         "firing_unknown_holes": unknown,
-        "cycle_s": None if unknown else travel + firing,
+        "between_blocks_s": between,
+        "cycle_s": None if unknown else travel + firing + between,
         "moves": int(moves.size),
         "mean_move_s": float(moves.mean()) if moves.size else 0.0,
         "slowest_move_s": float(moves.max()) if moves.size else 0.0,

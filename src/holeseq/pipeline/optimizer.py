@@ -25,6 +25,7 @@ import numpy as np
 from holeseq.costs import weighted_distance
 from holeseq.errors import INTERRUPTS, InputError, check_choice, interrupt_pending, is_interrupt
 from holeseq.machine import approach_pose, hole_poses
+from holeseq.machine.controllers import between_blocks_s
 from holeseq.machine.model import Machine
 from holeseq.pipeline.groups import GROUP_OVERHEAD_S, _search_group, sequence_group
 from holeseq.pipeline.timing import (
@@ -67,6 +68,7 @@ class OptimizeResult:
     time_optimal_move_s: np.ndarray | None = None  # s4, optimized order
     joint_limit_warnings: dict | None = None  # LinuxCNC: moves beyond the joints' limits
     elapsed_s: float | None = None
+    between_blocks_s: float = 0.0  # the control's time between blocks (the same either order)
 
     @property
     def machine(self) -> Machine:
@@ -103,8 +105,9 @@ class OptimizeResult:
             "gap_pct": 100.0 * max(0.0, opt - lb) / lb if lb > 0 else None,
             "firing_time_s": firing,
             "firing_unknown_holes": unknown,
-            "original_cycle_s": None if unknown else orig + firing,
-            "optimized_cycle_s": None if unknown else opt + firing,
+            "between_blocks_s": self.between_blocks_s,
+            "original_cycle_s": None if unknown else orig + firing + self.between_blocks_s,
+            "optimized_cycle_s": None if unknown else opt + firing + self.between_blocks_s,
             "time_optimal_travel_s": None if s4 is None else float(s4.sum()),
             "time_optimal_pct": None
             if s4 is None
@@ -248,6 +251,8 @@ def optimize(
         float(job.firing_time_s), int(job.firing_unknown), search.matrix_s, search.solve_s,
         search.bound_s, search.interrupted,
     )  # fmt: skip
+    res.between_blocks_s = between_blocks_s(setup.timings[0].controller, setup.timings[0].machine,
+                                            job.dwell_blocks)  # fmt: skip
     _extras(res, setup, search, time_optimal, compare, time_limit, seed, quiet)
     res.elapsed_s = time.perf_counter() - t_all
     return res

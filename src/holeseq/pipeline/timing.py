@@ -25,7 +25,12 @@ __all__ = [
 ]
 
 
-def choose_timing(job_or_section) -> tuple[str, str, str]:
+# what an ISO program's section is called (its transformation is G43.4 / G43.5, `nc.iso`)
+ISO_REASONS = {"ORIAXES": "G43.4 tool-centre-point control with rotary words",
+               "ORIVECT": "G43.5 tool-centre-point control with I J K vectors"}  # fmt: skip
+
+
+def choose_timing(job_or_section, dialect: str = "sinumerik") -> tuple[str, str, str]:
     """Strategy, path and why, from a section's transformation and orientation mode
     (``(transformation, orientation_mode)``, or a job: its first section).
 
@@ -39,9 +44,14 @@ def choose_timing(job_or_section) -> tuple[str, str, str]:
         transformation = job_or_section.transformation
         orientation_mode = job_or_section.orientation_mode
     if transformation == "TRAORI":
+        why = f"TRAORI with {orientation_mode}"
+        if dialect == "iso":
+            why = ISO_REASONS.get(orientation_mode, why)
         if orientation_mode in ("ORIMKS", "ORIAXES"):
-            return "s3", "tcp-axes-linear", f"TRAORI with {orientation_mode}"
-        return "s3", "tcp-great-circle", f"TRAORI with {orientation_mode}"
+            return "s3", "tcp-axes-linear", why
+        return "s3", "tcp-great-circle", why
+    if dialect == "iso":
+        return "s1", "joint", "no tool-centre-point control (G0 moves each axis on its own)"
     return "s1", "joint", "no transformation (G0 moves each axis on its own)"
 
 
@@ -61,13 +71,19 @@ class Timing:
         return (self.strategy, self.path, self.controller)
 
 
-def resolve_timing(job_or_section, machine: Machine, strategy, path, controller) -> Timing:
+def resolve_timing(
+    job_or_section, machine: Machine, strategy, path, controller, dialect: str = "sinumerik"
+) -> Timing:
     """The `Timing` of a section (or a job's first): the controller's model
     (`holeseq.machine.controllers`; default from the section: TRAORI -> sinumerik-traori, else
-    sinumerik-rtliof), then ``strategy``/``path`` where given."""
+    sinumerik-rtliof; a LinuxCNC program: linuxcnc), then ``strategy``/``path`` where
+    given."""
 
-    auto_s, auto_p, why = choose_timing(job_or_section)
-    if controller is None:
+    auto_s, auto_p, why = choose_timing(job_or_section, dialect)
+    if controller is None and dialect == "linuxcnc":
+        controller = "linuxcnc"  # a LinuxCNC program runs as LinuxCNC runs it
+        why = "LinuxCNC program (world coordinates, its G0)"
+    elif controller is None:
         controller = "sinumerik-traori" if auto_s == "s3" else "sinumerik-rtliof"
     elif controller not in ("sinumerik-traori", "sinumerik-rtliof"):
         why = f"controller {controller}"
@@ -82,7 +98,9 @@ def group_timings(job, machine: Machine, strategy, path, controller) -> list[Tim
     """The `Timing` of each group of ``job``: its section's, or the one given."""
     by_section: dict = {}
     return [
-        by_section.setdefault(sec, resolve_timing(sec, machine, strategy, path, controller))
+        by_section.setdefault(
+            sec, resolve_timing(sec, machine, strategy, path, controller, job.dialect)
+        )
         for sec in job.sections
     ]
 

@@ -1,5 +1,5 @@
 %
-(5-axis TCP with tool vectors: G43.5 and I J K per hole)
+(FANUC-STYLE 5-AXIS TCP WITH TOOL VECTORS: G43.5 AND I J K PER HOLE)
 G21 G90 G17 G49
 G54
 G43.5 H1
