@@ -2,10 +2,10 @@
 linuxcnc` (issue: the cycle time within 0.5 %).
 
 Reads the recordings in tests/data/linuxcnc (run-<name>.ngc and run-<name>.csv.gz: the
-planner's order and the optimized one of a 150-hole panel, M64/M65 gates, and the planner's
-with synchronized M62/M63); with ``--record`` (needs Debian's linuxcnc-uspace) runs them in
-LinuxCNC again first, headless (about 2.5 min each, LinuxCNC's own real time). The estimate
-is single-threaded (1 core). Prints JSON and a short table.
+planner's order and the optimized one of a 150-hole panel on the B/C table, M64/M65 gates, the
+planner's with synchronized M62/M63, and a panel on the A/C table); with ``--record`` (needs
+Debian's linuxcnc-uspace) runs them in LinuxCNC again first, headless (about 2.5 min each,
+LinuxCNC's own real time). The estimate is single-threaded (1 core). Prints JSON and a short table.
 Usage: python bench/linuxcnc_program.py [--record] [--json-only]
 """
 
@@ -27,7 +27,8 @@ from holeseq.validation import compare_run
 ROOT = Path(__file__).parents[1]
 DATA = ROOT / "tests" / "data" / "linuxcnc"
 TOOLS = ROOT / "tools" / "linuxcnc"
-NAMES = ("planner", "opt", "sync")
+RUNS = {"planner": "holeseq-xyzbc.ini", "opt": "holeseq-xyzbc.ini", "sync": "holeseq-xyzbc.ini",
+        "ac": "holeseq-xyzac.ini"}  # fmt: skip
 
 
 def main() -> None:
@@ -35,21 +36,23 @@ def main() -> None:
     ap.add_argument("--record", action="store_true", help="run the programs in LinuxCNC first")
     ap.add_argument("--json-only", action="store_true")
     args = ap.parse_args()
-    m = read_ini(TOOLS / "holeseq-xyzbc.ini")
     where = DATA
     if args.record:
         where = Path(tempfile.mkdtemp(prefix="holeseq-bench-"))
-        for n in NAMES:
-            r = subprocess.run(["/usr/bin/python3", str(TOOLS / "record.py"), "--program",
-                                str(DATA / f"run-{n}.ngc"), "--name", f"run-{n}", "--out",
-                                str(where)], capture_output=True, text=True)  # fmt: skip
+        for n, ini in RUNS.items():
+            cmd = ["/usr/bin/python3", str(TOOLS / "record.py"), "--program",
+                   str(DATA / f"run-{n}.ngc"), "--name", f"run-{n}", "--out", str(where),
+                   "--ini", ini]  # fmt: skip
+            r = subprocess.run(cmd, capture_output=True, text=True)
             if r.returncode:
                 sys.exit(r.stdout + r.stderr)
     rows = []
-    for n in NAMES:
+    for n, ini in RUNS.items():
+        m = read_ini(TOOLS / ini)
         job = nc.read(DATA / f"run-{n}.ngc", rotary=m.rotary_names)
         r = compare_run(job, m, where / f"run-{n}.csv.gz")
-        rows.append({"program": n, "holes": r.holes, "measured_s": round(r.measured_s, 3),
+        rows.append({"program": n, "machine": m.name, "holes": r.holes,
+                     "measured_s": round(r.measured_s, 3),
                      "estimated_s": round(r.estimated_s, 3), "error_pct": round(r.error_pct, 3),
                      "error_without_between_blocks_pct": round(r.error_without_blocks_pct, 3),
                      "between_blocks_s": round(r.between_blocks_s, 3),
@@ -60,7 +63,7 @@ def main() -> None:
     print(json.dumps(out, indent=2))
     if args.json_only:
         return
-    print("\nwhole programs in LinuxCNC 2.9 (xyzbc-trt, sim) vs estimate --controller linuxcnc")
+    print("\nwhole programs in LinuxCNC 2.9 (sim) vs estimate --controller linuxcnc")
     print(f"{'program':>8} {'holes':>5} {'measured':>9} {'estimate':>9} {'error':>7} "
           f"{'no-gaps':>8} {'move max':>8}")  # fmt: skip
     for r in rows:

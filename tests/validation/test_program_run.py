@@ -19,14 +19,19 @@ TOOLS = Path(__file__).parents[2] / "tools" / "linuxcnc"
 M = read_ini(TOOLS / "holeseq-xyzbc.ini")
 
 
-@pytest.mark.parametrize("name", ["planner", "opt", "sync"])
-def test_whole_program_within_half_a_percent(name):
-    """150 holes each: the planner's order and the optimized one (M64/M65 gates), and the
-    planner's with synchronized M62/M63: every move within a servo cycle, the whole run within
-    0.5 %; without the time LinuxCNC spends around each dwell it would be 2 % short."""
-    job = nc.read(DATA / f"run-{name}.ngc", rotary=M.rotary_names)
+@pytest.mark.parametrize(("name", "ini"), [("planner", "holeseq-xyzbc.ini"),
+                                           ("opt", "holeseq-xyzbc.ini"),
+                                           ("sync", "holeseq-xyzbc.ini"),
+                                           ("ac", "holeseq-xyzac.ini")])  # fmt: skip
+def test_whole_program_within_half_a_percent(name, ini):
+    """150 holes each: on the B/C table the planner's order and the optimized one (M64/M65
+    gates) and the planner's with synchronized M62/M63, and a panel programmed for the A/C
+    table: every move within a servo cycle, the whole run within 0.5 %; without the time
+    LinuxCNC spends around each dwell it would be 2 % short."""
+    m = read_ini(TOOLS / ini)
+    job = nc.read(DATA / f"run-{name}.ngc", rotary=m.rotary_names)
     assert job.dialect == "linuxcnc" and job.n_holes == 150
-    r = compare_run(job, M, DATA / f"run-{name}.csv.gz")
+    r = compare_run(job, m, DATA / f"run-{name}.csv.gz")
     assert r.move_error_max_ms <= 1.0 + 1e-6
     assert abs(r.error_pct) < 0.5
     assert r.error_without_blocks_pct < -1.5
