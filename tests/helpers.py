@@ -131,3 +131,18 @@ def machine_moves(m: Machine, n: int, seed: int, spread: float = 30.0):
         p1[3:] = np.clip(p1[3:], lo, hi)
         out.append((p0, p1))
     return out
+
+
+def shuffled_within_groups(prog, seed):
+    """A random order of ``prog``'s holes that keeps its groups and their pinned last holes
+    (`Program.pinned_last`)."""
+    import random
+
+    rng = random.Random(seed)
+    order = []
+    for k, g in enumerate(prog.groups):
+        members = g.tolist()
+        last = members.pop() if k in prog.pinned_last else None
+        rng.shuffle(members)
+        order += members + ([] if last is None else [last])
+    return order

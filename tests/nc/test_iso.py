@@ -14,7 +14,7 @@ from holeseq import NCError, VerificationError, nc
 from holeseq.machine import hole_poses
 from holeseq.nc import iso
 
-from ..helpers import DATA
+from ..helpers import DATA, shuffled_within_groups
 
 PROGRAMS = DATA / "programs"
 HEAD = "%\n(test)\nG21 G90 G17\nG43.4 H1\nG0 X0 Y0 Z50 B0 C0\n"
@@ -168,12 +168,7 @@ def test_shuffles_of_a_long_program_verify():
     p = iso.parse(program(*parts), "p.ngc")
     assert [len(g) for g in p.groups] == [20, 20, 20]
     for seed in range(30):
-        r = random.Random(seed)
-        order = []
-        for g in p.groups:
-            m = g.tolist()
-            r.shuffle(m)
-            order += m
+        order = shuffled_within_groups(p, seed)
         q = iso.parse(nc.format(p, order), "p.ngc")
         nc.verify(p, q)
         np.testing.assert_array_equal(hole_poses(q), hole_poses(p)[order])
@@ -245,14 +240,7 @@ def test_every_iso_hole_fires_in_the_state_it_had(items, seed):
     text = "%\nG21 G90 G17\nG43.4 H1\n" + "\n".join(lines) + "\nG0 Z50\nM2\n%\n"
     p = iso.parse(text, "p.ngc")
     assert p.n_holes == k
-    order = []
-    r = random.Random(seed)
-    for g, members in enumerate(p.groups):
-        m = members.tolist()
-        last = m.pop() if g in p.pinned_last else None
-        r.shuffle(m)
-        order += m + ([] if last is None else [last])
-    out = nc.format(p, order)
+    out = nc.format(p, shuffled_within_groups(p, seed))
     nc.verify(p, iso.parse(out, "o.ngc"))
     assert simulate_iso(out) == simulate_iso(text)
 
@@ -267,10 +255,5 @@ def test_fuzzed_iso_programs_raise_only_nc_errors_and_verify(text):
         p = iso.parse(text, "fuzz.ngc")
     except NCError:
         return
-    order = []
-    for g, members in enumerate(p.groups):
-        m = members.tolist()
-        last = m.pop() if g in p.pinned_last else None
-        order += m[::-1] + ([] if last is None else [last])
-    q = iso.parse(nc.format(p, order), "fuzz2.ngc")
+    q = iso.parse(nc.format(p, shuffled_within_groups(p, 0)), "fuzz2.ngc")
     nc.verify(p, q)

@@ -17,22 +17,11 @@ from holeseq.machine import approach_pose, hole_poses, programmed_coordinates
 from holeseq.nc.sinumerik import format_program, parse
 from holeseq.pipeline import estimate, optimize
 
-from ..helpers import DATA
+from ..helpers import DATA, shuffled_within_groups
 
 PROGRAMS = DATA / "programs"
 EXPECTED = json.loads((PROGRAMS / "expected.json").read_text())
 HEAD = "G90\nTRAORI\nORIWKS\n"
-
-
-def shuffled_within_groups(prog, seed):
-    rng = random.Random(seed)
-    order = []
-    for k, g in enumerate(prog.groups):
-        members = g.tolist()
-        last = members.pop() if k in prog.pinned_last else None
-        rng.shuffle(members)
-        order += members + ([] if last is None else [last])
-    return order
 
 
 # -- the corpus ---------------------------------------------------------------------------
