@@ -257,3 +257,31 @@ def test_fuzzed_iso_programs_raise_only_nc_errors_and_verify(text):
         return
     q = iso.parse(nc.format(p, shuffled_within_groups(p, 0)), "fuzz2.ngc")
     nc.verify(p, q)
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [("N80 X30. Y10.", "N80 X30. Y10. Z-5."),  # a new depth from here on
+     ("N80 X30. Y10.", "N80 Y10.")],  # X from the block before: the cycle's first one
+)  # fmt: skip
+def test_cycle_positions_must_write_x_and_y_alone(old, new):
+    """Re-ordered, a position that changes the cycle's depth, or takes X from the cycle's
+    own block, would drill elsewhere: refused, not misread."""
+    text = (PROGRAMS / "fanuc_g81.nc").read_text()
+    assert old in text
+    with pytest.raises(NCError, match="a position in a canned cycle writes"):
+        nc.parse(text.replace(old, new), "p.nc")
+
+
+def test_a_cycle_block_with_other_words_stays_and_splits():
+    """A position that also sets R (a new retract plane) is no plain position: it stays where
+    it is and the holes are not moved across it."""
+    text = (PROGRAMS / "fanuc_g81.nc").read_text().replace("N90 X30. Y20.", "N90 X30. Y20. R3.")
+    p = nc.parse(text, "p.nc")
+    assert [len(g) for g in p.groups] == [2, 2]
+    assert "N90" in nc.format(p, [1, 0, 3, 2]).splitlines()[11]
+
+
+def test_a_fanuc_millisecond_dwell_is_warned():
+    p = iso.parse(program(hole(1, 2, fire="M64 P0\nG4 P500\nM65 P0\n")), "p.nc")
+    assert any("G4 P500 read as seconds" in w for w in p.warnings)

@@ -367,7 +367,15 @@ LINUXCNC = Syntax("linuxcnc", LinuxCNCLexer, LinuxCNCState, _dwell, DEFAULT_FIRI
 def parse(text: str, path: str | Path = "<string>", firing=None, rotary=ANGLE_AXES) -> Program:
     """Parse an ISO program (Fanuc-style: TCP by G43.4/G43.5) from its text (see the
     module)."""
-    return _checked(_parse(text, path, firing, rotary, syntax=SYNTAX), path)
+    prog = _checked(_parse(text, path, firing, rotary, syntax=SYNTAX), path)
+    ms = [b for b in prog.blocks if b.dwell_known and b.dwell_s >= 100.0
+          and any(t.name == "P" and float(t.value).is_integer() for t in b.tokens)]  # fmt: skip
+    if ms:
+        prog.warnings.append(
+            f"line {ms[0].line}: G4 P{ms[0].dwell_s:g} read as seconds; a Fanuc control "
+            f"reads an integer P as milliseconds ({len(ms)} such dwell(s))"
+        )
+    return prog
 
 
 def parse_linuxcnc(
@@ -380,6 +388,19 @@ def parse_linuxcnc(
 
 def _checked(prog: Program, path) -> Program:
     for h in prog.holes:
+        if h.modal_cycle:
+            # in a canned cycle Z (and R, P, Q) are the cycle's own: a position that writes
+            # them changes the cycle, and one that leaves X or Y to the block before it would
+            # take them from the cycle's first block, which the job model does not track
+            b = prog.blocks[h.motion]
+            own = {t.name for t in b.tokens if t.name not in ("N", "G")}
+            if own != {"X", "Y"}:
+                raise NCError(
+                    f"a position in a canned cycle writes {' '.join(sorted(own)) or 'nothing'}:"
+                    " write X and Y alone in each (the depth and planes in the cycle's block)",
+                    path=path,
+                    line=b.line,
+                )
         groups = dict(h.state[0]) if h.state else {}
         if groups.get("units") == "20.0":
             line = prog.blocks[h.motion].line
