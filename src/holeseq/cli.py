@@ -78,19 +78,28 @@ def _machine(path: str | None) -> Machine:
 
 
 def _firing_option(f):
+    """--firing and --dialect: how the program is read."""
+    f = click.option(
+        "--dialect",
+        type=click.Choice(list(nc.DIALECTS)),
+        default=None,
+        help="The program's dialect (default: from its extension; .nc/.txt/.cnc by content).",
+    )(f)
     return click.option(
         "--firing",
         default=None,
         help="Comma-separated words that fire the laser, e.g. M64,M65,PERCUSS (replaces the "
-        "machine file's [nc] firing and the defaults G4,M64,M65,H,CYCLE81..CYCLE89).",
+        "machine file's [nc] firing and the dialect's defaults: Sinumerik G4,M64,M65,H,"
+        "CYCLE81..CYCLE89; ISO and LinuxCNC G4,M62..M65).",
     )(f)
 
 
 _force_option = click.option("--force", is_flag=True, help="Replace read-only output files too.")
 
 
-def _read_job(program: str, machine: Machine, firing: str | None):
-    """The program, read with the firing words of --firing, else of the machine file."""
+def _read_job(program: str, machine: Machine, firing: str | None, dialect: str | None = None):
+    """The program, read with the firing words of --firing, else of the machine file, in the
+    --dialect given (else the file's)."""
 
     words = machine.firing
     if firing is not None:
@@ -98,7 +107,7 @@ def _read_job(program: str, machine: Machine, firing: str | None):
             words = firing_spec([w for w in firing.split(",") if w.strip()] or [""]).words
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--firing") from None
-    return nc.read(program, firing=words, rotary=machine.rotary_names)
+    return nc.read(program, dialect=dialect, firing=words, rotary=machine.rotary_names)
 
 
 def _finite_option(param, v):
@@ -252,12 +261,14 @@ def _section_runs(sections: list[tuple[str, str]]) -> list[dict]:
               help="Machine file (TOML); default: the bundled Table 5.3 machine.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @_firing_option
-def inspect(program: str, machine_path: str | None, as_json: bool, firing: str | None) -> None:
+def inspect(
+    program: str, machine_path: str | None, as_json: bool, firing: str | None, dialect: str | None
+) -> None:
     """Summarise an NC program or CSV hole list: holes, groups (stretches) and why the holes
     were split there, the firing words recognised, axis ranges in workpiece and machine
     coordinates, orientation mode, dwell, warnings (duplicates, reach)."""
     machine = _machine(machine_path)
-    job = _read_job(program, machine, firing)
+    job = _read_job(program, machine, firing, dialect)
     data = inspect_data(job, machine)
     if as_json:
         _echo_json(data)
@@ -526,6 +537,7 @@ def optimize(
     controller,
     time_optimal,
     firing,
+    dialect,
     force,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
@@ -541,7 +553,7 @@ def optimize(
     outputs = OutputSet({"-o": output, "--json": json_path, "--report": report}, inputs, force)
     t_read = time.perf_counter()
     machine = _machine(machine_path)
-    job = _read_job(program, machine, firing)
+    job = _read_job(program, machine, firing, dialect)
     read_s = time.perf_counter() - t_read
     try:
         res = pipeline.optimize(
@@ -651,11 +663,13 @@ def _print_summary(s: dict) -> None:
 @_program_controller_option
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 @_firing_option
-def estimate(program, machine_path, strategy, path_kind, controller, as_json, firing) -> None:
-    """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing."""
+def estimate(program, machine_path, strategy, path_kind, controller, as_json, firing,
+             dialect) -> None:  # fmt: skip
+    """Cycle-time estimate of PROGRAM as it stands: travel in program order + firing + the
+    control's time between blocks."""
 
     machine = _machine(machine_path)
-    job = _read_job(program, machine, firing)
+    job = _read_job(program, machine, firing, dialect)
     d = pipeline.estimate(job, machine, strategy=strategy, path=path_kind, controller=controller)
     _warn_joints(d)
     if as_json:

@@ -285,3 +285,20 @@ def test_a_cycle_block_with_other_words_stays_and_splits():
 def test_a_fanuc_millisecond_dwell_is_warned():
     p = iso.parse(program(hole(1, 2, fire="M64 P0\nG4 P500\nM65 P0\n")), "p.nc")
     assert any("G4 P500 read as seconds" in w for w in p.warnings)
+
+
+def test_dialect_option_on_the_command_line(tmp_path, capsys):
+    import json
+
+    from holeseq.cli import main
+
+    f = tmp_path / "part.txt"  # an extension several dialects use
+    f.write_text((PROGRAMS / "fanuc_tcp_ijk.nc").read_text().replace("%\n", "", 1))
+    assert main(["inspect", str(f), "--dialect", "iso", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dialect"] == "iso"
+    out = tmp_path / "o.txt"
+    assert main(["optimize", str(f), "--dialect", "iso", "-o", str(out), "--quiet",
+                 "--time-limit", "0.2"]) == 0  # fmt: skip
+    assert nc.read(out, dialect="iso").n_holes == 4
+    assert main(["inspect", str(f), "--dialect", "linuxcnc"]) == 2
+    assert "LinuxCNC 2.9 has no G43.4/G43.5" in capsys.readouterr().err

@@ -10,8 +10,6 @@ from holeseq.motion.trajectory import Trajectory
 
 __all__ = ["plot_move"]
 
-WCS = ("x", "y", "z", "b", "c")
-
 
 def plot_move(traj: Trajectory, out: str | Path) -> None:
     """Machine (left) and workpiece (right) position, velocity, acceleration and jerk against
@@ -57,13 +55,13 @@ def plot_move(traj: Trajectory, out: str | Path) -> None:
     units = ("[mm, deg]", "[mm/s, deg/s]", "[mm/s², deg/s²]", "[mm/s³, deg/s³]")
     for r in range(4):
         a = ax[r, 1]
-        for i, name in enumerate(WCS):
+        for i, name in enumerate(("x", "y", "z", *(a.lower() for a in m.rotary_names))):
             y = derivs[r][:, i]
             a.plot(t, y - y[0] if r == 0 else y, color=colors[i], label=name)
         a.set_ylabel(f"{rows[r]} {units[r]}")
         a.grid(alpha=0.3)
     ax[0, 1].legend(ncol=5, fontsize=8, loc="best")
-    ax[0, 1].set_title("workpiece coordinates (tool tip, tool angles)")
+    ax[0, 1].set_title("workpiece coordinates (tool tip, rotary axes)")
     for a in ax[-1]:
         a.set_xlabel("time [s]")
     fig.suptitle(
