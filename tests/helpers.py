@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import ruckig
 
-from holeseq import Machine
+from holeseq import Machine, MachineFileError
 from holeseq.cli import main
 from holeseq.fixtures.tsplib import euc2d_matrix, read_tsplib
 
@@ -146,3 +146,30 @@ def shuffled_within_groups(prog, seed):
         rng.shuffle(members)
         order += members + ([] if last is None else [last])
     return order
+
+
+def random_chain_machines(n: int, seed: int) -> list[Machine]:
+    """Machines of random chains: any of the three kinds, lines in random or coordinate
+    directions through random points, a random beam now and then."""
+    rng = np.random.default_rng(seed)
+    base = tomllib.loads((EXAMPLES / "machine-ac-trunnion.toml").read_text())
+    out = []
+    while len(out) < n:
+        kind = ["table-table", "table-head", "head-head"][rng.integers(3)]
+        ws = []
+        for _ in range(2):
+            w = rng.normal(size=3)
+            if rng.random() < 0.5:
+                w = np.eye(3)[rng.integers(3)] * rng.choice([-1.0, 1.0])
+            ws.append((w / np.linalg.norm(w)).tolist())
+        tool = rng.normal(size=3).tolist() if rng.random() < 0.3 else [0.0, 0.0, 1.0]
+        d = {**base, "work": {"origin": (rng.normal(size=3) * 30).tolist()},
+             "tool": {"direction": tool}, "axes": {**base["axes"]}}  # fmt: skip
+        d["rotary"] = [{"axis": a, "carrier": c, "direction": w, "point": (rng.normal(size=3) * 50).tolist()}
+                       for a, c, w in zip("AC", kind.split("-"), ws, strict=True)]  # fmt: skip
+        d["axes"]["A"] = {**base["axes"]["A"], "min": -200.0, "max": 200.0}
+        try:
+            out.append(Machine.from_dict(d))
+        except MachineFileError:
+            continue  # parallel lines, a beam along the inner line: refused, as it should be
+    return out

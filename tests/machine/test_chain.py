@@ -15,7 +15,7 @@ from holeseq import Machine, MachineFileError, nc
 from holeseq.errors import NCError
 from holeseq.machine import hole_poses
 
-from ..helpers import EXAMPLES, kind_machines
+from ..helpers import EXAMPLES, kind_machines, random_chain_machines
 
 MACHINES = kind_machines()
 AC = MACHINES["ac-trunnion"]
@@ -239,3 +239,18 @@ def test_vector_program_on_a_head_head_machine():
         )
     assert np.all(np.abs(p[:, 3]) <= 180.0) and not HH.reach_problems(HH.to_machine(p))
     assert math.isclose(p[0, 3], 0.0) and math.isclose(p[0, 4], 0.0)
+
+
+def test_random_chains_round_trip_and_solve():
+    """On random chains of every kind: to_workpiece(to_machine(p)) = p, and every rotary
+    solution of a pose's beam gives that beam."""
+    rng = np.random.default_rng(5)
+    for m in random_chain_machines(40, seed=4):
+        for _ in range(10):
+            p = np.r_[rng.uniform(-50, 50, 3), rng.uniform(-170, 170, 2)]
+            np.testing.assert_allclose(m.to_workpiece(m.to_machine(p)), p, atol=1e-8)
+            v = m.tool_direction(p)
+            sols = m.rotary_for_direction(v, near=tuple(p[3:]))
+            assert sols
+            for a, b in sols:
+                np.testing.assert_allclose(m.tool_direction([0, 0, 0, a, b]), v, atol=1e-7)

@@ -13,7 +13,7 @@ from holeseq import make_path, travel_time
 from holeseq.motion import trajectory
 from holeseq.motion.paths import PATH_KINDS
 
-from ..helpers import kind_machines, machine_moves
+from ..helpers import kind_machines, machine_moves, random_chain_machines
 
 MACHINES = kind_machines()
 
@@ -101,3 +101,23 @@ def test_s4_is_no_slower_than_s3(name):
         t3 = travel_time(m, p0, p1, "s3")
         t4 = travel_time(m, p0, p1, "s4")
         assert 0 < t4 <= t3 * (1 + 1e-3)
+
+
+def test_random_chains_paths_match_finite_differences():
+    """The paths' analytic derivatives and end points on random chains of every kind."""
+    rng = np.random.default_rng(6)
+    on_circle = 0
+    for m in random_chain_machines(30, seed=7):
+        for _ in range(3):
+            p0 = np.r_[rng.uniform(-50, 50, 3), rng.uniform(-150, 150, 2)]
+            p1 = p0 + np.r_[rng.normal(0, 10, 3), rng.normal(0, 20, 2)]
+            for kind in ("tcp-great-circle", "tcp-axes-linear"):
+                path = make_path(m, p0, p1, kind, pole_limit=5.0)
+                u, h = np.linspace(0.05, 0.95, 5), 1e-5
+                d, dp, dm = path.evaluate(u), path.evaluate(u + h), path.evaluate(u - h)
+                for k in range(3):
+                    fd = (dp[k] - dm[k]) / (2 * h)
+                    assert np.abs(fd - d[k + 1]).max() <= 1e-4 * (1 + np.abs(d[k + 1]).max())
+                np.testing.assert_allclose(_wrap(path.q1 - m.to_machine(p1), m), 0, atol=1e-7)
+                on_circle += kind == "tcp-great-circle" and path.fallback is None
+    assert on_circle >= 30
