@@ -302,3 +302,16 @@ def test_dialect_option_on_the_command_line(tmp_path, capsys):
     assert nc.read(out, dialect="iso").n_holes == 4
     assert main(["inspect", str(f), "--dialect", "linuxcnc"]) == 2
     assert "LinuxCNC 2.9 has no G43.4/G43.5" in capsys.readouterr().err
+
+
+def test_verify_reads_the_rewrite_in_the_originals_dialect(tmp_path):
+    """A LinuxCNC program written under another extension is read back as LinuxCNC (its
+    coordinates are world coordinates), and programs of two dialects are never the same job."""
+    src = PROGRAMS / "linuxcnc_m64_per_hole.ngc"
+    p = nc.read(src)
+    out = tmp_path / "o.mpf"
+    out.write_text(nc.format(p, [3, 2, 1, 0]))
+    assert nc.verify(src, out).holes == 4
+    q = iso.parse(out.read_text(), "o.nc")  # as Fanuc-style: no TCP, another job
+    with pytest.raises(VerificationError, match="read as iso, the original as linuxcnc"):
+        nc.verify(p, q)

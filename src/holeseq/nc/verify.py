@@ -82,7 +82,7 @@ def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
     if firing is None and isinstance(a, Program):
         firing = a.firing_words or None
     b = (
-        read(reordered, firing=firing, rotary=a.rotary_axes)
+        read(reordered, dialect=a.dialect, firing=firing, rotary=a.rotary_axes)
         if not isinstance(reordered, (Program, HoleList))
         else reordered
     )
@@ -93,6 +93,8 @@ def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
 
     if type(a) is not type(b):
         raise fail("different file kinds")
+    if a.dialect != b.dialect:  # the same words mean other things in another dialect
+        raise fail(f"read as {b.dialect}, the original as {a.dialect}")
     if a.n_holes != b.n_holes:
         raise fail(f"{b.n_holes} holes, the original has {a.n_holes}")
     if len(a.groups) != len(b.groups):
