@@ -258,21 +258,7 @@ def _great_angles(P, u, positions):
     K = P[KOFF:]
     theta = P[18]
     if theta == 0.0:
-        a, b = P[20], P[22]  # r1, r2 (constant)
-        return (
-            a,
-            0.0,
-            0.0,
-            0.0,
-            b,
-            0.0,
-            0.0,
-            0.0,
-            math.cos(a),
-            math.sin(a),
-            math.cos(b),
-            math.sin(b),
-        )
+        return _linear_angles(P[20], 0.0, P[22], 0.0)  # r1, r2 constant
     ct, st = math.cos(theta * u), math.sin(theta * u)
     v = (P[12] * ct + P[15] * st, P[13] * ct + P[16] * st, P[14] * ct + P[17] * st)
     d1 = (theta * (-P[12] * st + P[15] * ct), theta * (-P[13] * st + P[16] * ct),
@@ -327,22 +313,15 @@ def _angles(P, u, positions=True):
     """Rotary angles [rad] and their u-derivatives at ``u``: (r1, r1', r1'', r1''', r2, r2',
     r2'', r2''', cos r1, sin r1, cos r2, sin r2)."""
     if int(P[0]) == KIND_AXES:
-        a, b = P[12] + P[13] * u, P[14] + P[15] * u
-        return (
-            a,
-            P[13],
-            0.0,
-            0.0,
-            b,
-            P[15],
-            0.0,
-            0.0,
-            math.cos(a),
-            math.sin(a),
-            math.cos(b),
-            math.sin(b),
-        )
+        return _linear_angles(P[12] + P[13] * u, P[13], P[14] + P[15] * u, P[15])
     return _great_angles(P, u, positions)
+
+
+@njit(cache=True)
+def _linear_angles(a, da, b, db):
+    """`_angles` of angles ``a``, ``b`` [rad] moving at the constant rates ``da``, ``db``."""
+    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    return a, da, 0.0, 0.0, b, db, 0.0, 0.0, ca, sa, cb, sb
 
 
 @njit(cache=True)
