@@ -210,12 +210,11 @@ def simulate_iso(text: str) -> dict:
         if code in ("M8", "M9") and x is not None:  # a hole's own gas on/off
             state["gas"] = code
             continue
-        for part in code.split("\n"):
-            if part in ISO_GROUPS:
-                state[ISO_GROUPS[part]] = part
-            if part in ISO_MOVES:
-                events += 1
-                pos = {a: ("unknown", events) for a in pos}
+        if code in ISO_GROUPS:
+            state[ISO_GROUPS[code]] = code
+        if code in ISO_MOVES:
+            events += 1
+            pos = {a: ("unknown", events) for a in pos}
         x = None
     return seen
 
