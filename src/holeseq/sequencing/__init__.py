@@ -27,7 +27,8 @@ import numpy as np
 
 from holeseq.errors import INTERRUPTS, check_choice, is_interrupt
 from holeseq.sequencing.bound import held_karp_bound
-from holeseq.sequencing.core import Problem, symmetric
+from holeseq.sequencing.clusters import OrderedClusters
+from holeseq.sequencing.core import CostRefiner, Problem, symmetric
 from holeseq.sequencing.exact import exact
 from holeseq.sequencing.heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
 from holeseq.sequencing.industry import nn_distance, zigzag, zigzag_order
@@ -38,6 +39,8 @@ from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 __all__ = [
     "METHODS",
+    "CostRefiner",
+    "OrderedClusters",
     "Problem",
     "SequenceResult",
     "Status",
@@ -142,17 +145,27 @@ def _canonical(problem: Problem, order: np.ndarray) -> np.ndarray:
         return o
     if problem.closed:
         return o if o[1] < o[-1] else np.concatenate([o[:1], o[:0:-1]])
+    if problem.start is None and problem.end is None and problem.clusters is not None:
+        return problem.clusters.oriented(o)
     if problem.start is None and problem.end is None and o[0] > o[-1]:
         return o[::-1].copy()
     return o
 
 
-def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float:
+def lower_bound(
+    problem: Problem,
+    order: np.ndarray,
+    time_limit: float,
+    refine: CostRefiner | None = None,
+    stop_gap: float | None = None,
+) -> float:
     """A lower bound on ``problem``'s optimal cost in ``time_limit`` [s]: the cutting-plane
     LP (`lp_bound`) up to `LP_MAX_NODES` nodes where the time allows a few of its rounds,
     else (or if it fails) the subgradient Held–Karp bound. ``order`` is a good order (its
     tour seeds the LP; its cost, if it is feasible, is the branch-and-bound target and the
-    subgradient's)."""
+    subgradient's). ``refine``: the LP raises the costs it uses to their final values
+    (`CostRefiner`), in ``problem.C``; ``stop_gap``: the LP stops once ``order`` is proven
+    within this fraction of optimal."""
     # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
     # 0.8 s); in less time the LP has no bound yet
     use_lp = problem.N <= LP_MAX_NODES and time_limit >= 3e-8 * problem.N**2
@@ -168,6 +181,8 @@ def lower_bound(problem: Problem, order: np.ndarray, time_limit: float) -> float
             tour=problem.order_to_tour(order),
             upper=upper if feasible else None,
             time_limit=time_limit,
+            refine=refine,
+            stop_gap=stop_gap,
         )
     left = time_limit - (time.perf_counter() - t0)
     if lb == -np.inf:
@@ -224,6 +239,7 @@ def solve(
     forbidden=None,
     poses=None,
     distance=None,
+    clusters=None,
     bound: bool = True,
     **options,
 ) -> SequenceResult:
@@ -257,6 +273,10 @@ def solve(
         Hole poses, for ``zigzag``.
     distance : array_like, shape (n, n), optional
         Eq. (5.2) distances (`holeseq.costs.weighted_distance`), for ``nn-distance``.
+    clusters : array_like of int, shape (n,), optional
+        Each hole's group, 0 .. G-1: the groups are visited one after another in that order,
+        each in any order (`holeseq.sequencing.clusters`; not for ``zigzag`` and
+        ``nn-distance``, which order by position).
     bound : bool
         Compute the lower bound (`lower_bound`; a share of the time limit).
     **options :
@@ -284,14 +304,25 @@ def solve(
         raise ValueError("a closed tour has no end")
     if start is not None and start == end and n > 1:
         raise ValueError("start and end must differ")
+    C = symmetric(C)
+    F = _forbidden(forbidden, n)
+    oc = None
+    if clusters is not None:
+        if method in ("zigzag", "nn-distance") or closed:
+            raise ValueError(f"clusters are for open paths ordered by cost, not {method!r}"
+                             + (" (closed)" if closed else ""))  # fmt: skip
+        oc = OrderedClusters.around(clusters, C)
+        C = oc.apply(C.copy())
+        F = oc.forbidden() if F is None else F | oc.forbidden()
     problem = Problem(
-        C=symmetric(C),
+        C=C,
         closed=closed,
         start=start,
         end=end,
-        forbidden=_forbidden(forbidden, n),
+        forbidden=F,
         poses=None if poses is None else np.asarray(poses, dtype=float),
         distance=None if distance is None else np.asarray(distance, dtype=float),
+        clusters=oc,
     )
     inc = Incumbent()
     if n == 1:
@@ -299,8 +330,11 @@ def solve(
         return SequenceResult(order, 0.0, 0.0, 0.0, Status.OPTIMAL, method, 0.0)
     interrupted = False
     status = Status.CONVERGED
-    # the bound's share of the time; `exact` proves its own bound
-    share = {"best": 0.25, "chained-2opt": 0.25, "exact": 0.0}.get(method, 0.5)
+    # the bound's share of the time; `exact` proves its own bound. fast-tsp's orders are
+    # final early, the LP is not: on Gaussian clusters at 3 s, 0.4 instead of 0.25 proves
+    # 0.5 % instead of 1.64 % (2000 points, 20 clusters), the same or better on 600..1200
+    # points, orders within 0.05 % (2 cores, measured)
+    share = {"best": 0.4, "chained-2opt": 0.25, "exact": 0.0}.get(method, 0.5)
     if n > 2000:  # the bound converges slowly there anyway; leave the time to the search
         share *= 0.5
     try:
@@ -344,6 +378,8 @@ def solve(
     elif lb > -np.inf and c <= lb * (1 + 2e-9) and not problems:
         status = Status.OPTIMAL
     lb = float(min(lb, c)) if lb > -np.inf else float("nan")
+    c -= problem.offset
+    lb -= problem.offset
     gap = (c - lb) / lb if lb and lb > 0 else (0.0 if c == lb else float("nan"))
     return SequenceResult(
         order=order,

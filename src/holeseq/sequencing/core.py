@@ -12,11 +12,27 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["Problem"]
+from holeseq.sequencing.clusters import OrderedClusters
+
+__all__ = ["CostRefiner", "Problem"]
+
+
+class CostRefiner(Protocol):
+    """Costs known only as lower bounds until asked (a cost oracle, as OR-Tools' transit
+    callback): the LP bound asks for the pairs it uses or prices in, and so needs the true
+    cost only where it matters.
+
+    ``exact`` (n, n) bool marks the pairs whose cost is final; a call returns the final
+    costs of the pairs ``a[m], b[m]`` (never below the costs they replace) and marks them."""
+
+    exact: np.ndarray
+
+    def __call__(self, a: np.ndarray, b: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass
@@ -37,6 +53,10 @@ class Problem:
         For zig-zag (rows by position).
     distance : ndarray, shape (n, n), or None
         Eq. (5.2) distances, for the industry's nearest neighbour.
+    clusters : OrderedClusters or None
+        Groups visited one after another; ``C`` then holds their penalties and
+        ``forbidden`` the pairs of non-consecutive groups (`holeseq.sequencing.clusters`):
+        costs and bounds of this problem exceed the unpenalised ones by ``offset``.
     """
 
     C: np.ndarray
@@ -46,6 +66,7 @@ class Problem:
     forbidden: np.ndarray | None = None
     poses: np.ndarray | None = None
     distance: np.ndarray | None = None
+    clusters: OrderedClusters | None = None
     _arrays: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -56,6 +77,11 @@ class Problem:
     def N(self) -> int:
         """Nodes of the closed tour (with the dummy for an open path)."""
         return self.n if self.closed else self.n + 1
+
+    @property
+    def offset(self) -> float:
+        """[s] of penalties every valid order pays (0 without clusters)."""
+        return 0.0 if self.clusters is None else self.clusters.offset
 
     @property
     def big(self) -> float:
@@ -98,6 +124,8 @@ class Problem:
             order = order[::-1]
         elif self.start is None and self.end is not None and order[-1] != self.end:
             order = order[::-1]
+        elif self.start is None and self.end is None and self.clusters is not None:
+            order = self.clusters.oriented(order)
         return order
 
     def order_to_tour(self, order) -> np.ndarray:
@@ -128,6 +156,8 @@ class Problem:
             bad = [(int(a), int(b)) for a, b in pairs if self.forbidden[a, b]]
             if bad:
                 out.append(f"uses {len(bad)} forbidden pair(s), e.g. {bad[0]}")
+        if self.clusters is not None and not self.clusters.in_order(o):
+            out.append("does not visit the groups one after another, in their order")
         return out
 
 

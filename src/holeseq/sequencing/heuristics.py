@@ -160,6 +160,12 @@ def chained_two_opt(
     return "time-limit"
 
 
+# fast-tsp's cost of a move between consecutive clusters on top of its scaled cost (<= 21 000):
+# 1.5 x that and more keeps 2-opt and Or-opt moves from crossing again; with 21 000 it stays
+# below the forbidden pairs' 63 001 and within 16 bits
+CROSSING = 32000
+
+
 def _uint16_matrix(problem: Problem) -> np.ndarray:
     """The closed-tour form as fast-tsp's integers (< 65 536), scaled linearly.
 
@@ -167,13 +173,19 @@ def _uint16_matrix(problem: Problem) -> np.ndarray:
     search's candidate lists need the true order of the costs). With them, penalties must fit
     too: costs map so that their 99th percentile is 21 000 (the rare longer ones, which no good
     order uses, are capped there) and a dropped fixed-end edge or a forbidden pair costs
-    3 x 21 000 + 1. The exact float costs are used again in the polish afterwards.
+    3 x 21 000 + 1. With ordered clusters the penalty comes off before the scaling and
+    `CROSSING` goes on after it: above any one move's cost, so that 2-opt and Or-opt moves
+    never cross more often (`holeseq.sequencing.clusters`), below the forbidden pairs'.
+    The exact float costs are used again in the polish afterwards.
     """
     C, _, F, has_f, _ = problem.arrays()
     n = problem.n
     N = problem.N
     fixed = [] if problem.closed else [x for x in (problem.start, problem.end) if x is not None]
-    penalties = bool(fixed) or has_f
+    oc = problem.clusters
+    penalties = bool(fixed) or has_f or oc is not None
+    lab = np.zeros(n, dtype=np.int64) if oc is None else oc.labels
+    pen = 0.0 if oc is None else oc.penalty
     if n < 2:
         return np.zeros((N, N), dtype=np.int64)
     cap = 21000 if penalties else 65000
@@ -182,13 +194,15 @@ def _uint16_matrix(problem: Problem) -> np.ndarray:
         m = min(n * (n - 1), 400_000)
         i = rng.integers(0, n, m)
         j = (i + rng.integers(1, n, m)) % n
-        ref = float(np.percentile(C[i, j], 99))
+        keep = (F[i, j] == 0) if has_f else np.ones(m, dtype=bool)
+        base = C[i, j] - pen * (lab[i] != lab[j])
+        ref = float(np.percentile(base[keep], 99)) if keep.any() else 1.0
     else:
         ref = float(_offdiag_max(C, n))
     if not ref > 0:
         ref = 1.0
     penalty = 3 * 21000 + 1
-    M = _scaled(C, n, N, cap / ref, cap, F, has_f, penalty)
+    M = _scaled(C, n, N, cap / ref, cap, F, has_f, penalty, lab, pen, CROSSING)
     if not problem.closed:
         dummy = np.zeros(n, dtype=np.int64) if not fixed else np.full(n, penalty)
         for x in fixed:
@@ -210,14 +224,20 @@ def _offdiag_max(C, n):
 
 
 @njit(cache=True)
-def _scaled(C, n, N, scale, cap, F, has_f, penalty):
+def _scaled(C, n, N, scale, cap, F, has_f, penalty, lab, pen, crossing):
     """Symmetric (the larger of the two directions) integer costs, capped; forbidden pairs
-    at ``penalty``; the dummy row and column left 0 for the caller."""
+    at ``penalty``; moves between clusters (``lab``) without their float ``pen`` and with
+    ``crossing``; the dummy row and column left 0 for the caller."""
     M = np.zeros((N, N), dtype=np.int64)
     for i in range(n):
         for j in range(i + 1, n):
             c = max(C[i, j], C[j, i])
+            cross = lab[i] != lab[j]
+            if cross:
+                c -= pen
             v = min(round(c * scale), cap)
+            if cross:
+                v += crossing
             if has_f and (F[i, j] or F[j, i]):
                 v = penalty
             v = min(max(v, 0), 65535)

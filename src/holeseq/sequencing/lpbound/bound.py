@@ -8,7 +8,7 @@ import time
 import highspy
 import numpy as np
 
-from holeseq.sequencing.core import Problem
+from holeseq.sequencing.core import CostRefiner, Problem
 from holeseq.sequencing.heuristics import Incumbent, nn
 from holeseq.sequencing.lpbound.graph import _components, _single_linkage
 from holeseq.sequencing.lpbound.knobs import BRANCH_NODES, MAX_NODES
@@ -60,6 +60,13 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
             break
         m.add_cuts([([S], float(S.sum()) - 1.0) for S in (_set_of(N, lab == k) for k in range(c))])
     return min(best, upper), tour
+
+
+def _within(lb: float, upper: float | None, offset: float, gap: float | None) -> bool:
+    """Whether ``upper`` is proven within ``gap`` (a fraction) of the optimum by ``lb``."""
+    if gap is None or upper is None or not np.isfinite(lb) or lb - offset <= 0:
+        return False
+    return (upper - lb) <= gap * (lb - offset)
 
 
 def _walk(N: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -119,7 +126,9 @@ def lp_bound(
     **options :
         Of `solve_lp`: ``blossoms`` (rows beyond the subtour LP, default True), ``branch``
         (default True), ``neighbours`` (each node's cheapest edges the LP starts from, 8),
-        ``max_rounds`` (a cap on the LP solves, for results that do not depend on the clock).
+        ``max_rounds`` (a cap on the LP solves, for results that do not depend on the clock),
+        ``refine`` (a `CostRefiner`: estimates below the true costs, raised where the LP
+        looks), ``stop_gap`` (stop once ``upper`` is proven within this fraction).
     """
     return solve_lp(problem, tour, upper, time_limit, **options)[0]
 
@@ -135,11 +144,16 @@ def solve_lp(
     branch_nodes: int = BRANCH_NODES,
     lp_share: float = 0.5,
     max_rounds: int | None = None,
+    refine: CostRefiner | None = None,
+    stop_gap: float | None = None,
 ) -> tuple[float, np.ndarray | None]:
     """`lp_bound` and, when branch and bound (up to ``branch_nodes`` nodes) finished, the
     optimal closed tour (N,) it found (else None). ``max_rounds`` caps the cutting-plane
     rounds (LP solves) whatever the clock says: with ``time_limit=inf`` the bound is then
-    the same on any machine."""
+    the same on any machine. ``refine``: costs that may be raised (`CostRefiner`): after
+    every solve, the edges the LP uses and those it prices in are refined first.
+    ``stop_gap``: stop once ``upper`` is proven within this fraction of optimal (the
+    problem's ``offset`` taken off both)."""
     t0 = time.perf_counter()
     n, N = problem.n, problem.N
     C, _, F, has_f, big = problem.arrays()
@@ -175,10 +189,14 @@ def solve_lp(
                 lp.add_edges(_nearest_edges(C, n, F, has_f, k, big))
                 continue
             break
+        refined = 0 if refine is None else lp.refine(refine)
         # every dual solution gives a valid bound: the LP need not be optimal over all edges
         L, add, _rc = lp.price(4 * N)
+        if refine is not None and add.shape[0]:  # priced in at their refined costs
+            refined += lp.refine(refine, add)
+            L, add, _rc = lp.price(4 * N)
         best = max(best, L)
-        if time.perf_counter() - t0 > lp_limit:
+        if time.perf_counter() - t0 > lp_limit or _within(best, upper, problem.offset, stop_gap):
             break
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
@@ -189,11 +207,16 @@ def solve_lp(
         added = lp.add_edges(add) if add.shape[0] else 0
         if cuts:
             lp.add_cuts(cuts)
-        elif added == 0:  # optimal over every edge, no cut found
+        elif added == 0 and refined == 0:  # optimal over every edge, no cut found
             break
     left = time_limit - (time.perf_counter() - t0)
     found = None
-    if bb and np.isfinite(best) and left > 0.1:
+    if (
+        bb
+        and np.isfinite(best)
+        and left > 0.1
+        and not _within(best, upper, problem.offset, stop_gap)
+    ):
         rc = np.full((N, N), np.inf)
         L, _add, _rc = lp.price(0, rc)
         bb_bound, found = _branch_and_bound(lp, L, rc, upper, left)

@@ -9,6 +9,7 @@ from numba import njit
 
 from holeseq.highs import silent_highs
 from holeseq.sequencing.core import Problem, neighbour_lists
+from holeseq.sequencing.lpbound.knobs import EPS
 
 
 @njit(cache=True)
@@ -279,6 +280,31 @@ class _Model:
         self.y = dual[: self.N].copy()
         self.z = np.minimum(dual[self.N :], 0.0)  # the sign a <= row's dual can take
         return True
+
+    def refine(self, refiner, edges: np.ndarray | None = None) -> int:
+        """Raise the costs of ``edges`` ((m, 2), a < b; default: the LP's edges in use) that
+        ``refiner`` has not refined yet, in the matrix and in the LP; returns how many."""
+        if edges is None:
+            use = self.x > EPS
+            a, b = self.eu[use], self.ev[use]
+        else:
+            a, b = edges[:, 0], edges[:, 1]
+        real = b < self.n
+        a, b = a[real], b[real]
+        todo = ~refiner.exact[a, b]
+        a, b = a[todo], b[todo]
+        if a.size == 0:
+            return 0
+        c = np.asarray(refiner(a, b), dtype=np.float64)
+        self.C[a, b] = c
+        self.C[b, a] = c
+        where = self.inlp[a, b]
+        if where.any():  # the LP's own columns: their costs in HiGHS too
+            key = self.eu * self.N + self.ev
+            srt = np.argsort(key)
+            pos = srt[np.searchsorted(key, (a * self.N + b)[where], sorter=srt)]
+            self.h.changeColsCost(int(where.sum()), pos.astype(np.int32), c[where])
+        return int(a.size)
 
     def price(self, limit: int, rc_out: np.ndarray | None = None):
         """(L, edges to add, their reduced costs) for the last solve's duals."""
