@@ -117,9 +117,9 @@ def _finite_option(param, v):
     return v
 
 
-def _time_limit_option(default: float, help: str):
-    """--time-limit [s]: at least 0.1, finite."""
-    return click.option("--time-limit", default=default, show_default=True,
+def _time_limit_option(default: float | None, help: str):
+    """--time-limit [s]: at least 0.1, finite (None: the command chooses)."""
+    return click.option("--time-limit", default=default, show_default=default is not None,
                         type=click.FloatRange(min=0.1),
                         callback=lambda ctx, param, v: _finite_option(param, v),
                         help=help)  # fmt: skip
@@ -496,7 +496,12 @@ _PATH = click.Choice(list(PATH_KINDS))
     type=click.Choice(list(METHODS)),
     help="Sequencer.",
 )
-@_time_limit_option(30.0, "Search time [s], shared by the groups.")
+@_time_limit_option(
+    None,
+    "Search time [s], shared by the groups; default: 3 s + 2 ms a hole, "
+    "at most 30 s (each group's bound stops once its order is proven within "
+    "0.1 %).",
+)
 @click.option(
     "--start",
     default="program",

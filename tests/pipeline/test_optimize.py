@@ -261,9 +261,12 @@ def test_large_groups_use_candidate_lists(monkeypatch, tmp_path, capsys):
 def test_groups_share_one_search_budget(monkeypatch, tmp_path):
     """The time limit is the whole search's: with 60 groups each gets its share of what the
     groups before it left (less a reserve for every group's fixed cost), never the whole limit
-    again (the mechanism; the figures are bench/timelimit.py's)."""
+    again (the mechanism; the figures are bench/timelimit.py's). Groups sequenced one at a
+    time here (no joint runs), as groups timed differently are."""
     import holeseq.pipeline.groups as groups
     import holeseq.pipeline.optimizer as opt
+
+    monkeypatch.setattr(opt, "JOINT_LIMIT", 0)
 
     lines = ["TRAORI", "ORIWKS", "G0 X0 Y0 Z50 B0 C0"]
     rng = np.random.default_rng(0)
@@ -324,3 +327,67 @@ def test_figures_of_the_written_order_when_the_search_was_slower():
     nodes = np.vstack([hole_poses(job, m), approach_pose(job, m)[0]])
     walk = np.r_[len(res.order), res.order]
     assert res.joint_limit_warnings == joint_warnings(res.machine, nodes, walk)
+
+
+# two groups (M8 between: nothing pins group 1's end) where group 1's best end on its own is
+# far from group 2 (found by a seeded search over random layouts: 5.11 s one group at a
+# time, 4.61 s jointly)
+JOINT_G1 = [(28, 10), (0, -19), (-16, -37), (-34, -39)]
+JOINT_G2 = [(-26, 25), (11, 33), (0, 8)]
+
+
+def _two_groups() -> str:
+    lines = ["G0 X0 Y0 Z0 B0 C0"]
+    for x, y in JOINT_G1:
+        lines += [f"G0 X{x} Y{y} Z0 B0 C0", "M64"]
+    lines.append("M8")
+    for x, y in JOINT_G2:
+        lines += [f"G0 X{x} Y{y} Z0 B0 C0", "M64"]
+    return "\n".join([*lines, "M30", ""])
+
+
+def test_groups_are_sequenced_jointly(monkeypatch, tmp_path):
+    """Group 1 ends where the whole program gains: the written travel is the brute-force
+    optimum over every order that keeps the groups one after another (the approach first),
+    below what sequencing one group at a time writes; the bound is below it, and the written
+    program is the same job."""
+    import holeseq.pipeline.optimizer as opt
+    from holeseq import time_matrix
+
+    f = tmp_path / "two.mpf"
+    f.write_text(_two_groups())
+    job = nc.read(f)
+    m = Machine.default()
+    assert len(job.groups) == 2 and not job.pinned_last
+    nodes = np.vstack([hole_poses(job, m), approach_pose(job, m)[0]])
+    T = time_matrix(m, nodes, "s1", "joint", quiet=True)
+    n1, n = len(JOINT_G1), len(JOINT_G1) + len(JOINT_G2)
+    best = min(
+        T[np.r_[n, a, b][:-1], np.r_[n, a, b][1:]].sum()
+        for a in itertools.permutations(range(n1))
+        for b in itertools.permutations(range(n1, n))
+    )
+    res = optimize(job, m, time_limit=1.0, quiet=True)
+    s = res.summary()
+    assert s["optimized_travel_s"] == pytest.approx(best, rel=1e-12)
+    assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+    assert sorted(res.order[:n1]) == list(range(n1))  # group 1 first, whole
+    out = tmp_path / "opt.mpf"
+    nc.write(job, res.order, out)
+    nc.verify(job, nc.read(out))
+    monkeypatch.setattr(opt, "JOINT_LIMIT", 0)  # one group at a time, as before
+    alone = opt.optimize(job, m, time_limit=1.0, quiet=True).summary()["optimized_travel_s"]
+    assert alone > 1.05 * best
+
+
+def test_methods_that_order_by_position_take_one_group_at_a_time(tmp_path):
+    """zigzag rows each group by its holes' coordinates: one run a group, each in order."""
+    import holeseq.pipeline.optimizer as opt
+
+    job = nc.parse(_two_groups(), "two.mpf")
+    assert opt._runs(job, opt._setup(job, Machine.default(), None, None, None, "program",
+                                     "free"), "zigzag") == [[0], [1]]  # fmt: skip
+    assert opt._runs(job, opt._setup(job, Machine.default(), None, None, None, "program",
+                                     "free"), "best") == [[0, 1]]  # fmt: skip
+    res = optimize(job, Machine.default(), method="zigzag", quiet=True)
+    assert sorted(res.order[: len(JOINT_G1)]) == list(range(len(JOINT_G1)))

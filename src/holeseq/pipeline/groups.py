@@ -14,13 +14,14 @@ from holeseq.costs.matrix import (
     FULL_MATRIX_LIMIT,
     bound_matrix,
     candidate_times,
+    pair_bounds,
     pair_times,
     time_matrix,
 )
 from holeseq.errors import INTERRUPTS, InputError, is_interrupt
 from holeseq.machine.model import Machine
 from holeseq.pipeline.timing import order_times
-from holeseq.sequencing import Status, lower_bound, solve
+from holeseq.sequencing import OrderedClusters, Status, lower_bound, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import DP_LIMIT
 from holeseq.sequencing.heuristics import polish
@@ -29,9 +30,12 @@ from holeseq.sequencing.sparse import candidate_bound, sparse_search
 __all__ = [
     "BEST_MIN_S",
     "EXACT_MATRIX_LIMIT",
+    "EXACT_NEIGHBOURS",
     "GROUP_OVERHEAD_S",
+    "JOINT_LIMIT",
     "LARGE_K",
     "SEARCH_SHARE",
+    "STOP_GAP",
     "GroupOrder",
     "GroupSearch",
     "sequence_group",
@@ -50,11 +54,22 @@ GROUP_OVERHEAD_S = 0.003
 
 # of a group's budget, the search's share when its bound is computed afterwards on the bound
 # matrix; the rest is the bound's. The order is final early (bench/quality.py: the same travel
-# at 1 s as at 30 s on three sample parts), the bound is not: 0.5 instead of 0.8 gives gaps of
-# 0.75 % instead of 0.79 % (panel, 10 s) and 0.52 % instead of 0.68 % (ring, 3 s), the same
-# orders there and on random parts of 400 and 1000 holes (2 cores, measured)
-SEARCH_SHARE = 0.5
+# at 1 s as at 30 s on three sample parts), the bound is not: on the bundled panel (both
+# groups jointly, 2 cores) 0.3 instead of 0.5 gives gaps of 0.34 % instead of 0.35 % at 10 s
+# and 0.46 % instead of 0.51 % at 3 s, the same order (534.79 s)
+SEARCH_SHARE = 0.3
+# a group's bound stops once its order is proven this close to optimal (a fraction): closer
+# is not worth a planner's wait (the moves' own model is no closer to the machine than that)
+STOP_GAP = 1e-3
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
+# every hole's nearest timed exactly for the search (the s2 estimate elsewhere is 0.4 .. 1.9 x
+# the s3 time, 1 % .. 99 %, and misleads it): on the bundled panel's 1500 holes the search
+# wrote 535.54 s with 16 (3 s, every run), 534.79 .. 534.98 s with 24 for 0.7 s more matrix,
+# 534.79 s with 32 for 1.5 s more; the optimum on the full exact matrix is near 534.69 s
+EXACT_NEIGHBOURS = 24
+# holes of groups sequenced jointly: their search and bound matrices and penalised copies,
+# 4 x 72 MB at 3000
+JOINT_LIMIT = 3000
 
 
 @dataclass(frozen=True)
@@ -85,18 +100,36 @@ class GroupOrder:
     large: bool
 
 
-def _group_matrix(machine, nodes, strategy, path, k, quiet):
+def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
     """The group's matrices (see the module docstring): ``E`` to search on (exact times of
     the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
-    nearest, lower bounds elsewhere), and which entries are exact."""
+    nearest, lower bounds elsewhere), and which entries are exact. With ``labels`` (the
+    groups of a joint sequencing, (n,)), only the blocks the order can use are timed: each
+    group's own, and between consecutive groups the lower bounds (the one move there is
+    timed exactly once the order uses it)."""
     n = nodes.shape[0]
+    joint = labels is not None and labels.max() > 0
     # cheap timings are exact everywhere; and the bound matrix keeps the axes' limits, which
     # LinuxCNC does not and s2 need not (it would be no bound for them)
     if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "s2", "linuxcnc"):
         H = time_matrix(machine, nodes, strategy, path, quiet=True)
         return H, H, np.ones((n, n), dtype=bool)
-    B = bound_matrix(machine, nodes, path, quiet=True)
-    E = time_matrix(machine, nodes, "s2", path, quiet=True)
+    if joint:
+        B = np.zeros((n, n))
+        E = np.zeros((n, n))
+        idx = [np.flatnonzero(labels == g) for g in range(int(labels.max()) + 1)]
+        for g, ig in enumerate(idx):
+            B[np.ix_(ig, ig)] = bound_matrix(machine, nodes[ig], path, quiet=True)
+            E[np.ix_(ig, ig)] = time_matrix(machine, nodes[ig], "s2", path, quiet=True)
+            if g + 1 < len(idx):
+                a, b = np.meshgrid(ig, idx[g + 1], indexing="ij")
+                t = pair_bounds(machine, nodes, a, b, path)
+                for M in (B, E):
+                    M[a, b] = t
+                    M[b, a] = t
+    else:
+        B = bound_matrix(machine, nodes, path, quiet=True)
+        E = time_matrix(machine, nodes, "s2", path, quiet=True)
     cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
                            quiet=quiet)  # fmt: skip
     rows = np.repeat(np.arange(n), cand.k)
@@ -135,6 +168,23 @@ def _sequence_large(machine, nodes, start, time_limit, strategy, path, quiet):
     return order, lb, Status.TIME_LIMIT, m_s
 
 
+class _ExactPairs:
+    """The group's move times, refined where asked (a `CostRefiner`): the exact times of
+    the pairs, written into ``E`` and ``B`` (if given) and marked in ``exact``; returned
+    with the groups' penalties (``oc``), as the penalised problems see them."""
+
+    def __init__(self, machine, nodes, strategy, path, E, B, exact, oc) -> None:
+        self.machine, self.nodes, self.strategy, self.path = machine, nodes, strategy, path
+        self.E, self.B, self.exact, self.oc = E, B, exact, oc
+
+    def __call__(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        t = pair_times(self.machine, self.nodes, a, b, self.strategy, self.path)
+        for M in (self.E,) if self.B is None else (self.E, self.B):
+            M[a, b] = M[b, a] = t
+        self.exact[a, b] = self.exact[b, a] = True
+        return t if self.oc is None else t + self.oc.extra(a, b)
+
+
 def _search_group(
     machine: Machine,
     nodes: np.ndarray,
@@ -149,10 +199,13 @@ def _search_group(
     B: np.ndarray,
     exact: np.ndarray,
     bound: bool = True,
+    labels: np.ndarray | None = None,
 ) -> GroupSearch:
-    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given). The
-    search runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B``
-    (shared with later calls); the lower bound comes from ``B``."""
+    """Order of the rows of ``nodes`` (a start node among them if ``start`` is given; with
+    ``labels``, groups visited one after another, `holeseq.sequencing.clusters`). The search
+    runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B`` (shared
+    with later calls); the lower bound comes from ``B``. An order that does not keep the
+    groups' order (a search that lost it) comes back with status INFEASIBLE."""
     n = nodes.shape[0]
     if n == 1:
         return GroupSearch(np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0.0, False)
@@ -162,67 +215,85 @@ def _search_group(
         method = "chained-2opt"  # fast-tsp spends ~0.09 s whatever its limit (measured)
     t0 = time.perf_counter()
     separate = E is not B
+    joint = labels is not None and labels.max() > 0
+    oc = OrderedClusters.around(labels, E) if joint else None
     # zigzag and nn-distance order by the holes' poses (and eq. (5.2) distances), not by E
     distance = weighted_distance(machine, nodes) if method == "nn-distance" else None
     r = solve(E, method, time_limit=time_limit * (SEARCH_SHARE if separate and bound else 1.0),
               seed=seed, start=start, end=end, bound=bound and not separate, poses=nodes,
-              distance=distance)  # fmt: skip
+              distance=distance, clusters=labels if joint else None)  # fmt: skip
     order = r.order
     rounds = 0
-    problem = Problem(C=E, start=start, end=end)
-    while rounds < 10:
+    # the search's costs, with the groups' penalties
+    Es = E if oc is None else oc.apply(E.copy())
+    F = None if oc is None else oc.forbidden()
+    problem = Problem(C=Es, start=start, end=end, forbidden=F, clusters=oc)
+    exact_pairs = _ExactPairs(machine, nodes, strategy, path, E, B if separate else None,
+                              exact, oc)  # fmt: skip
+    while rounds < 10 and r.status != Status.INFEASIBLE:
         a, b = order[:-1], order[1:]
         todo = ~exact[a, b]
         if not todo.any():
             break
-        t = pair_times(machine, nodes, a[todo], b[todo], strategy, path)
-        for M in (E, B) if separate else (E,):
-            M[a[todo], b[todo]] = M[b[todo], a[todo]] = t
-        exact[a[todo], b[todo]] = exact[b[todo], a[todo]] = True
+        a, b = a[todo], b[todo]
+        t = exact_pairs(a, b)
+        if oc is not None:
+            Es[a, b] = Es[b, a] = t
         order = polish(problem, order)
         rounds += 1
     lb = r.lower_bound
-    status = r.status
+    status = Status.INFEASIBLE if problem.violations(order) else r.status
     interrupted = r.interrupted
     bound_s = r.bound_s
-    if separate and bound and not interrupted:
-        pb = Problem(C=B, start=start, end=end)
+    if separate and bound and not interrupted and status != Status.INFEASIBLE:
+        Bs = B if oc is None else oc.apply(B.copy())
+        pb = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc)
         cost = pb.order_cost(order)
         left = max(0.005, time_limit - (time.perf_counter() - t0))
         tb = time.perf_counter()
         try:
-            lb = min(lower_bound(pb, order, left), cost)
+            lb = min(lower_bound(pb, order, left, refine=exact_pairs, stop_gap=STOP_GAP), cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
             if not is_interrupt(exc):
                 raise
             lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
         else:
             status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
+            lb -= pb.offset
         bound_s += time.perf_counter() - tb
     return GroupSearch(order, lb, status, bound_s, interrupted)
 
 
-def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_hole, budget,
-                   method, seed, strategy, path, k, quiet, cache,
-                   pin_end=False) -> GroupOrder:  # fmt: skip
-    """Sequence group ``g`` (its holes ``members``) from ``prev`` (where the machine stands)
-    in ``budget`` [s], its last hole kept last if ``pin_end``."""
+def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, last_hole, budget,
+                   method, seed, strategy, path, k, quiet, cache, pin_end=False,
+                   last_group: int = 0) -> GroupOrder | None:  # fmt: skip
+    """Sequence the groups ``parts`` (their holes, in program order) jointly, one after
+    another, from ``prev`` (where the machine stands) in ``budget`` [s]; the last hole kept
+    last if ``pin_end`` (the last of them is group ``last_group``, 0-based). ``is_first`` /
+    ``is_last``: the run holds the program's first / last group (``first_hole`` /
+    ``last_hole`` apply). None: the groups are too many holes for a joint search, or it lost
+    their order (sequence them one at a time instead)."""
+    members = np.concatenate(parts)
+    labels = np.repeat(np.arange(len(parts)), [len(p) for p in parts])
     sub = poses[members]
     s_local = None
     if prev is not None:
         sub = np.vstack([sub, prev])
+        labels = np.r_[labels, 0]
         s_local = len(members)
-    elif g == 0 and first_hole is not None:
+    elif is_first and first_hole is not None:
         s_local = int(np.flatnonzero(members == first_hole)[0])
     e_local = None
-    if g == n_groups - 1 and last_hole is not None:
+    if is_last and last_hole is not None:
         e_local = int(np.flatnonzero(members == last_hole)[0])
     elif pin_end:
         e_local = len(members) - 1
         if s_local == e_local and prev is None and len(members) > 1:
             raise InputError(f"--start hole:{int(members[-1]) + 1} is the last hole of group "
-                             f"{g + 1}, which stays last (the next group keeps an axis where "
-                             "it leaves it): start at another hole")  # fmt: skip
+                             f"{last_group + 1}, which stays last (the next group keeps an "
+                             "axis where it leaves it): start at another hole")  # fmt: skip
+    if len(parts) > 1 and sub.shape[0] > FULL_MATRIX_LIMIT:
+        return None  # the candidate-list search keeps no groups' order: one at a time
     tm = time.perf_counter()
     if sub.shape[0] > FULL_MATRIX_LIMIT and pin_end:
         # no fixed end in the sparse search: the program's order (a later group keeps an
@@ -236,14 +307,17 @@ def sequence_group(machine, poses, members, g, n_groups, prev, first_hole, last_
         o, lb, st, m_s = _sequence_large(machine, sub, s_local, budget, strategy, path, quiet)
         s_s, intr, large, b_s = time.perf_counter() - tm - m_s, False, True, 0.0
     else:
-        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet)
+        lab = labels if len(parts) > 1 else None
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet, lab)
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
         r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
-                          E, B, exact)  # fmt: skip
+                          E, B, exact, labels=lab)  # fmt: skip
+        if r.status == Status.INFEASIBLE and lab is not None:
+            return None
         o, lb, st, b_s, intr = r.order, r.lower_bound, r.status, r.bound_s, r.interrupted
         s_s, large = time.perf_counter() - ts, False
-        cache.append((sub, s_local, E, B, exact))
+        cache.append((members, sub, s_local, E, B, exact, lab))
     free = e_local is None and (prev is not None or s_local is None)
     if intr and free:
         # interrupted: the best order so far, or the program's where that is faster

@@ -27,7 +27,13 @@ from holeseq.errors import INTERRUPTS, InputError, check_choice, interrupt_pendi
 from holeseq.machine import approach_pose, hole_poses
 from holeseq.machine.controllers import between_blocks_s
 from holeseq.machine.model import Machine
-from holeseq.pipeline.groups import GROUP_OVERHEAD_S, _search_group, sequence_group
+from holeseq.pipeline.groups import (
+    EXACT_NEIGHBOURS,
+    GROUP_OVERHEAD_S,
+    JOINT_LIMIT,
+    _search_group,
+    sequence_group,
+)
 from holeseq.pipeline.timing import (
     Timing,
     describe_timings,
@@ -38,7 +44,21 @@ from holeseq.pipeline.timing import (
 )
 from holeseq.sequencing import METHODS, Status, solve
 
-__all__ = ["OptimizeResult", "optimize"]
+__all__ = ["AUTO_BASE_S", "AUTO_MAX_S", "AUTO_PER_HOLE_S", "OptimizeResult", "auto_time_limit",
+           "optimize"]  # fmt: skip
+
+# The default search time: the order is final within about a second on parts of 1500 holes
+# and the bound a few tenths of a percent from it within a few (bench/quality.py), so the
+# planner waits what the part needs, not a fixed half minute: 3 s + 2 ms a hole (the
+# bundled panel: 6 s), at most 30 s
+AUTO_BASE_S = 3.0
+AUTO_PER_HOLE_S = 0.002
+AUTO_MAX_S = 30.0
+
+
+def auto_time_limit(holes: int) -> float:
+    """The default search time [s] for a part of ``holes`` holes."""
+    return min(AUTO_MAX_S, AUTO_BASE_S + AUTO_PER_HOLE_S * holes)
 
 
 @dataclass
@@ -69,6 +89,7 @@ class OptimizeResult:
     joint_limit_warnings: dict | None = None  # LinuxCNC: moves beyond the joints' limits
     elapsed_s: float | None = None
     between_blocks_s: float = 0.0  # the control's time between blocks (the same either order)
+    time_limit_s: float | None = None  # the search's budget (given, or `auto_time_limit`)
 
     @property
     def machine(self) -> Machine:
@@ -115,6 +136,7 @@ class OptimizeResult:
             "matrix_s": self.matrix_s,
             "solve_s": self.solve_s,
             "bound_s": self.bound_s,
+            "time_limit_s": self.time_limit_s,
             "method": self.method,
             "status": [st.value for st in self.statuses],
             # the clock (results may differ run to run), or the methods themselves (converged
@@ -191,11 +213,11 @@ def optimize(
     strategy: str | None = None,
     path: str | None = None,
     method: str = "best",
-    time_limit: float = 30.0,
+    time_limit: float | None = None,
     start: str = "program",
     end: str = "free",
     seed: int = 0,
-    k: int = 16,
+    k: int = EXACT_NEIGHBOURS,
     quiet: bool = False,
     compare: bool = False,
     time_optimal: bool = False,
@@ -211,8 +233,9 @@ def optimize(
         Default: `choose_timing` from the program.
     method : str
         Sequencer (`holeseq.sequencing.METHODS`).
-    time_limit : float
-        [s] of search, shared by the groups in proportion to their size.
+    time_limit : float, optional
+        [s] of search, shared by the groups in proportion to their size; default
+        `auto_time_limit` of the part's holes.
     start : "program", "free" or "hole:N"
         ``program``: the move from the header's last positioning to the first hole counts.
     end : "free" or "hole:N"
@@ -226,6 +249,8 @@ def optimize(
     """
     t_all = time.perf_counter()
     check_choice(method, METHODS, "method", InputError)
+    if time_limit is None:
+        time_limit = auto_time_limit(len(job.holes))
     setup = _setup(job, machine, strategy, path, controller, start, end)
     t0 = time.perf_counter()
     original_moves = walk_times(setup.timings, setup.node_group, setup.nodes,
@@ -234,8 +259,9 @@ def optimize(
                               time.perf_counter() - t0)  # fmt: skip
     order = search.order
     optimized_moves = walk_times(setup.timings, setup.node_group, setup.nodes, setup.walk(order))
-    # the moves between groups go from one group's last hole to the next's first; the bound
-    # holds for each group from where the previous one ended, so the sum is a bound
+    # groups sequenced jointly (one run, the usual case) have one bound, valid for every
+    # order; a run after another starts where that one ended: its bound holds from there (a
+    # pinned end, the program's own, or the end this search chose where timings differ)
     if optimized_moves.sum() > original_moves.sum():
         # never hand back a slower program, interrupted or not: the planner's order is a valid
         # answer too
@@ -251,6 +277,7 @@ def optimize(
         float(job.firing_time_s), int(job.firing_unknown), search.matrix_s, search.solve_s,
         search.bound_s, search.interrupted,
     )  # fmt: skip
+    res.time_limit_s = float(time_limit)
     res.between_blocks_s = between_blocks_s(setup.timings[0].controller, setup.timings[0].machine,
                                             job.dwell_blocks)  # fmt: skip
     _extras(res, setup, search, time_optimal, compare, time_limit, seed, quiet)
@@ -281,10 +308,37 @@ def _setup(job, machine, strategy, path, controller, start, end) -> _Setup:
                   group_of(groups, nodes.shape[0]), np.concatenate(groups))  # fmt: skip
 
 
+# sequencers that order by the costs, and so can keep groups in order (`solve`'s clusters)
+JOINT_METHODS = ("best", "chained-2opt", "two-opt", "nn", "exact")
+
+
+def _runs(job, setup: _Setup, method: str) -> list[list[int]]:
+    """The groups in runs sequenced jointly (`holeseq.sequencing.clusters`): consecutive
+    groups timed alike, where the earlier one's last hole may change (not pinned), up to
+    `JOINT_LIMIT` holes in all; every group its own run for methods that order by position."""
+    runs: list[list[int]] = []
+    size = 0
+    for g, members in enumerate(setup.groups):
+        prev = runs[-1][-1] if runs else None
+        if (
+            prev is not None
+            and method in JOINT_METHODS
+            and prev not in job.pinned_last
+            and setup.timings[prev].key == setup.timings[g].key
+            and size + len(members) <= JOINT_LIMIT
+        ):
+            runs[-1].append(g)
+            size += len(members)
+        else:
+            runs.append([g])
+            size = len(members)
+    return runs
+
+
 def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
                      matrix_s: float) -> _Search:  # fmt: skip
-    """Every group in turn, from where the previous one ended, in one shared budget; an
-    interrupt keeps the program's order for the groups not reached."""
+    """Every run of groups in turn (`_runs`), from where the previous one ended, in one
+    shared budget; an interrupt keeps the program's order for the groups not reached."""
     groups, poses, timings = setup.groups, setup.poses, setup.timings
     order_parts: list[np.ndarray] = []
     lb_total = 0.0
@@ -297,39 +351,48 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
     solved_any = False
     holes_left = poses.shape[0]
     bound_s = 0.0
-    for g, members in enumerate(groups):
+    todo = _runs(job, setup, method)
+    n_groups = len(groups)
+    while todo:
+        run = todo.pop(0)
+        parts = [groups[g] for g in run]
+        size = sum(len(p) for p in parts)
         # an interrupt swallowed inside compiled code still stops the search here
         interrupted = interrupted or interrupt_pending()
         if interrupted:  # keep the program's order for the groups not reached
-            order_parts.append(members)
+            order_parts.extend(parts)
             continue
         # one budget for all groups, of search time (the matrices are not counted): each
-        # group gets its share of what the groups before it left, less every group's fixed
+        # run gets its share of what the runs before it left, less every group's fixed
         # cost (its bound's set-up), so that many small groups keep to the limit too
-        left = time_limit - solve_s - GROUP_OVERHEAD_S * (len(groups) - g)
-        budget = max(1e-3, left * len(members) / holes_left)
-        holes_left -= len(members)
-        tg = timings[g]
+        left = time_limit - solve_s - GROUP_OVERHEAD_S * (n_groups - run[0])
+        budget = max(1e-3, left * size / holes_left)
+        tg = timings[run[0]]
         try:
             r = sequence_group(
-                tg.machine, poses, members, g, len(groups), prev, setup.first_hole,
-                setup.last_hole, budget, method, seed, tg.strategy, tg.path, k, quiet, cache,
-                g in job.pinned_last,
+                tg.machine, poses, parts, run[0] == 0, run[-1] == n_groups - 1, prev,
+                setup.first_hole, setup.last_hole, budget, method, seed, tg.strategy, tg.path,
+                k, quiet, cache, run[-1] in job.pinned_last, run[-1],
             )  # fmt: skip
-        except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this group as it was
+        except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this run as it was
             if not is_interrupt(exc):
                 raise
             interrupted = True
-            order_parts.append(members)
+            order_parts.extend(parts)
             continue
+        if r is None:  # the joint search lost the groups' order: one group at a time
+            todo[:0] = [[g] for g in run]
+            continue
+        holes_left -= size
         matrix_s += r.matrix_s
         solve_s += r.search_s
         bound_s += r.bound_s
         large = large or r.large
         solved_any = True
         interrupted = interrupted or r.interrupted
+        members = np.concatenate(parts)
         order_parts.append(members[r.order])
-        # a group without a bound adds none
+        # a run without a bound adds none
         lb_total += r.lower_bound if np.isfinite(r.lower_bound) else 0.0
         statuses.append(r.status)
         prev = poses[members[r.order[-1]]]
@@ -380,20 +443,26 @@ def _compare(timings, poses, approach, groups, budget, seed, cache) -> dict:
     out = {}
     for name in ("zigzag", "nn-distance", "chained-2opt"):
         parts = []
-        for g, (members, (sub, s_local, E, B, exact)) in enumerate(zip(groups, cache, strict=True)):
-            machine, strategy, path = timings[g].machine, timings[g].strategy, timings[g].path
+        if name == "chained-2opt":  # on the runs' matrices, groups kept in order
+            for members, sub, s_local, E, B, exact, lab in cache:
+                t = timings[int(node_group[members[0]])]
+                m = len(members)
+                if m == 1:
+                    parts.append(members)
+                    continue
+                o = _search_group(t.machine, sub, s_local, None, name, budget * m / n, seed,
+                                  t.strategy, t.path, E, B, exact, bound=False,
+                                  labels=lab).order  # fmt: skip
+                parts.append(members[o[o != m]])
+        for g, members in enumerate(groups if name != "chained-2opt" else ()):
             m = len(members)
             if m == 1:
                 parts.append(members)
                 continue
-            if name == "chained-2opt":
-                o = _search_group(machine, sub, s_local, None, name, budget * m / n,
-                                  seed, strategy, path, E, B, exact, bound=False).order  # fmt: skip
-                o = o[o != m]
-            else:
-                dist = weighted_distance(machine, poses[members]) if name == "nn-distance" else None
-                o = solve(np.zeros((m, m)), name, poses=poses[members], distance=dist,
-                          time_limit=1.0, bound=False).order  # fmt: skip
+            near = name == "nn-distance"
+            dist = weighted_distance(timings[g].machine, poses[members]) if near else None
+            o = solve(np.zeros((m, m)), name, poses=poses[members], distance=dist,
+                      time_limit=1.0, bound=False).order  # fmt: skip
             parts.append(members[o])
         order = np.concatenate(parts)
         walk = order if approach is None else np.concatenate([[n], order])
