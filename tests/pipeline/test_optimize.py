@@ -349,8 +349,8 @@ def _two_groups() -> str:
 def test_groups_are_sequenced_jointly(monkeypatch, tmp_path):
     """Group 1 ends where the whole program gains: the written travel is the brute-force
     optimum over every order that keeps the groups one after another (the approach first),
-    below what sequencing one group at a time writes; the bound is below it, and the written
-    program is the same job."""
+    below what sequencing one group at a time writes; both bounds are below it, and the
+    written program is the same job."""
     import holeseq.pipeline.optimizer as opt
     from holeseq import time_matrix
 
@@ -375,9 +375,12 @@ def test_groups_are_sequenced_jointly(monkeypatch, tmp_path):
     out = tmp_path / "opt.mpf"
     nc.write(job, res.order, out)
     nc.verify(job, nc.read(out))
-    monkeypatch.setattr(opt, "JOINT_LIMIT", 0)  # one group at a time, as before
-    alone = opt.optimize(job, m, time_limit=1.0, quiet=True).summary()["optimized_travel_s"]
-    assert alone > 1.05 * best
+    monkeypatch.setattr(opt, "JOINT_LIMIT", 0)  # one group at a time
+    alone = opt.optimize(job, m, time_limit=1.0, quiet=True).summary()
+    assert alone["optimized_travel_s"] > 1.05 * best
+    # group 2's bound there holds from any of its holes, not only from where group 1 ended
+    # (from there it would be above the optimum of the whole program: no bound at all)
+    assert alone["lower_bound_s"] <= best * (1 + 1e-9)
 
 
 def test_methods_that_order_by_position_take_one_group_at_a_time(tmp_path):

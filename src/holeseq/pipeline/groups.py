@@ -104,32 +104,27 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
     """The group's matrices (see the module docstring): ``E`` to search on (exact times of
     the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
     nearest, lower bounds elsewhere), and which entries are exact. With ``labels`` (the
-    groups of a joint sequencing, (n,)), only the blocks the order can use are timed: each
-    group's own, and between consecutive groups the lower bounds (the one move there is
-    timed exactly once the order uses it)."""
+    groups of a joint sequencing, (n,)), only the blocks an order can use are timed: each
+    group's own and those between consecutive groups, exactly where both groups are small."""
     n = nodes.shape[0]
-    joint = labels is not None and labels.max() > 0
     # cheap timings are exact everywhere; and the bound matrix keeps the axes' limits, which
     # LinuxCNC does not and s2 need not (it would be no bound for them)
     if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "s2", "linuxcnc"):
         H = time_matrix(machine, nodes, strategy, path, quiet=True)
         return H, H, np.ones((n, n), dtype=bool)
-    if joint:
-        B = np.zeros((n, n))
-        E = np.zeros((n, n))
-        idx = [np.flatnonzero(labels == g) for g in range(int(labels.max()) + 1)]
-        for g, ig in enumerate(idx):
-            B[np.ix_(ig, ig)] = bound_matrix(machine, nodes[ig], path, quiet=True)
-            E[np.ix_(ig, ig)] = time_matrix(machine, nodes[ig], "s2", path, quiet=True)
-            if g + 1 < len(idx):
-                a, b = np.meshgrid(ig, idx[g + 1], indexing="ij")
-                t = pair_bounds(machine, nodes, a, b, path)
-                for M in (B, E):
-                    M[a, b] = t
-                    M[b, a] = t
-    else:
-        B = bound_matrix(machine, nodes, path, quiet=True)
-        E = time_matrix(machine, nodes, "s2", path, quiet=True)
+    if labels is not None and labels.max() > 0:
+        return _joint_matrix(machine, nodes, strategy, path, k, quiet, labels)
+    B = bound_matrix(machine, nodes, path, quiet=True)
+    E = time_matrix(machine, nodes, "s2", path, quiet=True)
+    exact = np.zeros((n, n), dtype=bool)
+    _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact)
+    return E, B, exact
+
+
+def _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact) -> None:
+    """Every node's k nearest timed exactly into ``E`` and ``B`` (and marked); ``E`` raised
+    to ``B`` elsewhere (an estimate below the bound would be a worse estimate than it)."""
+    n = nodes.shape[0]
     cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
                            quiet=quiet)  # fmt: skip
     rows = np.repeat(np.arange(n), cand.k)
@@ -137,11 +132,45 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
     t = cand.times.ravel()
     for M in (B, E):
         M[rows, cols] = M[cols, rows] = t
-    exact = np.zeros((n, n), dtype=bool)
     exact[rows, cols] = exact[cols, rows] = True
     np.fill_diagonal(exact, True)
-    # an estimate below the bound would be a worse estimate than the bound
     np.maximum(E, B, out=E)
+
+
+def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
+    """`_group_matrix` of groups sequenced jointly: a small group's block (and the block to
+    the next group, if that is small too) exact, a large one's as a single group's; between
+    non-consecutive groups nothing (no order moves there)."""
+    n = nodes.shape[0]
+    B = np.zeros((n, n))
+    E = np.zeros((n, n))
+    exact = np.zeros((n, n), dtype=bool)
+    idx = [np.flatnonzero(labels == g) for g in range(int(labels.max()) + 1)]
+    small = [ig.size <= EXACT_MATRIX_LIMIT for ig in idx]
+    for g, ig in enumerate(idx):
+        own = np.ix_(ig, ig)
+        if small[g]:
+            B[own] = E[own] = time_matrix(machine, nodes[ig], strategy, path, quiet=True)
+            exact[own] = True
+        else:
+            B[own] = bound_matrix(machine, nodes[ig], path, quiet=True)
+            E[own] = time_matrix(machine, nodes[ig], "s2", path, quiet=True)
+        if g + 1 < len(idx):
+            a, b = np.meshgrid(ig, idx[g + 1], indexing="ij")
+            both = small[g] and small[g + 1]
+            if both:
+                t = pair_times(machine, nodes, a.ravel(), b.ravel(), strategy, path)
+                t = t.reshape(a.shape)
+            else:
+                t = pair_bounds(machine, nodes, a, b, path)
+            for M in (B, E):
+                M[a, b] = t
+                M[b, a] = t
+            exact[a, b] = exact[b, a] = both
+    if all(small):
+        np.fill_diagonal(exact, True)
+    else:
+        _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact)
     return E, B, exact
 
 
@@ -200,12 +229,15 @@ def _search_group(
     exact: np.ndarray,
     bound: bool = True,
     labels: np.ndarray | None = None,
+    free_start: bool = False,
 ) -> GroupSearch:
     """Order of the rows of ``nodes`` (a start node among them if ``start`` is given; with
     ``labels``, groups visited one after another, `holeseq.sequencing.clusters`). The search
     runs on ``E``; the moves the order uses are timed exactly into ``E`` and ``B`` (shared
     with later calls); the lower bound comes from ``B``. An order that does not keep the
-    groups' order (a search that lost it) comes back with status INFEASIBLE."""
+    groups' order (a search that lost it) comes back with status INFEASIBLE. ``free_start``:
+    the start node (the last one) is where an earlier search chose to end, so the bound is
+    that of a path from any of the holes (valid whatever that search chose)."""
     n = nodes.shape[0]
     if n == 1:
         return GroupSearch(np.zeros(1, dtype=np.int64), 0.0, Status.OPTIMAL, 0.0, False)
@@ -215,12 +247,14 @@ def _search_group(
         method = "chained-2opt"  # fast-tsp spends ~0.09 s whatever its limit (measured)
     t0 = time.perf_counter()
     separate = E is not B
+    free_start = free_start and start is not None
+    own_bound = separate or free_start  # computed here, after the search
     joint = labels is not None and labels.max() > 0
     oc = OrderedClusters.around(labels, E) if joint else None
     # zigzag and nn-distance order by the holes' poses (and eq. (5.2) distances), not by E
     distance = weighted_distance(machine, nodes) if method == "nn-distance" else None
-    r = solve(E, method, time_limit=time_limit * (SEARCH_SHARE if separate and bound else 1.0),
-              seed=seed, start=start, end=end, bound=bound and not separate, poses=nodes,
+    r = solve(E, method, time_limit=time_limit * (SEARCH_SHARE if own_bound and bound else 1.0),
+              seed=seed, start=start, end=end, bound=bound and not own_bound, poses=nodes,
               distance=distance, clusters=labels if joint else None)  # fmt: skip
     order = r.order
     rounds = 0
@@ -245,14 +279,23 @@ def _search_group(
     status = Status.INFEASIBLE if problem.violations(order) else r.status
     interrupted = r.interrupted
     bound_s = r.bound_s
-    if separate and bound and not interrupted and status != Status.INFEASIBLE:
+    if own_bound and bound and not interrupted and status != Status.INFEASIBLE:
         Bs = B if oc is None else oc.apply(B.copy())
-        pb = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc)
-        cost = pb.order_cost(order)
+        cost = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc).order_cost(order)
+        if free_start:  # the holes alone, from any of them (the start is node n - 1)
+            m = n - 1
+            sub = None if oc is None else OrderedClusters(oc.labels[:m], oc.penalty)
+            pb = Problem(C=np.ascontiguousarray(Bs[:m, :m]), end=end,
+                         forbidden=None if F is None else F[:m, :m], clusters=sub)  # fmt: skip
+            seed_order = order[order != start]
+        else:
+            pb = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc)
+            seed_order = order
         left = max(0.005, time_limit - (time.perf_counter() - t0))
         tb = time.perf_counter()
         try:
-            lb = min(lower_bound(pb, order, left, refine=exact_pairs, stop_gap=STOP_GAP), cost)
+            lb = lower_bound(pb, seed_order, left, refine=exact_pairs, stop_gap=STOP_GAP)
+            lb = min(lb, cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
             if not is_interrupt(exc):
                 raise
@@ -266,13 +309,14 @@ def _search_group(
 
 def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, last_hole, budget,
                    method, seed, strategy, path, k, quiet, cache, pin_end=False,
-                   last_group: int = 0) -> GroupOrder | None:  # fmt: skip
+                   last_group: int = 0, free_start: bool = False) -> GroupOrder | None:  # fmt: skip
     """Sequence the groups ``parts`` (their holes, in program order) jointly, one after
     another, from ``prev`` (where the machine stands) in ``budget`` [s]; the last hole kept
     last if ``pin_end`` (the last of them is group ``last_group``, 0-based). ``is_first`` /
     ``is_last``: the run holds the program's first / last group (``first_hole`` /
     ``last_hole`` apply). None: the groups are too many holes for a joint search, or it lost
-    their order (sequence them one at a time instead)."""
+    their order (sequence them one at a time instead). ``free_start``: ``prev`` is where an
+    earlier search chose to end (the bound then holds from any hole)."""
     members = np.concatenate(parts)
     labels = np.repeat(np.arange(len(parts)), [len(p) for p in parts])
     sub = poses[members]
@@ -312,7 +356,7 @@ def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, l
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
         r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
-                          E, B, exact, labels=lab)  # fmt: skip
+                          E, B, exact, labels=lab, free_start=free_start)  # fmt: skip
         if r.status == Status.INFEASIBLE and lab is not None:
             return None
         o, lb, st, b_s, intr = r.order, r.lower_bound, r.status, r.bound_s, r.interrupted

@@ -260,8 +260,8 @@ def optimize(
     order = search.order
     optimized_moves = walk_times(setup.timings, setup.node_group, setup.nodes, setup.walk(order))
     # groups sequenced jointly (one run, the usual case) have one bound, valid for every
-    # order; a run after another starts where that one ended: its bound holds from there (a
-    # pinned end, the program's own, or the end this search chose where timings differ)
+    # order; a run after another has the bound of a path from any of its holes (or from the
+    # program's own pinned end): the sum bounds every order
     if optimized_moves.sum() > original_moves.sum():
         # never hand back a slower program, interrupted or not: the planner's order is a valid
         # answer too
@@ -312,16 +312,26 @@ def _setup(job, machine, strategy, path, controller, start, end) -> _Setup:
 JOINT_METHODS = ("best", "chained-2opt", "two-opt", "nn", "exact")
 
 
-def _runs(job, setup: _Setup, method: str) -> list[list[int]]:
+# below this budget a hole [s], groups are sequenced one at a time: a joint search of
+# thousands of holes then gets too little time (300 groups of 20 holes at 1 s: 12 081 s of
+# travel jointly, 9 813 s one at a time; at 3 s 9 548 s against 9 692 s; 60 groups of 20 at
+# 1 s 1 910 s against 1 937 s; 2 cores, measured)
+JOINT_MIN_S_PER_HOLE = 3e-4
+
+
+def _runs(job, setup: _Setup, method: str, time_limit: float = np.inf) -> list[list[int]]:
     """The groups in runs sequenced jointly (`holeseq.sequencing.clusters`): consecutive
     groups timed alike, where the earlier one's last hole may change (not pinned), up to
-    `JOINT_LIMIT` holes in all; every group its own run for methods that order by position."""
+    `JOINT_LIMIT` holes in all, when the budget allows (`JOINT_MIN_S_PER_HOLE`); every group
+    its own run for methods that order by position."""
     runs: list[list[int]] = []
     size = 0
+    joint = time_limit >= JOINT_MIN_S_PER_HOLE * setup.poses.shape[0]
     for g, members in enumerate(setup.groups):
         prev = runs[-1][-1] if runs else None
         if (
             prev is not None
+            and joint
             and method in JOINT_METHODS
             and prev not in job.pinned_last
             and setup.timings[prev].key == setup.timings[g].key
@@ -351,7 +361,10 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
     solved_any = False
     holes_left = poses.shape[0]
     bound_s = 0.0
-    todo = _runs(job, setup, method)
+    todo = _runs(job, setup, method, time_limit)
+    # the approach, or a pinned end, is the program's: a run's bound from there holds; from
+    # where an earlier search chose to end, only a bound from any hole does
+    prev_chosen = False
     n_groups = len(groups)
     while todo:
         run = todo.pop(0)
@@ -372,7 +385,7 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
             r = sequence_group(
                 tg.machine, poses, parts, run[0] == 0, run[-1] == n_groups - 1, prev,
                 setup.first_hole, setup.last_hole, budget, method, seed, tg.strategy, tg.path,
-                k, quiet, cache, run[-1] in job.pinned_last, run[-1],
+                k, quiet, cache, run[-1] in job.pinned_last, run[-1], prev_chosen,
             )  # fmt: skip
         except INTERRUPTS as exc:  # Ctrl-C / SIGTERM outside the search: this run as it was
             if not is_interrupt(exc):
@@ -396,6 +409,7 @@ def _sequence_groups(job, setup: _Setup, method, time_limit, seed, k, quiet,
         lb_total += r.lower_bound if np.isfinite(r.lower_bound) else 0.0
         statuses.append(r.status)
         prev = poses[members[r.order[-1]]]
+        prev_chosen = run[-1] not in job.pinned_last
     interrupted = interrupted or interrupt_pending()
     if interrupted and not solved_any:
         raise KeyboardInterrupt  # no group was sequenced: nothing to write
