@@ -28,6 +28,7 @@ import numpy as np
 from holeseq.errors import INTERRUPTS, check_choice, is_interrupt
 from holeseq.sequencing.bound import held_karp_bound
 from holeseq.sequencing.clusters import OrderedClusters
+from holeseq.sequencing.configurations import ConfigurationChoice, best_configurations
 from holeseq.sequencing.core import CostRefiner, Problem, symmetric
 from holeseq.sequencing.exact import exact
 from holeseq.sequencing.heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
@@ -39,11 +40,13 @@ from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 __all__ = [
     "METHODS",
+    "ConfigurationChoice",
     "CostRefiner",
     "OrderedClusters",
     "Problem",
     "SequenceResult",
     "Status",
+    "best_configurations",
     "held_karp_bound",
     "lower_bound",
     "lp_bound",
