@@ -88,6 +88,11 @@ def read(
     return dialect_for(path, dialect).read(path, firing, rotary)
 
 
-def format(job: Program | HoleList, order) -> str:
-    """The text of ``job`` with its holes in ``order``."""
+def format(job: Program | HoleList, order, rotary: dict | None = None) -> str:
+    """The text of ``job`` with its holes in ``order`` (and, for a program, the holes of
+    ``rotary`` at those rotary positions: `sinumerik.format_program`)."""
+    if rotary:
+        if isinstance(job, HoleList):
+            raise ValueError("a hole list keeps its holes' rotary positions")
+        return DIALECTS[job.dialect].format(job, order, rotary)
     return DIALECTS[job.dialect].format(job, order)

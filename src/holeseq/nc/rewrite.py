@@ -13,12 +13,17 @@ from holeseq.nc.verify import VerifyReport, verify
 __all__ = ["render", "write"]
 
 
-def render(job: Program | HoleList, order) -> tuple[str, VerifyReport]:
-    """The text of ``job`` with its holes in ``order``, and the `VerifyReport` of `verify`
-    having proved it the same job (parsed back from the text itself)."""
-    text = format(job, order)
+def render(
+    job: Program | HoleList, order, rotary: dict | None = None, pose_key=None
+) -> tuple[str, VerifyReport]:
+    """The text of ``job`` with its holes in ``order`` (those of ``rotary`` at other rotary
+    positions, proven by ``pose_key``: `verify`), and the `VerifyReport` of `verify` having
+    proved it the same job (parsed back from the text itself)."""
+    if rotary and pose_key is None:
+        raise ValueError("holes at other rotary positions need a pose_key to be proven")
+    text = format(job, order, rotary)
     again = parse(text, job.path, job.dialect, job.firing_words or None, job.rotary_axes)
-    return text, verify(job, again)
+    return text, verify(job, again, pose_key=pose_key)
 
 
 def write(

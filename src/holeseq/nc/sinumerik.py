@@ -65,7 +65,7 @@ from holeseq.nc.program import (
     check_order,
 )
 
-__all__ = ["DEFAULT_FIRING", "format_program", "parse", "read"]
+__all__ = ["DEFAULT_FIRING", "format_program", "parse", "read", "rotary_word"]
 
 EXTENSIONS = (".mpf", ".spf", ".nc", ".txt", ".arc", ".cnc")
 
@@ -913,16 +913,28 @@ SINUMERIK = Syntax("sinumerik", _Lexer, ModalState, _dwell, DEFAULT_FIRING, froz
 # --------------------------------------------------------------------------------------
 # Writing
 # --------------------------------------------------------------------------------------
-def _motion_text(prog: Program, hole: Hole) -> str:
+def rotary_word(name: str, value: float) -> str:
+    """An axis word ``name`` at ``value`` [deg] as a rotary solution is written: up to ten
+    decimals, no trailing zeros (the direction it gives is exact to 1e-12 rad)."""
+    text = f"{value:.10f}".rstrip("0").rstrip(".")
+    return f"{name}{'0' if text in ('', '-0') else text}"
+
+
+def _motion_text(prog: Program, hole: Hole, rotary: tuple[float, float] | None = None) -> str:
     """The hole's positioning block with G0 and every axis explicit: its own words in their
-    order, the axes it did not write (modal values) after them."""
+    order, the axes it did not write (modal values) after them; with ``rotary``, the rotary
+    axes at those positions (another solution of the same direction)."""
     b = prog.blocks[hole.motion]
     parts, own = [], set()
+    names = tuple(prog.rotary_axes)
     for t in b.tokens:
         if t.kind == "address" and t.name == "N":
             continue
         if t.kind in ("address", "assign") and t.name in AXIS_WORDS:
             own.add(t.name)
+        if rotary is not None and t.kind in ("address", "assign") and t.name in names:
+            parts.append(rotary_word(t.name, rotary[names.index(t.name)]))
+            continue
         parts.append(t.text)
     # G0 written where the block relied on the modal G0; not in an ISO canned cycle, where
     # G0 would end the cycle
@@ -931,7 +943,12 @@ def _motion_text(prog: Program, hole: Hole) -> str:
     if not in_cycle and not has_g0:
         parts.insert(0, "G0")
     order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else prog.rotary_axes)
-    parts += [hole.words[a] for a in order if a not in own and a not in hole.implicit]
+    parts += [
+        rotary_word(a, rotary[names.index(a)]) if rotary is not None and a in names
+        else hole.words[a]
+        for a in order
+        if a not in own and a not in hole.implicit
+    ]  # fmt: skip
     return " ".join(parts)
 
 
@@ -940,9 +957,12 @@ def _with_number(prefix: str, number: int | None, body: str, comment: str) -> st
     return (head + body).rstrip() + comment if body else (head.rstrip() + comment)
 
 
-def format_program(prog: Program, order) -> str:
+def format_program(prog: Program, order, rotary: dict | None = None) -> str:
     """The program's text with its holes in ``order`` (a permutation of hole indices that
-    keeps every group's holes together and the groups in program order)."""
+    keeps every group's holes together and the groups in program order); ``rotary`` maps
+    holes to other rotary axis positions (r1, r2) [deg] of their directions (the caller
+    chose them; `holeseq.nc.verify` with a pose key proves the geometry)."""
+    rotary = rotary or {}
     order = [int(i) for i in order]
     check_order(prog, order)
     out_blocks: list[tuple[Block, str | None]] = []  # (block, replacement body or None)
@@ -954,7 +974,7 @@ def format_program(prog: Program, order) -> str:
         if kind == "group":
             for hi in order[pos : pos + sizes[item]]:
                 h = prog.holes[hi]
-                out_blocks.append((prog.blocks[h.motion], _motion_text(prog, h)))
+                out_blocks.append((prog.blocks[h.motion], _motion_text(prog, h, rotary.get(hi))))
                 out_blocks.extend((prog.blocks[j], None) for j in h.body)
             pos += sizes[item]
         else:

@@ -44,14 +44,15 @@ def _motion_words(prog: Program, h) -> tuple:
     )
 
 
-def _signature(prog: Program, h) -> tuple:
+def _signature(prog: Program, h, pose_key=None) -> tuple:
     body = tuple(prog.blocks[j].body for j in h.body)
+    key = h.key() if pose_key is None else pose_key(prog, h)
     # the axes it leaves where a block before its group put them: written out, they would
     # move there
-    return (h.orientation, h.key(), _motion_words(prog, h), body, h.state, h.stale)
+    return (h.orientation, key, _motion_words(prog, h), body, h.state, h.stale)
 
 
-def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
+def verify(original, reordered, firing=None, rotary=("B", "C"), pose_key=None) -> VerifyReport:
     """Check that ``reordered`` is ``original`` with holes re-ordered within their groups.
 
     Parameters
@@ -61,6 +62,10 @@ def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
         The firing words to read paths with (default: the original's, or `DEFAULT_FIRING`).
     rotary : (str, str)
         The machine's rotary addresses to read paths with (default: the original's).
+    pose_key : callable ``(program, hole) -> tuple``, optional
+        What identifies a hole's pose instead of its every axis value: the geometric key of
+        a rewrite that moved holes to other rotary solutions (`holeseq.pipeline`: the tool
+        tip and the beam direction in workpiece coordinates).
 
     Checks: the same header, separators and footer (block for block, N numbers aside); the
     same groups in the same order; in every group the same multiset of holes, a hole being its
@@ -124,17 +129,18 @@ def verify(original, reordered, firing=None, rotary=("B", "C")) -> VerifyReport:
             if [a.blocks[j].body for j in ia.blocks] != [b.blocks[j].body for j in ib.blocks]:
                 raise fail(f"separator at line {b.blocks[ib.blocks[0]].line} differs")
     for g, (ga, gb) in enumerate(zip(a.groups, b.groups, strict=False)):
-        sa = Counter(_signature(a, a.holes[i]) for i in ga)
-        sb = Counter(_signature(b, b.holes[i]) for i in gb)
+        sa = Counter(_signature(a, a.holes[i], pose_key) for i in ga)
+        sb = Counter(_signature(b, b.holes[i], pose_key) for i in gb)
         if sa != sb:
             extra = sb - sa
             if extra:
                 sig = next(iter(extra))
-                i = next(i for i in gb if _signature(b, b.holes[i]) == sig)
+                i = next(i for i in gb if _signature(b, b.holes[i], pose_key) == sig)
                 line = b.blocks[b.holes[i].motion].line
                 raise fail(f"group {g + 1}: the hole at line {line} is not in the original")
             raise fail(f"group {g + 1} holds other holes")
+    poses = "hole poses" if pose_key is None else "hole tool tips and beam directions"
     checks = ("transformation and orientation mode", "header", "footer", "separators",
-              "groups", "hole poses", "positioning words", "firing blocks",
+              "groups", poses, "positioning words", "firing blocks",
               "modal state of every hole")  # fmt: skip
     return VerifyReport(a.n_holes, len(a.groups), len(b.blocks), checks)
