@@ -35,6 +35,7 @@ from holeseq.motion.linuxcnc import joint_excess
 from holeseq.motion.spec import BLENDS
 from holeseq.motion.trajectory import trajectory
 from holeseq.nc.modal import ModalState, firing_spec
+from holeseq.pipeline.configurations import geometric_key
 from holeseq.report.html import render_report
 from holeseq.report.plot import plot_move
 from holeseq.sequencing import METHODS
@@ -523,6 +524,15 @@ _PATH = click.Choice(list(PATH_KINDS))
     is_flag=True,
     help="Also re-time the result with s4: what a time-optimal controller would take.",
 )
+@click.option(
+    "--configurations",
+    type=click.Choice(["program", "choose"]),
+    default="program",
+    show_default=True,
+    help="Rotary solutions: as programmed, or chosen with the order (each hole's other "
+    "solutions of the same tool direction inside the axes' travel; holes programmed by "
+    "rotary axis words under TRAORI/G43.4; the rewrite is verified geometrically).",
+)
 @_firing_option
 def optimize(
     program,
@@ -544,6 +554,7 @@ def optimize(
     firing,
     dialect,
     force,
+    configurations,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
@@ -575,6 +586,7 @@ def optimize(
             compare=report is not None,
             time_optimal=time_optimal,
             controller=controller,
+            configurations=configurations,
         )
     except INTERRUPTS as exc:
         if not is_interrupt(exc):
@@ -583,7 +595,9 @@ def optimize(
         raise SystemExit(130) from None
     t_write = time.perf_counter()
     with outputs:  # all outputs or none: staged first, renamed together at the end
-        text, rep = nc.render(job, res.order)  # VerificationError unless the same job
+        # VerificationError unless the same job (geometrically, where solutions changed)
+        key = geometric_key(res.machine) if res.rotary else None
+        text, rep = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
         outputs.stage("-o", text, job.encoding)
         s = res.summary()
         s["interrupted"] = bool(s["interrupted"] or interrupt_pending())

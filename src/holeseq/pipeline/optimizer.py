@@ -18,7 +18,7 @@ is the exact time of the written order.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,6 +27,7 @@ from holeseq.errors import INTERRUPTS, InputError, check_choice, interrupt_pendi
 from holeseq.machine import approach_pose, hole_poses
 from holeseq.machine.controllers import between_blocks_s
 from holeseq.machine.model import Machine
+from holeseq.pipeline.configurations import choose_along, choose_bound, rotary_candidates
 from holeseq.pipeline.groups import (
     EXACT_NEIGHBOURS,
     GROUP_OVERHEAD_S,
@@ -90,6 +91,10 @@ class OptimizeResult:
     elapsed_s: float | None = None
     between_blocks_s: float = 0.0  # the control's time between blocks (the same either order)
     time_limit_s: float | None = None  # the search's budget (given, or `auto_time_limit`)
+    configurations: str = "program"  # the rotary solutions: as programmed, or chosen
+    rotary: dict = field(default_factory=dict)  # hole -> (r1, r2) [deg] where chosen otherwise
+    configuration_alternatives: int = 0  # holes with more than one rotary solution
+    program_configurations_travel_s: float | None = None  # the first order, as programmed
 
     @property
     def machine(self) -> Machine:
@@ -137,6 +142,10 @@ class OptimizeResult:
             "solve_s": self.solve_s,
             "bound_s": self.bound_s,
             "time_limit_s": self.time_limit_s,
+            "configurations": self.configurations,
+            "configurations_changed": len(self.rotary),
+            "configuration_alternatives": self.configuration_alternatives,
+            "program_configurations_travel_s": self.program_configurations_travel_s,
             "method": self.method,
             "status": [st.value for st in self.statuses],
             # the clock (results may differ run to run), or the methods themselves (converged
@@ -222,6 +231,7 @@ def optimize(
     compare: bool = False,
     time_optimal: bool = False,
     controller: str | None = None,
+    configurations: str = "program",
 ) -> OptimizeResult:
     """Re-order ``job``'s holes (within their groups) to minimise the travel time.
 
@@ -246,17 +256,31 @@ def optimize(
         time-optimal controller would take (``time_optimal_travel_s``).
     controller : str, optional
         A controller model of `holeseq.machine.controllers` (default: from the program).
+    configurations : "program" or "choose"
+        ``choose``: every hole's rotary solution too (`holeseq.pipeline.configurations`):
+        the order searched on the programmed solutions and the cheapest solutions along it;
+        the same from every hole's solution nearest the start's, then from the best choice
+        so far; the best of the three; the bound over every order and solution
+        (`choose_bound`). The time limit goes 40 / 20 / 20 % to the searches, 20 % to the
+        bound.
     """
     t_all = time.perf_counter()
     check_choice(method, METHODS, "method", InputError)
+    check_choice(configurations, CONFIGURATIONS, "configurations", InputError)
     if time_limit is None:
         time_limit = auto_time_limit(len(job.holes))
     setup = _setup(job, machine, strategy, path, controller, start, end)
     t0 = time.perf_counter()
     original_moves = walk_times(setup.timings, setup.node_group, setup.nodes,
                                 setup.walk(setup.program_order))  # fmt: skip
-    search = _sequence_groups(job, setup, method, time_limit, seed, k, quiet,
-                              time.perf_counter() - t0)  # fmt: skip
+    choose = configurations == "choose"
+    search = _sequence_groups(job, setup, method,
+                              time_limit * (CHOOSE_FIRST_SHARE if choose else 1.0),
+                              seed, k, quiet, time.perf_counter() - t0)  # fmt: skip
+    chosen = None
+    if choose and not search.interrupted:
+        chosen = _choose(job, setup, search, method, time_limit, seed, k, quiet)
+        setup, search = chosen.setup, chosen.search
     order = search.order
     optimized_moves = walk_times(setup.timings, setup.node_group, setup.nodes, setup.walk(order))
     # groups sequenced jointly (one run, the usual case) have one bound, valid for every
@@ -266,6 +290,8 @@ def optimize(
         # never hand back a slower program, interrupted or not: the planner's order is a valid
         # answer too
         order, optimized_moves = setup.program_order, original_moves
+        if chosen is not None:  # with the programmed solutions (the bound still holds)
+            setup, chosen = chosen.program_setup, replace(chosen, rotary={})
     statuses = search.statuses
     res = OptimizeResult(
         order, setup.program_order, setup.poses, setup.approach, original_moves,
@@ -278,11 +304,91 @@ def optimize(
         search.bound_s, search.interrupted,
     )  # fmt: skip
     res.time_limit_s = float(time_limit)
+    res.configurations = configurations
+    if chosen is not None:
+        res.rotary = chosen.rotary
+        res.configuration_alternatives = chosen.alternatives
+        res.program_configurations_travel_s = chosen.program_travel
+        res.lower_bound_s = chosen.lower_bound
     res.between_blocks_s = between_blocks_s(setup.timings[0].controller, setup.timings[0].machine,
                                             job.dwell_blocks)  # fmt: skip
     _extras(res, setup, search, time_optimal, compare, time_limit, seed, quiet)
     res.elapsed_s = time.perf_counter() - t_all
     return res
+
+
+CONFIGURATIONS = ("program", "choose")
+# of the time limit with ``choose``: the first search's (on the programmed solutions: where
+# none changes, the order is as good as without), each later one's; the bound has the rest
+CHOOSE_FIRST_SHARE = 0.4
+CHOOSE_SHARE = 0.2
+
+
+@dataclass(frozen=True)
+class _Chosen:
+    """What choosing the rotary solutions gave: the setup at the chosen poses and the search
+    whose order is written, the holes moved to other solutions, the bound over every order
+    and solution, the first order's travel with the programmed solutions."""
+
+    setup: _Setup
+    program_setup: _Setup
+    search: _Search
+    rotary: dict
+    alternatives: int
+    lower_bound: float
+    program_travel: float
+
+
+def _with_poses(setup: _Setup, poses: np.ndarray) -> _Setup:
+    nodes = poses if setup.approach is None else np.vstack([poses, setup.approach])
+    return replace(setup, poses=poses, nodes=nodes)
+
+
+def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, quiet) -> _Chosen:
+    """`optimize`'s ``configurations="choose"`` after the first search (see there)."""
+    t = setup.timings[0]
+    m = t.machine
+    cand = rotary_candidates(job, m, setup.poses)
+    walk = setup.walk(search.order)
+    program_travel = float(walk_times(setup.timings, setup.node_group, setup.nodes, walk).sum())
+    choice, cost = choose_along(m, cand, search.order, setup.approach, t.strategy, t.path)
+    best, total = search, search
+    # the next searches start from one branch and turn for every hole (the one nearest where
+    # the machine starts: the program's may alternate hole by hole, and an order searched on
+    # those keeps their turns), then from the best choice so far (a dome of 500 holes, 4 s:
+    # 159.2 s after the first search and its choice, 137.2 s after the second, 134.7 s after
+    # the third)
+    ref = setup.poses[0, 3:] if setup.approach is None else setup.approach[3:]
+    starts = [cand.nearest(ref, m.modulo), None]
+    while cand.alternatives and starts and not total.interrupted:
+        start_choice = starts.pop(0)
+        poses = cand.choose(choice if start_choice is None else start_choice)
+        again = _sequence_groups(job, _with_poses(setup, poses), method,
+                                 CHOOSE_SHARE * time_limit, seed, k, quiet, 0.0)  # fmt: skip
+        total = replace(total, matrix_s=total.matrix_s + again.matrix_s,
+                        solve_s=total.solve_s + again.solve_s,
+                        bound_s=total.bound_s + again.bound_s,
+                        interrupted=again.interrupted)  # fmt: skip
+        if not again.interrupted:
+            c2, cost2 = choose_along(m, cand, again.order, setup.approach, t.strategy, t.path)
+            if cost2 < cost:
+                choice, cost, best = c2, cost2, again
+    best = replace(best, matrix_s=total.matrix_s, solve_s=total.solve_s, bound_s=total.bound_s,
+                   interrupted=total.interrupted)  # fmt: skip
+    poses = cand.choose(choice)
+    changed = np.flatnonzero(np.any(poses[:, 3:] != setup.poses[:, 3:], axis=1))
+    rotary = {int(i): (float(poses[i, 3]), float(poses[i, 4])) for i in changed}
+    n = setup.poses.shape[0]
+    tb = time.perf_counter()
+    lb = choose_bound(m, cand, setup.node_group[:n], setup.approach, best.order, t.strategy,
+                      t.path,
+                      max(0.05, (1.0 - CHOOSE_FIRST_SHARE - 2 * CHOOSE_SHARE) * time_limit),
+                      first=setup.first_hole if setup.approach is None else None,
+                      last=setup.last_hole)  # fmt: skip
+    best = replace(best, bound_s=best.bound_s + time.perf_counter() - tb,
+                   solve_s=best.solve_s + time.perf_counter() - tb)  # fmt: skip
+    return _Chosen(_with_poses(setup, poses), setup, best, rotary, cand.alternatives, lb,
+                   program_travel)  # fmt: skip
 
 
 def _setup(job, machine, strategy, path, controller, start, end) -> _Setup:

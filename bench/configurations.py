@@ -1,0 +1,141 @@
+"""Benchmark: what choosing every hole's rotary solution with the order saves (issue 22).
+
+Parts whose holes point all round the pole, where a B/C table reaches each direction as
+``(B, C)`` and ``(-B, C + 180)``: a dome (holes on a spherical cap, beams along the normals)
+and a combustor ring (a cylinder's wall, beams inclined above the radial direction), their
+holes in the order of a CAD export. Programmed as a CAM post does (each hole's solution the
+one reached soonest from the previous hole's in that order, `cam_choice`), on
+the thesis' machine and on the head-head example machine. For each: the travel of
+`optimize` with ``--configurations program`` and ``choose``, the bound and gap of each, the
+holes whose solution changed, the wall time; the written program is verified (geometrically
+for ``choose``). Prints JSON and a table.
+
+Usage: python bench/configurations.py [--time-limit 10] [--parts dome ring] [--json-only]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from holeseq import Machine, nc
+from holeseq.fixtures.sample import cam_choice
+from holeseq.pipeline import optimize
+from holeseq.pipeline.configurations import geometric_key
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _program(machine: Machine, holes, name: str) -> str:
+    """A TRAORI program drilling ``holes`` ((tip (3,), direction (3,)) in order) with the
+    solutions a CAM post writes, each hole fired for 0.2 s."""
+    r1, r2 = machine.rotary_names
+    out = [f"; {name}: {len(holes)} holes", "N10 G90 G71 G17", "N20 T1 D1", "N30 TRAORI",
+           "N40 ORIWKS", f"N50 G0 X0 Y0 Z80 {r1}0 {r2}0"]  # fmt: skip
+    n, prev = 60, (0.0, 0.0)
+    for tip, d in holes:
+        prev = cam_choice(machine, d, prev)
+        rot = [(a + 180.0) % 360.0 - 180.0 if mod and a != 180.0 else a
+               for a, mod in zip(prev, machine.modulo, strict=True)]  # fmt: skip
+        x, y, z = tip
+        out += [f"N{n} G0 X{x:.3f} Y{y:.3f} Z{z:.3f} {r1}{rot[0]:.3f} {r2}{rot[1]:.3f}",
+                f"N{n + 10} M64", f"N{n + 20} G4 F0.2", f"N{n + 30} M65"]  # fmt: skip
+        n += 40
+    out += [f"N{n} G0 Z80", f"N{n + 10} TRAFOOF", f"N{n + 20} M30"]
+    return "\n".join(out) + "\n"
+
+
+def dome(holes: int = 500, radius: float = 150.0, seed: int = 0) -> list:
+    """Holes on a spherical cap (8..50 deg from the pole), beams along the normals, in the
+    order of a CAD export (random): the CAM post's solutions follow that order."""
+    rng = np.random.default_rng(seed)
+    th = np.arccos(rng.uniform(np.cos(np.radians(50.0)), np.cos(np.radians(8.0)), holes))
+    ph = rng.uniform(-np.pi, np.pi, holes)
+    d = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=1)
+    return [(radius * v - np.array([0.0, 0.0, radius]), v) for v in d]
+
+
+def ring(holes: int = 500, radius: float = 120.0, incline: float = 35.0, seed: int = 1) -> list:
+    """A cylinder's wall (axis z, 60 mm high) drilled with beams inclined ``incline`` [deg]
+    above the outward radial direction, in the order of a CAD export (random)."""
+    rng = np.random.default_rng(seed)
+    ph = rng.uniform(-np.pi, np.pi, holes)
+    z = rng.uniform(-30.0, 30.0, holes)
+    t = np.radians(incline)
+    out = []
+    for p, h in zip(ph, z, strict=True):
+        radial = np.array([np.cos(p), np.sin(p), 0.0])
+        d = np.cos(t) * radial + np.array([0.0, 0.0, np.sin(t)])
+        out.append((radius * radial + np.array([0.0, 0.0, h]), d))
+    return out
+
+
+PARTS = {"dome": dome, "ring": ring}
+MACHINES = {
+    "thesis (B/C table)": lambda: Machine.default(),
+    "head-head": lambda: Machine.from_toml(ROOT / "examples" / "machine-head-head.toml"),
+}
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--time-limit", type=float, default=10.0)
+    ap.add_argument("--parts", nargs="+", default=list(PARTS), choices=list(PARTS))
+    ap.add_argument("--json-only", action="store_true")
+    args = ap.parse_args(argv)
+    rows = []
+    for mname, make in MACHINES.items():
+        m = make()
+        for part in args.parts:
+            try:
+                text = _program(m, PARTS[part](), part.upper())
+            except ValueError as exc:  # a direction this machine does not reach
+                rows.append({"machine": mname, "part": part, "skipped": str(exc)})
+                continue
+            job = nc.parse(text, f"{part}.mpf", rotary=m.rotary_names)
+            row = {"machine": mname, "part": part, "holes": len(job.holes)}
+            for conf in ("program", "choose"):
+                t0 = time.perf_counter()
+                res = optimize(job, m, time_limit=args.time_limit, quiet=True,
+                               configurations=conf)  # fmt: skip
+                key = geometric_key(m) if res.rotary else None
+                _, rep = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
+                s = res.summary()
+                row[conf] = {"travel_s": s["optimized_travel_s"], "bound_s": s["lower_bound_s"],
+                             "gap_pct": s["gap_pct"], "changed": s["configurations_changed"],
+                             "alternatives": s["configuration_alternatives"],
+                             "verified": rep.checks[5],
+                             "wall_s": time.perf_counter() - t0}  # fmt: skip
+                row["planner_s"] = s["original_travel_s"]
+            p, c = row["program"]["travel_s"], row["choose"]["travel_s"]
+            row["saving_pct"] = 100.0 * (p - c) / p
+            rows.append(row)
+    out = {"cores": os.cpu_count(), "threads": "numba default (all cores)",
+           "time_limit_s": args.time_limit, "rows": rows}  # fmt: skip
+    print(json.dumps(out, indent=2))
+    if not args.json_only:
+        print(
+            f"\n--configurations program vs choose, {args.time_limit:g} s, {os.cpu_count()} cores"
+        )
+        print(f"{'machine':>19} {'part':>5} {'holes':>5} {'planner':>8} {'program':>8} "
+              f"{'gap %':>5} {'choose':>8} {'gap %':>5} {'saved %':>7} {'changed':>7}")  # fmt: skip
+        for r in rows:
+            if "skipped" in r:
+                print(f"{r['machine']:>19} {r['part']:>5}  skipped: {r['skipped']}")
+                continue
+            p, c = r["program"], r["choose"]
+            print(f"{r['machine']:>19} {r['part']:>5} {r['holes']:>5} {r['planner_s']:>8.2f} "
+                  f"{p['travel_s']:>8.2f} {p['gap_pct'] or 0:>5.2f} {c['travel_s']:>8.2f} "
+                  f"{c['gap_pct'] or 0:>5.2f} {r['saving_pct']:>7.2f} "
+                  f"{c['changed']:>7}")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,144 @@
+"""Every hole's rotary solution chosen with the order (--configurations choose): the
+candidates are the same tool tip and beam direction, the choice along an order is the
+brute-force optimum, the written program is the same job geometrically and is timed as
+written, and a flipped B without C + 180 deg is caught."""
+
+import itertools
+import json
+import re
+
+import numpy as np
+import pytest
+
+from holeseq import Machine, nc
+from holeseq.cli import main
+from holeseq.costs.matrix import pair_times
+from holeseq.errors import VerificationError
+from holeseq.machine import approach_pose, hole_poses
+from holeseq.pipeline import estimate, optimize
+from holeseq.pipeline.configurations import choose_along, geometric_key, rotary_candidates
+
+M = Machine.default()
+
+
+def dome_program(n: int, seed: int) -> str:
+    """``n`` holes on a spherical cap, beams along the normals, each hole programmed at a
+    random one of its two solutions (as a CAM post working in another order may)."""
+    rng = np.random.default_rng(seed)
+    lines = ["TRAORI", "ORIWKS", "G0 X0 Y0 Z60 B0 C0"]
+    for _ in range(n):
+        th, ph = np.radians(rng.uniform(10, 45)), rng.uniform(-np.pi, np.pi)
+        d = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        x, y, z = 100.0 * d - [0.0, 0.0, 100.0]
+        sols = M.rotary_for_direction(d)
+        b, c = sols[int(rng.integers(0, len(sols)))]
+        c = (c + 180.0) % 360.0 - 180.0
+        lines += [f"G0 X{x:.3f} Y{y:.3f} Z{z:.3f} B{b:.3f} C{c:.3f}", "M64", "G4 F0.1", "M65"]
+    return "\n".join([*lines, "G0 Z60", "M30", ""])
+
+
+def test_candidates_are_the_same_hole():
+    job = nc.parse(dome_program(12, 0), "d.mpf")
+    P = hole_poses(job, M)
+    cand = rotary_candidates(job, M, P)
+    assert cand.alternatives == 12 and np.all(cand.count == 2)
+    for i in range(12):
+        a, b = cand.poses[i, 0], cand.poses[i, 1]
+        assert np.array_equal(a, P[i])  # the programmed one first
+        assert np.array_equal(a[:3], b[:3])
+        assert np.allclose(M.tool_direction(a), M.tool_direction(b), atol=1e-12)
+        assert b[3] == pytest.approx(-a[3]) and -180 < b[4] <= 180
+    # a tool vector leaves the choice to the control: its hole has no alternative
+    vec = nc.parse("TRAORI\nG0 X0 Y0 Z0 A3=0 B3=0.5 C3=0.866\nM64\nM30\n", "v.mpf")
+    assert rotary_candidates(vec, M, hole_poses(vec, M)).alternatives == 0
+
+
+def test_choice_along_an_order_against_brute_force():
+    job = nc.parse(dome_program(6, 1), "d.mpf")
+    P = hole_poses(job, M)
+    cand = rotary_candidates(job, M, P)
+    start = approach_pose(job, M)[0]
+    order = np.array([3, 0, 5, 1, 4, 2])
+    choice, cost = choose_along(M, cand, order, start, "s3", "tcp-great-circle")
+    best = np.inf
+    for c in itertools.product(range(2), repeat=6):
+        poses = cand.choose(np.array(c))
+        nodes = np.vstack([poses, start])
+        walk = np.r_[6, order]
+        best = min(best, pair_times(M, nodes, walk[:-1], walk[1:], "s3", "tcp-great-circle").sum())
+    assert cost == pytest.approx(best, rel=1e-12)
+    nodes = np.vstack([cand.choose(choice), start])
+    walk = np.r_[6, order]
+    assert pair_times(M, nodes, walk[:-1], walk[1:], "s3", "tcp-great-circle").sum() == (
+        pytest.approx(cost, rel=1e-12)
+    )
+
+
+def test_tiny_part_reaches_the_brute_force_optimum():
+    """Five holes: every order and every solution of every hole (120 x 32), from the
+    approach; choose writes that optimum, program only the best order of its solutions;
+    both bounds below their optimum."""
+    job = nc.parse(dome_program(5, 2), "d.mpf")
+    P = hole_poses(job, M)
+    cand = rotary_candidates(job, M, P)
+    start = approach_pose(job, M)[0]
+    flat = np.vstack([cand.poses[:, :2].reshape(10, 5), start])
+    T = np.zeros((11, 11))
+    ii, jj = np.meshgrid(np.arange(11), np.arange(11), indexing="ij")
+    T[ii, jj] = pair_times(M, flat, ii.ravel(), jj.ravel(), "s3", "tcp-great-circle").reshape(
+        11, 11
+    )
+    best_any = best_prog = np.inf
+    for o in itertools.permutations(range(5)):
+        for c in itertools.product(range(2), repeat=5):
+            walk = np.r_[10, np.array(o) * 2 + np.array(c)]
+            t = T[walk[:-1], walk[1:]].sum()
+            best_any = min(best_any, t)
+            if not any(c):
+                best_prog = min(best_prog, t)
+    s = optimize(job, M, time_limit=2.0, quiet=True, configurations="choose").summary()
+    assert s["optimized_travel_s"] == pytest.approx(best_any, rel=1e-9)
+    assert s["lower_bound_s"] <= best_any * (1 + 1e-9)
+    assert s["configurations_changed"] > 0 and s["configuration_alternatives"] == 5
+    p = optimize(job, M, time_limit=2.0, quiet=True).summary()
+    assert p["optimized_travel_s"] == pytest.approx(best_prog, rel=1e-9)
+    assert p["configurations_changed"] == 0 and best_any < best_prog
+
+
+def test_the_rewrite_is_the_same_job_geometrically_and_a_flipped_b_is_not():
+    job = nc.parse(dome_program(40, 3), "d.mpf")
+    res = optimize(job, M, time_limit=2.0, quiet=True, configurations="choose")
+    s = res.summary()
+    assert s["configurations_changed"] > 0
+    assert s["optimized_travel_s"] < s["program_configurations_travel_s"]
+    with pytest.raises(ValueError, match="need a pose_key"):
+        nc.render(job, res.order, rotary=res.rotary)
+    # the exact (non-geometric) check refuses other rotary words
+    with pytest.raises(VerificationError, match="is not in the original"):
+        nc.verify(job, nc.parse(nc.format(job, res.order, res.rotary), "o.mpf"))
+    text, rep = nc.render(job, res.order, rotary=res.rotary, pose_key=geometric_key(M))
+    assert "hole tool tips and beam directions" in rep.checks
+    again = nc.parse(text, "o.mpf")
+    # timed as written: the program read back takes what the summary says
+    assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    # a hole's B sign flipped without C + 180: another direction, not the same job
+    i = next(iter(res.rotary))
+    b, c = res.rotary[i]
+    line = next(ln for ln in text.splitlines() if re.search(rf"B{b:g}\b", ln) and f"C{c:g}" in ln)
+    bad = text.replace(line, line.replace(f"B{b:g}", f"B{-b:g}"), 1)
+    with pytest.raises(VerificationError, match="is not in the original"):
+        nc.verify(job, nc.parse(bad, "b.mpf"), pose_key=geometric_key(M))
+
+
+def test_cli_chooses_and_says_so(tmp_path, capsys):
+    f = tmp_path / "dome.mpf"
+    f.write_text(dome_program(30, 4))
+    out, js = tmp_path / "o.mpf", tmp_path / "s.json"
+    assert main(["optimize", str(f), "-o", str(out), "--json", str(js), "--time-limit", "2",
+                 "--configurations", "choose", "-q"]) == 0  # fmt: skip
+    s = json.loads(js.read_text())
+    assert s["configurations"] == "choose" and s["verified"] and s["configurations_changed"] > 0
+    assert s["optimized_travel_s"] <= s["program_configurations_travel_s"]
+    again = nc.read(out)
+    assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    assert main(["optimize", str(f), "-o", str(tmp_path / "p.mpf"), "--configurations", "x"]) == 2
