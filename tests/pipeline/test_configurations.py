@@ -142,3 +142,22 @@ def test_cli_chooses_and_says_so(tmp_path, capsys):
     again = nc.read(out)
     assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
     assert main(["optimize", str(f), "-o", str(tmp_path / "p.mpf"), "--configurations", "x"]) == 2
+
+
+@pytest.mark.parametrize("dialect, ext", [("iso", "tap"), ("linuxcnc", "ngc")])
+def test_iso_and_linuxcnc_programs_choose_too(dialect, ext):
+    """G43.4 and LinuxCNC's TCP programs: rotary words are axis positions there too; the
+    rewrite reads back as the same job, timed as the summary says, above the bound (for
+    LinuxCNC's own timing law, which keeps no axis limit, on its own times)."""
+    from holeseq.fixtures.sample import PanelSpec, panel_program
+
+    job = nc.parse(panel_program(PanelSpec(holes=40, seed=1), dialect=dialect), f"p.{ext}",
+                   dialect=dialect)  # fmt: skip
+    res = optimize(job, M, time_limit=1.0, quiet=True, configurations="choose")
+    s = res.summary()
+    assert s["configuration_alternatives"] == 40
+    key = geometric_key(M) if res.rotary else None
+    text, _ = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
+    again = nc.parse(text, f"o.{ext}", dialect=dialect)
+    assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)

@@ -206,9 +206,15 @@ def choose_bound(
         ok = (ca[None] < count[a][:, None]) & (cb[None] < count[b][:, None])
         return node(a[:, None], ca[None]), node(b[:, None], cb[None]), ok
 
+    # s2 need not keep the axes' limits and LinuxCNC does not: no bound but their own times
+    timed = strategy in ("s2", "linuxcnc")
+
     def cheapest_bound(a, b):
         x, y, ok = combos(a, b)
-        t = pair_bounds(machine, nodes, x[ok], y[ok], path)
+        if timed:
+            t = pair_times(machine, nodes, x[ok], y[ok], strategy, path)
+        else:
+            t = pair_bounds(machine, nodes, x[ok], y[ok], path)
         out = np.full(x.shape, np.inf)
         out[ok] = t
         return out
@@ -234,7 +240,7 @@ def choose_bound(
     B = np.zeros((N, N))
     t = cheapest_bound(ii, jj).min(axis=1)
     B[ii, jj] = B[jj, ii] = t
-    exact = np.zeros((N, N), dtype=bool)
+    exact = np.full((N, N), timed)
     np.fill_diagonal(exact, True)
     oc = OrderedClusters.around(lab, B) if lab.max() > 0 else None
 
