@@ -666,6 +666,17 @@ def _print_summary(s: dict) -> None:
             f"travel, {s['time_optimal_pct']:.1f} % less than the controller's",
             highlight=False,
         )
+    if s.get("configurations") == "choose":
+        vectors = s["holes"] - s["configuration_alternatives"]
+        con.print(
+            f"rotary solutions chosen: {s['configurations_changed']} of "
+            f"{s['configuration_alternatives']} holes with alternatives at another one"
+            + (f" ({s['program_configurations_travel_s']:.2f} s with the programmed ones)"
+               if s["program_configurations_travel_s"] is not None else "")
+            + (f"; {vectors} hole(s) keep theirs (a tool vector: the control chooses; or "
+               "machine axes, a swivel, an axis left by an earlier block)" if vectors else ""),
+            highlight=False,
+        )  # fmt: skip
     con.print(f"wrote {s['output']} (verified)", highlight=False)
 
 

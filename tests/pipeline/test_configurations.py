@@ -141,6 +141,13 @@ def test_cli_chooses_and_says_so(tmp_path, capsys):
     assert s["optimized_travel_s"] <= s["program_configurations_travel_s"]
     again = nc.read(out)
     assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    capsys.readouterr()
+    rep = tmp_path / "r.html"
+    assert main(["optimize", str(f), "-o", str(tmp_path / "o2.mpf"), "--time-limit", "1",
+                 "--configurations", "choose", "--report", str(rep)]) == 0  # fmt: skip
+    assert re.search(r"rotary solutions chosen: \d+ of 30 holes", capsys.readouterr().out)
+    html = rep.read_text()
+    assert "another rotary solution" in html and "chosen with the order:" in html
     assert main(["optimize", str(f), "-o", str(tmp_path / "p.mpf"), "--configurations", "x"]) == 2
 
 

@@ -129,6 +129,13 @@ def _figures(res: OptimizeResult) -> list[str]:
             line=dict(color="firebrick", width=2), name="drilling direction",
             hoverinfo="skip", showlegend=col == 1,
         ), row=1, col=col)  # fmt: skip
+        moved = np.array(sorted(res.rotary), dtype=np.int64)
+        if col == 2 and moved.size:  # holes at another rotary solution than programmed
+            fig.add_trace(go.Scatter3d(
+                x=p[moved, 0], y=p[moved, 1], z=p[moved, 2], mode="markers",
+                marker=dict(symbol="diamond", size=4, color="darkorange"),
+                name="another rotary solution", hoverinfo="skip",
+            ), row=1, col=col)  # fmt: skip
     fig.update_layout(
         height=620,
         margin=dict(l=0, r=0, t=40, b=0),
@@ -214,6 +221,20 @@ def render_report(res: OptimizeResult, job, verify_note: str, summary: dict | No
             "at most this far from optimal",
             f"{s['gap_pct']:.2f} %" if s["gap_pct"] is not None else "no bound for this timing",
         ),
+        *(
+            [
+                (
+                    "rotary solutions",
+                    f"chosen with the order: {s['configurations_changed']} of "
+                    f"{s['configuration_alternatives']} holes with alternatives at another one "
+                    f"(marked in the 3-D view); {s['program_configurations_travel_s']:.2f} s with "
+                    "the programmed ones",
+                )
+            ]
+            if s.get("configurations") == "choose"
+            and s.get("program_configurations_travel_s") is not None
+            else []
+        ),
         ("firing (dwell)", f"{s['firing_time_s']:.2f} s"),
         ("cycle, planner's order", _secs(s["original_cycle_s"])),
         ("cycle, optimized", _secs(s["optimized_cycle_s"])),
@@ -272,8 +293,9 @@ velocity, acceleration and jerk limit; moves between groups run from one group's
 the next one's first (the retract between them is not timed).</li>
 <li>Cycle = travel + firing, where firing is the sum of the programmed dwells (G4 F).</li>
 <li>The lower bound is a cutting-plane LP bound (subtour, blossom and comb inequalities; the
-Held–Karp 1-tree bound above 6000 holes) of each group's problem from where the previous group
-ends; no order of the holes within their groups is faster.</li>
+Held–Karp 1-tree bound above 6000 holes) of the groups sequenced jointly, one after another (a
+run of groups after another: of a path from any of its holes); with rotary solutions chosen,
+over every order and every solution; no order of the holes within their groups is faster.</li>
 <li>Holes are re-ordered only within their groups; header, separators and footer stay.</li>
 <li>"Time-optimal trajectory" (when asked for) re-times the written order's moves along the
 same paths with strategy s4, the fastest law under the same limits (linear programs,
