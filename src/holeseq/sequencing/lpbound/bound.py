@@ -11,7 +11,7 @@ import numpy as np
 from holeseq.sequencing.core import CostRefiner, Problem
 from holeseq.sequencing.heuristics import Incumbent, nn
 from holeseq.sequencing.lpbound.graph import _components, _single_linkage
-from holeseq.sequencing.lpbound.knobs import BRANCH_NODES, MAX_NODES
+from holeseq.sequencing.lpbound.knobs import BRANCH_NODES, LEAN_NODES, MAX_NODES, START_NEIGHBOURS
 from holeseq.sequencing.lpbound.model import _Model, _nearest_edges
 from holeseq.sequencing.lpbound.separation import _blossom_cuts, _comb_cuts, _set_of, _subtour_cuts
 
@@ -125,7 +125,8 @@ def lp_bound(
         [s]; the bound of the last dual solution is returned when it runs out.
     **options :
         Of `solve_lp`: ``blossoms`` (rows beyond the subtour LP, default True), ``branch``
-        (default True), ``neighbours`` (each node's cheapest edges the LP starts from, 8),
+        (default True), ``neighbours`` (each node's cheapest edges the LP starts from;
+        default `START_NEIGHBOURS`),
         ``max_rounds`` (a cap on the LP solves, for results that do not depend on the clock),
         ``refine`` (a `CostRefiner`: estimates below the true costs, raised where the LP
         looks), ``stop_gap`` (stop once ``upper`` is proven within this fraction).
@@ -140,7 +141,7 @@ def solve_lp(
     time_limit: float = 2.0,
     blossoms: bool = True,
     branch: bool = True,
-    neighbours: int = 8,
+    neighbours: int | None = None,
     branch_nodes: int = BRANCH_NODES,
     lp_share: float = 0.5,
     max_rounds: int | None = None,
@@ -160,6 +161,8 @@ def solve_lp(
     if N > MAX_NODES or N < 4:
         return -np.inf, None
     lp = _Model(problem)
+    if neighbours is None:
+        neighbours = START_NEIGHBOURS[N >= LEAN_NODES]
     edges = [_nearest_edges(C, n, F, has_f, min(neighbours, n - 1), big)]
     if not problem.closed:
         edges.append(np.column_stack([np.arange(n), np.full(n, n)]))

@@ -6,6 +6,17 @@ import numpy as np
 
 EPS = 1e-6  # LP values within this of 0 or 1 count as 0 or 1
 MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
+# Each node's cheapest edges the LP starts from, and the solves a slack cut row survives, on
+# LPs of `LEAN_NODES` nodes and more: there a smaller LP solves faster, pricing adds what it
+# lacks and a cut found again costs less than one kept. 5 and 1 instead of 8 and 2 (2 cores,
+# 3 s / 7 s): the bundled panel's joint bound 0.34 % -> 0.31 % from its order at 7 s, the
+# 1200-hole ring 0.35 % -> 0.20 %; TSPLIB 1000-1900 nodes at 3 s within 1.19 % at worst
+# (fl1400, was 1.39 %), 10 of 14 closer, 4 up to 0.02 % less. Smaller LPs keep 8 and 2: they
+# are quick either way, and per round (a capped round count) 8 and 2 prove more (pr76 after
+# 20 rounds: 1.45 % below the optimum with 5 and 1, under 1 % with 8 and 2)
+LEAN_NODES = 1000
+START_NEIGHBOURS = (8, 5)  # below / from LEAN_NODES
+PURGE_ROUNDS = (2, 1)
 BRANCH_NODES = 400  # branch and bound only below this
 THRESHOLDS = (EPS, 0.1, 0.3)  # blossom handles: components of the edges above these
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size

@@ -9,7 +9,7 @@ from numba import njit
 
 from holeseq.highs import silent_highs
 from holeseq.sequencing.core import Problem, neighbour_lists
-from holeseq.sequencing.lpbound.knobs import EPS
+from holeseq.sequencing.lpbound.knobs import EPS, LEAN_NODES, PURGE_ROUNDS
 
 
 @njit(cache=True)
@@ -244,11 +244,13 @@ class _Model:
         self.rhs = np.concatenate([self.rhs, rhs])
         self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
 
-    def purge(self, rounds: int = 2) -> None:
-        """Delete the cut rows slack in the last ``rounds`` solves (the LP stays small; a cut
-        needed again is found again)."""
+    def purge(self, rounds: int | None = None) -> None:
+        """Delete the cut rows slack in the last ``rounds`` solves (default `PURGE_ROUNDS`;
+        the LP stays small; a cut needed again is found again)."""
         if self.rhs.size == 0:
             return
+        if rounds is None:
+            rounds = PURGE_ROUNDS[self.N >= LEAN_NODES]
         act = np.asarray(self.h.getSolution().row_value)[self.N :]
         slack = self.rhs[: act.size] - act
         self.age[: act.size] = np.where(slack > 1e-3, self.age[: act.size] + 1, 0)
