@@ -168,3 +168,17 @@ def test_iso_and_linuxcnc_programs_choose_too(dialect, ext):
     again = nc.parse(text, f"o.{ext}", dialect=dialect)
     assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
     assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+
+
+def test_nothing_to_choose_is_the_programs_result():
+    """Tool vectors only (the control chooses): choose changes nothing, keeps the search's
+    own bound, and writes the same order as program."""
+    text = "TRAORI\n" + "".join(
+        f"G0 X{x} Y{y} Z0 A3=0 B3=0.5 C3=0.866\nM64\n" for x, y in [(0, 0), (9, 1), (3, 7), (5, 2)]
+    ) + "M30\n"  # fmt: skip
+    job = nc.parse(text, "v.mpf")
+    c = optimize(job, M, time_limit=0.5, quiet=True, configurations="choose").summary()
+    p = optimize(job, M, time_limit=0.5, quiet=True).summary()
+    assert c["configuration_alternatives"] == 0 and c["configurations_changed"] == 0
+    assert c["optimized_travel_s"] == pytest.approx(p["optimized_travel_s"], rel=1e-12)
+    assert c["lower_bound_s"] == pytest.approx(p["lower_bound_s"], rel=1e-12)

@@ -38,6 +38,9 @@ __all__ = [
 # solutions kept per hole, nearest the programmed one first: a B/C table has 2 (a limited C
 # of two turns 4), a head-head fork with C limited to +-370 deg up to 4
 MAX_CANDIDATES = 4
+# pairs of holes whose candidates' bounds are computed at once by `choose_bound` (with 4
+# candidates, 16 moves a pair: 2 x 16 x 8 bytes of indices a pair, 50 MB a chunk)
+CHUNK_PAIRS = 200_000
 
 
 @dataclass(frozen=True)
@@ -238,8 +241,9 @@ def choose_bound(
         return best
 
     B = np.zeros((N, N))
-    t = cheapest_bound(ii, jj).min(axis=1)
-    B[ii, jj] = B[jj, ii] = t
+    for c0 in range(0, ii.size, CHUNK_PAIRS):  # (pairs, K^2) index arrays: memory in step
+        a, b = ii[c0 : c0 + CHUNK_PAIRS], jj[c0 : c0 + CHUNK_PAIRS]
+        B[a, b] = B[b, a] = cheapest_bound(a, b).min(axis=1)
     exact = np.full((N, N), timed)
     np.fill_diagonal(exact, True)
     oc = OrderedClusters.around(lab, B) if lab.max() > 0 else None

@@ -379,6 +379,8 @@ def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, qu
     changed = np.flatnonzero(np.any(poses[:, 3:] != setup.poses[:, 3:], axis=1))
     rotary = {int(i): (float(poses[i, 3]), float(poses[i, 4])) for i in changed}
     n = setup.poses.shape[0]
+    if not cand.alternatives:  # nothing to choose: the search's own bound is the bound
+        return _Chosen(setup, setup, best, rotary, 0, search.lower_bound_s, program_travel)
     tb = time.perf_counter()
     lb = choose_bound(m, cand, setup.node_group[:n], setup.approach, best.order, t.strategy,
                       t.path,
