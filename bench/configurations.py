@@ -5,7 +5,7 @@ Parts whose holes point all round the pole, where a B/C table reaches each direc
 and a combustor ring (a cylinder's wall, beams inclined above the radial direction), their
 holes in the order of a CAD export. Programmed as a CAM post does (each hole's solution the
 one reached soonest from the previous hole's in that order, `cam_choice`), on
-the thesis' machine and on the head-head example machine. For each: the travel of
+the thesis' machine and on the example head-head, A/C trunnion and head-table machines. For each: the travel of
 `optimize` with ``--configurations program`` and ``choose``, the bound and gap of each, the
 holes whose solution changed, the wall time; the written program is verified (geometrically
 for ``choose``). Prints JSON and a table.
@@ -80,6 +80,8 @@ PARTS = {"dome": dome, "ring": ring}
 MACHINES = {
     "thesis (B/C table)": lambda: Machine.default(),
     "head-head": lambda: Machine.from_toml(ROOT / "examples" / "machine-head-head.toml"),
+    "A/C trunnion": lambda: Machine.from_toml(ROOT / "examples" / "machine-ac-trunnion.toml"),
+    "head-table": lambda: Machine.from_toml(ROOT / "examples" / "machine-head-table.toml"),
 }
 
 

@@ -182,3 +182,26 @@ def test_nothing_to_choose_is_the_programs_result():
     assert c["configuration_alternatives"] == 0 and c["configurations_changed"] == 0
     assert c["optimized_travel_s"] == pytest.approx(p["optimized_travel_s"], rel=1e-12)
     assert c["lower_bound_s"] == pytest.approx(p["lower_bound_s"], rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["ac-trunnion", "head-head", "head-table"])
+def test_every_kind_of_machine_chooses(kind):
+    """The sample part programmed for an A/C trunnion, a B/C head-head and a C-table/B-head
+    machine: their holes have other solutions, choose is never worse than the first order
+    with the programmed ones, is proven the same job geometrically, and is timed as written."""
+    from holeseq.fixtures.sample import PanelSpec, panel_program
+
+    from ..helpers import EXAMPLES
+
+    m = Machine.from_toml(EXAMPLES / f"machine-{kind}.toml")
+    text = panel_program(PanelSpec(holes=60, seed=3), machine=m)
+    job = nc.parse(text, "p.mpf", rotary=m.rotary_names)
+    res = optimize(job, m, time_limit=1.0, quiet=True, configurations="choose")
+    s = res.summary()
+    assert s["configuration_alternatives"] > 0
+    assert s["optimized_travel_s"] <= s["program_configurations_travel_s"] * (1 + 1e-12)
+    assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+    key = geometric_key(m) if res.rotary else None
+    out, _ = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
+    again = nc.parse(out, "o.mpf", rotary=m.rotary_names)
+    assert estimate(again, m)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
