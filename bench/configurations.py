@@ -4,11 +4,11 @@ Parts whose holes point all round the pole, where a B/C table reaches each direc
 ``(B, C)`` and ``(-B, C + 180)``: a dome (holes on a spherical cap, beams along the normals)
 and a combustor ring (a cylinder's wall, beams inclined above the radial direction), their
 holes in the order of a CAD export. Programmed as a CAM post does (each hole's solution the
-one reached soonest from the previous hole's in that order, `cam_choice`), on
-the thesis' machine and on the example head-head, A/C trunnion and head-table machines. For each: the travel of
-`optimize` with ``--configurations program`` and ``choose``, the bound and gap of each, the
-holes whose solution changed, the wall time; the written program is verified (geometrically
-for ``choose``). Prints JSON and a table.
+one reached soonest from the previous hole's in that order, `cam_choice`), on the thesis'
+machine and on the example head-head, A/C trunnion and head-table machines. For each: the
+travel of `optimize` with ``--configurations program`` and ``choose``, the bound and gap of
+each, the holes whose solution changed, the wall time; the written program is verified
+(geometrically for ``choose``). Prints JSON and a table.
 
 Usage: python bench/configurations.py [--time-limit 10] [--parts dome ring] [--json-only]
 """
