@@ -175,7 +175,9 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
     file left, and either no output at all or a verified program no slower than the input
     with a complete JSON summary (null where unknown)."""
     part = tmp_path / "part.mpf"
-    part.write_text(panel_program(PanelSpec(holes=300, seed=3), name="PART"))
+    # 1000 holes: busy at every instant asked (a 300-hole part is proven within 0.1 % and
+    # done in about 3 s, before most of them)
+    part.write_text(panel_program(PanelSpec(holes=1000, seed=3), name="PART"))
     o, js = tmp_path / "o.mpf", tmp_path / "s.json"
     cmd = [sys.executable, "-m", "holeseq_launcher", "optimize", str(part), "-o", str(o),
            "--json", str(js), "--time-limit", "20" if not extra else "2", "--quiet"]  # fmt: skip
