@@ -183,7 +183,10 @@ def test_an_interrupt_writes_nothing_or_a_verified_program_no_slower(tmp_path, s
            "--json", str(js), "--time-limit", "20" if not extra else "2", "--quiet"]  # fmt: skip
     if extra:
         cmd += [extra[0], extra[1], str(tmp_path / "r.html")]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the signals as a terminal delivers them: a test run started in the background (as by
+    # a CI script's `&`) inherits SIGINT ignored, and holeseq rightly keeps it ignored then
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     time.sleep(after)
     finished = proc.poll() is not None  # a fast machine may be done already
     proc.send_signal(sig)
