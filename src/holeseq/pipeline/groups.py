@@ -302,7 +302,9 @@ def _search_group(
             lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
         else:
             status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
-            lb -= pb.offset
+            # a bound of the penalised problem far below its penalties (a subgradient bound
+            # in little time) is a valid but negative one: travel times never are
+            lb = max(lb - pb.offset, 0.0)
         bound_s += time.perf_counter() - tb
     return GroupSearch(order, lb, status, bound_s, interrupted)
 

@@ -425,16 +425,29 @@ JOINT_METHODS = ("best", "chained-2opt", "two-opt", "nn", "exact")
 # travel jointly, 9 813 s one at a time; at 3 s 9 548 s against 9 692 s; 60 groups of 20 at
 # 1 s 1 910 s against 1 937 s; 2 cores, measured)
 JOINT_MIN_S_PER_HOLE = 3e-4
+# and a joint run's fixed costs grow with its square (fast-tsp's integer matrix, the LP's
+# first round: ~3e-8 N^2 s each, several of them): a run of n holes needs about this x n^2 [s]
+# of its budget, so runs hold at most (budget a hole) / this holes (300 groups of 20 at 3 s:
+# runs of 3000 holes took 4.5 s and proved 31 %; the bundled panel joins up to 1 s)
+JOINT_S_PER_HOLE_SQUARED = 3e-7
+# groups in one run: each boundary is a cluster the LP bound must learn (a cut a boundary),
+# and with many its first rounds prove little (300 groups of 20 at 3 s, runs of 83 groups:
+# bound 1 593 s against 9 543 s of travel, 10.5 % from it in runs of 16; 60 groups of 20 in
+# runs of 16 within 0.4 % at 1 and 3 s, 0.1 % in one run: bench/timelimit.py, 2 cores)
+JOINT_MAX_GROUPS = 16
 
 
 def _runs(job, setup: _Setup, method: str, time_limit: float = np.inf) -> list[list[int]]:
     """The groups in runs sequenced jointly (`holeseq.sequencing.clusters`): consecutive
     groups timed alike, where the earlier one's last hole may change (not pinned), up to
-    `JOINT_LIMIT` holes in all, when the budget allows (`JOINT_MIN_S_PER_HOLE`); every group
-    its own run for methods that order by position."""
+    `JOINT_LIMIT` holes in all, when and as far as the budget allows
+    (`JOINT_MIN_S_PER_HOLE`, `JOINT_S_PER_HOLE_SQUARED`, `JOINT_MAX_GROUPS`); every group its
+    own run for methods that order by position."""
     runs: list[list[int]] = []
     size = 0
-    joint = time_limit >= JOINT_MIN_S_PER_HOLE * setup.poses.shape[0]
+    per_hole = time_limit / max(setup.poses.shape[0], 1)
+    joint = per_hole >= JOINT_MIN_S_PER_HOLE
+    most = min(JOINT_LIMIT, per_hole / JOINT_S_PER_HOLE_SQUARED)
     for g, members in enumerate(setup.groups):
         prev = runs[-1][-1] if runs else None
         if (
@@ -443,7 +456,8 @@ def _runs(job, setup: _Setup, method: str, time_limit: float = np.inf) -> list[l
             and method in JOINT_METHODS
             and prev not in job.pinned_last
             and setup.timings[prev].key == setup.timings[g].key
-            and size + len(members) <= JOINT_LIMIT
+            and size + len(members) <= most
+            and len(runs[-1]) < JOINT_MAX_GROUPS
         ):
             runs[-1].append(g)
             size += len(members)

@@ -382,7 +382,8 @@ def solve(
         status = Status.OPTIMAL
     lb = float(min(lb, c)) if lb > -np.inf else float("nan")
     c -= problem.offset
-    lb -= problem.offset
+    if problem.offset:  # below the penalties, no bound: 0 is one where no cost is negative
+        lb = max(lb - problem.offset, 0.0) if np.all(C >= 0) else lb - problem.offset
     gap = (c - lb) / lb if lb and lb > 0 else (0.0 if c == lb else float("nan"))
     return SequenceResult(
         order=order,
