@@ -531,7 +531,15 @@ _PATH = click.Choice(list(PATH_KINDS))
     show_default=True,
     help="Rotary solutions: as programmed, or chosen with the order (each hole's other "
     "solutions of the same tool direction inside the axes' travel; holes programmed by "
-    "rotary axis words under TRAORI/G43.4; the rewrite is verified geometrically).",
+    "rotary axis words under TRAORI/G43.4, vectors with --write-axes, a hole list's rows; "
+    "the rewrite is verified geometrically).",
+)
+@click.option(
+    "--write-axes",
+    is_flag=True,
+    help="Write Sinumerik tool vectors (A3 B3 C3) as the rotary axis positions timed (or "
+    "chosen, with --configurations choose). Otherwise the control chooses them along the "
+    "written order, and the travel and bound say what that costs.",
 )
 @_firing_option
 def optimize(
@@ -555,6 +563,7 @@ def optimize(
     dialect,
     force,
     configurations,
+    write_axes,
 ) -> None:
     """Re-order the holes of PROGRAM (within their groups) for the shortest travel time,
     write the verified program to OUTPUT, and report before / after / bound."""
@@ -587,6 +596,7 @@ def optimize(
             time_optimal=time_optimal,
             controller=controller,
             configurations=configurations,
+            write_axes=write_axes,
         )
     except INTERRUPTS as exc:
         if not is_interrupt(exc):
@@ -596,8 +606,9 @@ def optimize(
     t_write = time.perf_counter()
     with outputs:  # all outputs or none: staged first, renamed together at the end
         # VerificationError unless the same job (geometrically, where solutions changed)
-        key = geometric_key(res.machine) if res.rotary else None
-        text, rep = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
+        rotary = {**res.axes_written, **res.rotary}
+        key = geometric_key(res.machine) if rotary else None
+        text, rep = nc.render(job, res.order, rotary=rotary or None, pose_key=key)
         outputs.stage("-o", text, job.encoding)
         s = res.summary()
         s["interrupted"] = bool(s["interrupted"] or interrupt_pending())
@@ -673,10 +684,19 @@ def _print_summary(s: dict) -> None:
             f"{s['configuration_alternatives']} holes with alternatives at another one"
             + (f" ({s['program_configurations_travel_s']:.2f} s with the programmed ones)"
                if s["program_configurations_travel_s"] is not None else "")
-            + (f"; {vectors} hole(s) keep theirs (a tool vector: the control chooses; or "
-               "machine axes, a swivel, an axis left by an earlier block)" if vectors else ""),
+            + (f"; {vectors} hole(s) keep theirs (a tool vector without --write-axes: the "
+               "control chooses; or machine axes, a swivel, an axis left by an earlier block)"
+               if vectors else ""),
             highlight=False,
         )  # fmt: skip
+    if s.get("control_chosen_holes"):
+        con.print(
+            f"{s['control_chosen_holes']} hole(s) at rotary positions the control chooses (a "
+            "tool vector, a swivel): timed as it takes them along the written order, each "
+            "nearest the previous hole's; the bound holds for every choice"
+            + ("" if s.get("write_axes") else "; --write-axes writes a vector's positions"),
+            highlight=False,
+        )
     con.print(f"wrote {s['output']} (verified)", highlight=False)
 
 

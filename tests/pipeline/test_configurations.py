@@ -205,3 +205,151 @@ def test_every_kind_of_machine_chooses(kind):
     out, _ = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
     again = nc.parse(out, "o.mpf", rotary=m.rotary_names)
     assert estimate(again, m)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+
+
+def vector_dome(n: int, seed: int, approach: str = "A3=0 B3=0 C3=1") -> str:
+    """``n`` holes on a spherical cap programmed by tool vectors (the control chooses the
+    rotary positions), beams along the normals."""
+    rng = np.random.default_rng(seed)
+    lines = ["TRAORI", "ORIWKS", f"G0 X0 Y0 Z60 {approach}"]
+    for _ in range(n):
+        th, ph = np.radians(rng.uniform(10, 45)), rng.uniform(-np.pi, np.pi)
+        d = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        x, y, z = 100.0 * d - [0.0, 0.0, 100.0]
+        lines += [f"G0 X{x:.3f} Y{y:.3f} Z{z:.3f} A3={d[0]:.6f} B3={d[1]:.6f} C3={d[2]:.6f}",
+                  "M64", "G4 F0.1", "M65"]  # fmt: skip
+    return "\n".join([*lines, "G0 Z60", "M30", ""])
+
+
+def _hole_blocks(text: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.startswith("G0 X") and "Z60" not in ln]
+
+
+@pytest.mark.parametrize("configurations", ["program", "choose"])
+def test_a_vector_program_is_timed_as_the_control_runs_it(configurations):
+    """Without --write-axes the control places every hole nearest the previous one in the
+    order written, not where it stood in the program's order: the summary's travel is the
+    rewritten program's own, read back, and the bound holds for every choice of solutions
+    (the brute-force optimum over every order and solution)."""
+    job = nc.parse(vector_dome(5, 6), "v.mpf")
+    res = optimize(job, M, time_limit=1.0, quiet=True, configurations=configurations)
+    s = res.summary()
+    assert s["control_chosen_holes"] == 5 and not res.axes_written and not res.rotary
+    text, _ = nc.render(job, res.order)
+    assert all("A3=" in ln for ln in _hole_blocks(text))
+    again = nc.parse(text, "o.mpf")
+    assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    # every order, every solution of every hole, from the approach
+    P = hole_poses(job, M)
+    cand = rotary_candidates(job, M, P, holes=np.ones(5, dtype=bool))
+    assert np.all(cand.count == 2)
+    start = approach_pose(job, M)[0]
+    flat = np.vstack([cand.poses[:, :2].reshape(10, 5), start])
+    ii, jj = np.meshgrid(np.arange(11), np.arange(11), indexing="ij")
+    T = pair_times(M, flat, ii.ravel(), jj.ravel(), "s3", "tcp-great-circle").reshape(11, 11)
+    best_any = min(
+        T[w[:-1], w[1:]].sum()
+        for o in itertools.permutations(range(5))
+        for c in itertools.product(range(2), repeat=5)
+        for w in [np.r_[10, np.array(o) * 2 + np.array(c)]]
+    )
+    assert s["lower_bound_s"] <= best_any * (1 + 1e-9)
+
+
+def test_the_order_decides_where_the_control_puts_a_vector():
+    """The same vectors in another order: the program read back has other rotary positions
+    than the first program's (so timing the rewrite at the program's would be wrong), and
+    they are what `hole_poses(order=)` and `follow_control` say."""
+    from holeseq.machine import control_chosen, follow_control
+
+    job = nc.parse(vector_dome(30, 7), "v.mpf")
+    P = hole_poses(job, M)
+    order = np.arange(30)[::-1]
+    again = nc.parse(nc.format(job, order), "o.mpf")
+    Q = hole_poses(again, M)  # in the new order
+    assert np.allclose(Q, hole_poses(job, M, order)[order], atol=1e-9)
+    assert np.allclose(Q, follow_control(M, P, control_chosen(job), order,
+                                         approach_pose(job, M)[0][3:])[order], atol=1e-9)  # fmt: skip
+    assert np.abs(Q[:, 3:] - P[order, 3:]).max() > 1.0
+
+
+def test_the_first_vector_is_placed_nearest_the_approach():
+    d = np.array([0.3, 0.2, np.sqrt(1 - 0.13)])
+    sols = M.rotary_for_direction(d)
+    assert len(sols) == 2
+    for b, c in sols:
+        text = (f"TRAORI\nG0 X0 Y0 Z60 B{b:.6f} C{c:.6f}\n"
+                f"G0 X1 Y2 Z3 A3={d[0]} B3={d[1]} C3={d[2]}\nM64\nM30\n")  # fmt: skip
+        got = hole_poses(nc.parse(text, "v.mpf"), M)[0, 3:]
+        assert got == pytest.approx((b, c), abs=1e-6)
+
+
+def test_write_axes_writes_the_positions_timed_and_may_choose_them():
+    """--write-axes: every vector's block holds the rotary positions the travel was timed
+    at (no vector left), proven the same job geometrically, read back as timed; choosing
+    them too is never worse, and on this dome better."""
+    job = nc.parse(vector_dome(30, 9), "v.mpf")
+    got = {}
+    for conf in ("program", "choose"):
+        res = optimize(job, M, time_limit=1.0, quiet=True, write_axes=True,
+                       configurations=conf)  # fmt: skip
+        s = got[conf] = res.summary()
+        assert s["write_axes"] and s["control_chosen_holes"] == 0 and len(res.axes_written) == 30
+        rot = {**res.axes_written, **res.rotary}
+        text, rep = nc.render(job, res.order, rotary=rot, pose_key=geometric_key(M))
+        assert "hole tool tips and beam directions" in rep.checks
+        blocks = _hole_blocks(text)
+        assert len(blocks) == 30 and not any("A3=" in ln or "C3=" in ln for ln in blocks)
+        assert all(re.search(r" B-?[\d.]+ C-?[\d.]+$", ln) for ln in blocks)
+        again = nc.parse(text, "o.mpf")
+        assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+        assert s["lower_bound_s"] <= s["optimized_travel_s"] * (1 + 1e-9)
+    assert got["choose"]["configurations_changed"] > 0
+    assert got["choose"]["optimized_travel_s"] < got["program"]["optimized_travel_s"]
+
+
+def test_write_axes_refuses_iso_vectors(tmp_path):
+    from holeseq.errors import InputError
+
+    text = "G43.5 H1\nG0 X0 Y0 Z0 I0 J0.5 K0.866\nM64\nG0 X5 Y0 Z0 I0 J0 K1\nM64\nM30\n"
+    job = nc.parse(text, "v.tap", dialect="iso")
+    with pytest.raises(InputError, match=r"v\.tap:2: --write-axes: .*G43\.5 I J K"):
+        optimize(job, M, time_limit=0.5, quiet=True, write_axes=True)
+    f = tmp_path / "v.mpf"
+    f.write_text(vector_dome(12, 10))
+    out = tmp_path / "o.mpf"
+    assert main(["optimize", str(f), "-o", str(out), "--time-limit", "1", "--write-axes",
+                 "-q"]) == 0  # fmt: skip
+    assert not any("A3=" in ln for ln in _hole_blocks(out.read_text()))
+
+
+def test_a_hole_list_chooses_and_writes_its_rotary_columns():
+    """A CSV hole list is workpiece poses: its holes take other solutions, written in their
+    b, c columns (every other field as it was), proven the same tool tips and directions;
+    a b sign flipped without c + 180 is not."""
+    P = hole_poses(nc.parse(dome_program(30, 11), "d.mpf"), M)
+    rows = ["id,x,y,z,b,c,diameter"] + [
+        f"h{i},{p[0]:.3f},{p[1]:.3f},{p[2]:.3f},{p[3]:.3f},{p[4]:.3f},0.{i % 7 + 3}"
+        for i, p in enumerate(P)
+    ]
+    job = nc.parse("\n".join(rows) + "\n", "d.csv")
+    res = optimize(job, M, time_limit=1.0, quiet=True, configurations="choose")
+    s = res.summary()
+    assert s["configuration_alternatives"] == 30 and s["configurations_changed"] > 0
+    with pytest.raises(VerificationError, match="other holes"):
+        nc.render(job, res.order, rotary=res.rotary, pose_key=lambda prog, i: prog.key(i))
+    text, rep = nc.render(job, res.order, rotary=res.rotary, pose_key=geometric_key(M))
+    assert "hole tool tips and beam directions" in rep.checks
+    again = nc.parse(text, "o.csv")
+    assert estimate(again, M)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
+    i = next(iter(res.rotary))
+    out = {r.split(",")[0]: r.split(",") for r in text.splitlines()[1:]}
+    src = rows[i + 1].split(",")
+    assert out[src[0]][6] == src[6] and out[src[0]][1:4] == src[1:4]
+    assert float(out[src[0]][4]) == pytest.approx(res.rotary[i][0], abs=1e-9)
+    b = out[src[0]][4]
+    bad = text.replace(f"{src[0]},{','.join(out[src[0]][1:4])},{b},",
+                       f"{src[0]},{','.join(out[src[0]][1:4])},{-float(b):.10f},")  # fmt: skip
+    assert bad != text
+    with pytest.raises(VerificationError, match="other holes"):
+        nc.verify(job, nc.parse(bad, "b.csv"), pose_key=geometric_key(M))

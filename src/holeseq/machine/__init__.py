@@ -12,7 +12,14 @@ from holeseq.machine.controllers import CONTROLLERS, Controller, controller_mode
 from holeseq.machine.kinematics import Chain, RotaryAxis, direction_to_angles, tool_direction
 from holeseq.machine.linuxcnc import NO_JERK, read_ini
 from holeseq.machine.model import AXES, KINEMATICS, Axis, Machine
-from holeseq.machine.poses import approach_pose, hole_axes, hole_poses, programmed_coordinates
+from holeseq.machine.poses import (
+    approach_pose,
+    control_chosen,
+    follow_control,
+    hole_axes,
+    hole_poses,
+    programmed_coordinates,
+)
 
 __all__ = [
     "AXES",
@@ -25,8 +32,10 @@ __all__ = [
     "Machine",
     "RotaryAxis",
     "approach_pose",
+    "control_chosen",
     "controller_model",
     "direction_to_angles",
+    "follow_control",
     "g00_machine",
     "hole_axes",
     "hole_poses",

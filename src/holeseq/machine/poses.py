@@ -5,7 +5,9 @@ Under TRAORI a program's coordinates are workpiece coordinates; without a transf
 machine axes; frames (`holeseq.nc.frames`) place them, and a CYCLE800 swivel points the tool
 of holes without rotary words along its Z. Tool vectors (``A3 B3 C3``) become the rotary
 axis positions inside their travel nearest the previous hole's (`Machine.rotary_for_direction`:
-the control's choice of the nearer solution; on the pole the undetermined axis stays).
+the control's choice of the nearer solution; on the pole the undetermined axis stays), the
+first hole's nearest the approach's: where the control chooses, a hole's axes depend on the
+order the holes are drilled in (``order=``), and so does the travel.
 """
 
 from __future__ import annotations
@@ -17,13 +19,53 @@ from holeseq.machine.model import Machine
 from holeseq.nc import HoleList, Program
 from holeseq.nc.frames import IDENTITY
 
-__all__ = ["approach_pose", "hole_axes", "hole_poses", "programmed_coordinates"]
+__all__ = [
+    "approach_pose",
+    "control_chosen",
+    "follow_control",
+    "hole_axes",
+    "hole_poses",
+    "programmed_coordinates",
+]
 
 
-def programmed_coordinates(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
+def control_chosen(job: Program | HoleList) -> np.ndarray:
+    """Which holes' rotary axis positions the control chooses (a tool vector, a swivel's
+    plane), shape (N,): they follow the order the holes are drilled in."""
+    if isinstance(job, HoleList):
+        return np.zeros(job.n_holes, dtype=bool)
+    return np.array([h.orientation == "vector" or h.swivel_rotary for h in job.holes], dtype=bool)
+
+
+def follow_control(
+    machine: Machine, poses: np.ndarray, chosen: np.ndarray, order, start=None
+) -> np.ndarray:
+    """``poses`` (N, 5) [mm, deg] with the holes ``chosen`` (N,) bool (`control_chosen`) at
+    the rotary positions the control takes drilling in ``order`` (N,): each the solution of
+    its direction nearest the previous hole's, the first's nearest ``start`` (2,) [deg]
+    (where the axes stand before it), as `programmed_coordinates` places them."""
+    out = np.array(poses, dtype=float)
+    chosen = np.asarray(chosen, dtype=bool)
+    if not chosen.any():
+        return out
+    dirs = machine.tool_direction(out)
+    prev = None if start is None else (float(start[0]), float(start[1]))
+    for i in (int(i) for i in order):
+        if chosen[i]:
+            out[i, 3:] = machine.rotary_for_direction(dirs[i], prev)[0]
+        prev = (float(out[i, 3]), float(out[i, 4]))
+    return out
+
+
+def programmed_coordinates(
+    job: Program | HoleList, machine: Machine | None = None, order=None
+) -> np.ndarray:
     """The coordinates as programmed ``[X, Y, Z, R1, R2]`` per hole (the machine's rotary
     addresses), frames applied, shape (N, 5): workpiece coordinates under TRAORI (and under a
-    swivel), else machine axes. A hole list's are its workpiece poses."""
+    swivel), else machine axes. A hole list's are its workpiece poses. ``order`` (N,): the
+    order the holes are drilled in (default the program's), which decides the rotary positions
+    the control chooses (`control_chosen`): each nearest the previous hole's, the first
+    nearest the approach's."""
     if isinstance(job, HoleList):
         return job.coords.copy()
     machine = machine or Machine.default()
@@ -35,8 +77,10 @@ def programmed_coordinates(job: Program | HoleList, machine: Machine | None = No
             path=job.path,
         )
     out = np.empty((len(job.holes), 5))
-    prev: tuple[float, float] | None = None
-    for i, h in enumerate(job.holes):
+    a0 = approach_pose(job, machine)
+    prev: tuple[float, float] | None = None if a0 is None else tuple(a0[0][3:])
+    for i in range(len(job.holes)) if order is None else (int(i) for i in order):
+        h = job.holes[i]
         v = h.values
         xyz = np.array((v["X"], v["Y"], v["Z"]))
         framed = not h.frame.unknown and h.frame != IDENTITY
@@ -65,10 +109,11 @@ def _in_machine_axes(job: Program) -> np.ndarray:
     )
 
 
-def hole_poses(job: Program | HoleList, machine: Machine | None = None) -> np.ndarray:
-    """Workpiece poses ``[x, y, z, r1, r2]`` [mm, deg] of the holes, shape (N, 5)."""
+def hole_poses(job: Program | HoleList, machine: Machine | None = None, order=None) -> np.ndarray:
+    """Workpiece poses ``[x, y, z, r1, r2]`` [mm, deg] of the holes, shape (N, 5), drilled in
+    ``order`` (default the program's; see `programmed_coordinates`)."""
     machine = machine or Machine.default()
-    p = programmed_coordinates(job, machine)
+    p = programmed_coordinates(job, machine, order)
     if isinstance(job, HoleList):
         return p
     axes = _in_machine_axes(job)

@@ -89,10 +89,8 @@ def read(
 
 
 def format(job: Program | HoleList, order, rotary: dict | None = None) -> str:
-    """The text of ``job`` with its holes in ``order`` (and, for a program, the holes of
-    ``rotary`` at those rotary positions: `sinumerik.format_program`)."""
+    """The text of ``job`` with its holes in ``order`` (and the holes of ``rotary`` at those
+    rotary positions: `sinumerik.format_program`, `holelist.format_csv`)."""
     if rotary:
-        if isinstance(job, HoleList):
-            raise ValueError("a hole list keeps its holes' rotary positions")
         return DIALECTS[job.dialect].format(job, order, rotary)
     return DIALECTS[job.dialect].format(job, order)

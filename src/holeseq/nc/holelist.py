@@ -186,13 +186,27 @@ def read_csv(path: str | Path, firing=None, rotary=("B", "C")) -> HoleList:
     return parse_csv(text, p, firing, rotary)
 
 
-def format_csv(holes: HoleList, order) -> str:
-    """The hole list in ``order``, every field as it was written."""
+def format_csv(holes: HoleList, order, rotary: dict | None = None) -> str:
+    """The hole list in ``order``, every field as it was written; ``rotary`` maps holes to
+    other rotary positions (r1, r2) [deg] of their directions, written in their columns (ten
+    decimals, as `sinumerik.rotary_word`; the caller chose them and proves the geometry:
+    `holeseq.nc.verify` with a pose key)."""
     order = [int(i) for i in order]
     check_order(holes, order)
+    rotary = rotary or {}
+    names = [h.strip().lower() for h in holes.header]
+    cols = [names.index(a.lower()) for a in holes.rotary_axes]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(holes.header)
     for i in order:
-        w.writerow(holes.texts[i])
+        row = list(holes.texts[i])
+        for c, v in zip(cols, rotary.get(i, ()), strict=False):
+            row[c] = _number(v)
+        w.writerow(row)
     return buf.getvalue()
+
+
+def _number(value: float) -> str:
+    text = f"{value:.10f}".rstrip("0").rstrip(".")
+    return "0" if text in ("", "-0") else text

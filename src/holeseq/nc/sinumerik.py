@@ -923,7 +923,8 @@ def rotary_word(name: str, value: float) -> str:
 def _motion_text(prog: Program, hole: Hole, rotary: tuple[float, float] | None = None) -> str:
     """The hole's positioning block with G0 and every axis explicit: its own words in their
     order, the axes it did not write (modal values) after them; with ``rotary``, the rotary
-    axes at those positions (another solution of the same direction)."""
+    axes at those positions (another solution of the same direction; a tool vector's words
+    replaced by them)."""
     b = prog.blocks[hole.motion]
     parts, own = [], set()
     names = tuple(prog.rotary_axes)
@@ -935,6 +936,8 @@ def _motion_text(prog: Program, hole: Hole, rotary: tuple[float, float] | None =
         if rotary is not None and t.kind in ("address", "assign") and t.name in names:
             parts.append(rotary_word(t.name, rotary[names.index(t.name)]))
             continue
+        if rotary is not None and t.kind in ("address", "assign") and t.name in VECTOR_AXES:
+            continue  # a tool vector written as the rotary axes' positions (below)
         parts.append(t.text)
     # G0 written where the block relied on the modal G0; not in an ISO canned cycle, where
     # G0 would end the cycle
@@ -942,7 +945,8 @@ def _motion_text(prog: Program, hole: Hole, rotary: tuple[float, float] | None =
     has_g0 = any(t.kind == "address" and t.name == "G" and t.value == 0 for t in b.tokens)
     if not in_cycle and not has_g0:
         parts.insert(0, "G0")
-    order = LINEAR_AXES + (VECTOR_AXES if hole.orientation == "vector" else prog.rotary_axes)
+    vector = hole.orientation == "vector" and rotary is None
+    order = LINEAR_AXES + (VECTOR_AXES if vector else prog.rotary_axes)
     parts += [
         rotary_word(a, rotary[names.index(a)]) if rotary is not None and a in names
         else hole.words[a]

@@ -49,7 +49,10 @@ def _signature(prog: Program, h, pose_key=None) -> tuple:
     key = h.key() if pose_key is None else pose_key(prog, h)
     # the axes it leaves where a block before its group put them: written out, they would
     # move there
-    return (h.orientation, key, _motion_words(prog, h), body, h.state, h.stale)
+    # with a pose key the direction is the key's: a tool vector and the rotary axis
+    # positions giving it are one orientation
+    kind = h.orientation if pose_key is None else None
+    return (kind, key, _motion_words(prog, h), body, h.state, h.stale)
 
 
 def verify(original, reordered, firing=None, rotary=("B", "C"), pose_key=None) -> VerifyReport:
@@ -65,7 +68,8 @@ def verify(original, reordered, firing=None, rotary=("B", "C"), pose_key=None) -
     pose_key : callable ``(program, hole) -> tuple``, optional
         What identifies a hole's pose instead of its every axis value: the geometric key of
         a rewrite that moved holes to other rotary solutions (`holeseq.pipeline`: the tool
-        tip and the beam direction in workpiece coordinates).
+        tip and the beam direction in workpiece coordinates); for a hole list ``(holes,
+        index)``.
 
     Checks: the same header, separators and footer (block for block, N numbers aside); the
     same groups in the same order; in every group the same multiset of holes, a hole being its
@@ -106,11 +110,13 @@ def verify(original, reordered, firing=None, rotary=("B", "C"), pose_key=None) -
         raise fail(f"{len(b.groups)} groups, the original has {len(a.groups)}")
     if isinstance(a, HoleList):
         for g, (ga, gb) in enumerate(zip(a.groups, b.groups, strict=False)):
-            ka = Counter(a.key(i) for i in ga)
-            kb = Counter(b.key(i) for i in gb)
+            # a pose key takes a hole list's holes by index
+            ka = Counter(a.key(i) if pose_key is None else pose_key(a, i) for i in ga)
+            kb = Counter(b.key(i) if pose_key is None else pose_key(b, i) for i in gb)
             if ka != kb:
                 raise fail(f"group {g + 1} holds other holes")
-        return VerifyReport(a.n_holes, len(a.groups), a.n_holes, ("groups", "hole poses"))
+        poses = "hole poses" if pose_key is None else "hole tool tips and beam directions"
+        return VerifyReport(a.n_holes, len(a.groups), a.n_holes, ("groups", poses))
 
     if a.sections != b.sections:
         raise fail("transformation or orientation mode of a group differs")

@@ -5,9 +5,11 @@ candidates' exact move times).
 
 A hole has alternatives only where a different solution is the same job by construction of
 the program: programmed in workpiece coordinates under tool-centre-point control (TRAORI,
-G43.4), by rotary axis words (a tool vector leaves the choice to the control), every rotary
-axis written by its group (none left where a block before the group put it), outside a
-swivel. Every other hole keeps its programmed solution as its only candidate.
+G43.4), by rotary axis words, every rotary axis written by its group (none left where a block
+before the group put it), outside a swivel; a Sinumerik tool vector (``A3 B3 C3``) too when
+its block is written with the rotary axes instead (``write_axes``: else the control chooses,
+`holeseq.machine.control_chosen`); every hole of a hole list (workpiece poses: its rotary
+columns are written). Every other hole keeps its programmed solution as its only candidate.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from holeseq.costs.matrix import pair_bounds, pair_times
 from holeseq.machine import hole_poses
 from holeseq.machine.model import Machine
 from holeseq.nc import HoleList, Program
+from holeseq.nc.program import VECTOR_AXES
 from holeseq.nc.sinumerik import rotary_word
 from holeseq.sequencing import OrderedClusters, lower_bound
 from holeseq.sequencing.configurations import best_configurations
@@ -29,6 +32,7 @@ from holeseq.sequencing.core import Problem
 __all__ = [
     "MAX_CANDIDATES",
     "RotaryCandidates",
+    "choosable",
     "choose_along",
     "choose_bound",
     "geometric_key",
@@ -75,19 +79,27 @@ class RotaryCandidates:
 _PLAIN = re.compile(r"^[A-Z][+-]?(\d+\.?\d*|\.\d+)$")
 
 
-def _eligible(job: Program | HoleList, machine: Machine) -> np.ndarray:
-    """Which holes may take another rotary solution (the module docstring), shape (n,)."""
-    if isinstance(job, HoleList):  # its writer keeps every field as written
-        return np.zeros(len(job.holes), dtype=bool)
+def choosable(job: Program | HoleList, machine: Machine, write_axes: bool = False) -> np.ndarray:
+    """Which holes may take another rotary solution (the module docstring), shape (n,);
+    ``write_axes``: Sinumerik tool vectors too, written as rotary axis positions."""
+    if isinstance(job, HoleList):  # workpiece poses: the columns take another solution
+        return np.ones(job.n_holes, dtype=bool)
     rot = machine.rotary_names
+    vectors = write_axes and job.dialect == "sinumerik"
     return np.array(
         [
             h.transformation == "TRAORI"
-            and h.orientation == "angles"
             and not h.swivel_rotary
-            and not (set(rot) & set(h.implicit))
-            # a plain position (not C=DC(...) or C=ACP(...), whose direction rules differ)
-            and all(_PLAIN.match(h.words.get(a, "")) for a in rot)
+            and (
+                (vectors and h.orientation == "vector")
+                or (
+                    h.orientation == "angles"
+                    and not (set(rot) & set(h.implicit))
+                    # a plain position (not C=DC(...) or C=ACP(...), whose direction rules
+                    # differ)
+                    and all(_PLAIN.match(h.words.get(a, "")) for a in rot)
+                )
+            )
             for h in job.holes
         ],
         dtype=bool,
@@ -104,14 +116,15 @@ def _as_written(value: float, modulo: bool) -> float:
 
 def rotary_candidates(
     job: Program | HoleList, machine: Machine, poses: np.ndarray,
-    max_candidates: int = MAX_CANDIDATES,
+    max_candidates: int = MAX_CANDIDATES, holes: np.ndarray | None = None,
 ) -> RotaryCandidates:  # fmt: skip
-    """The candidates of every hole of ``job`` at ``poses`` (n, 5) (`hole_poses`)."""
+    """The candidates of every hole of ``job`` at ``poses`` (n, 5) (`hole_poses`): every
+    solution of the holes ``holes`` (n,) bool (default `choosable`), the others' own."""
     p = np.asarray(poses, dtype=float)
     n = p.shape[0]
     out = np.repeat(p[:, None, :], max_candidates, axis=1)
     count = np.ones(n, dtype=np.int64)
-    ok = _eligible(job, machine)
+    ok = choosable(job, machine) if holes is None else np.asarray(holes, dtype=bool)
     dirs = machine.tool_direction(p)
     for i in np.flatnonzero(ok):
         try:
@@ -166,16 +179,26 @@ def geometric_key(machine: Machine):
     not)."""
     cache: dict = {}
     rot = set(machine.rotary_names)
+    vector = set(VECTOR_AXES)  # a tool vector written as rotary axes is the same direction
 
     def key(prog, hole) -> tuple:
+        if isinstance(prog, HoleList):  # a hole by its index: its row but the rotary columns
+            _, tips, dirs = _geometry(prog)
+            names = [h.strip().lower() for h in prog.header]
+            skip = {names.index(a.lower()) for a in prog.rotary_axes}
+            row = tuple(v for c, v in enumerate(prog.texts[hole]) if c not in skip)
+            return (row, int(prog.group_of[hole]), tuple(tips[hole]), tuple(dirs[hole]))
+        _, tips, dirs = _geometry(prog)
+        own = tuple((k, v) for k, v in sorted(hole.values.items()) if k not in rot | vector)
+        return (*own, tuple(tips[hole.index]), tuple(dirs[hole.index]))
+
+    def _geometry(prog) -> tuple:
         got = cache.get(id(prog))
         if got is None:
             P = hole_poses(prog, machine)
             got = cache[id(prog)] = (prog, np.round(P[:, :3], 9) + 0.0,
                                      np.round(machine.tool_direction(P), 9) + 0.0)  # fmt: skip
-        _, tips, dirs = got
-        own = tuple((k, v) for k, v in sorted(hole.values.items()) if k not in rot)
-        return (*own, tuple(tips[hole.index]), tuple(dirs[hole.index]))
+        return got
 
     return key
 

@@ -24,10 +24,16 @@ import numpy as np
 
 from holeseq.costs import weighted_distance
 from holeseq.errors import INTERRUPTS, InputError, check_choice, interrupt_pending, is_interrupt
-from holeseq.machine import approach_pose, hole_poses
+from holeseq.machine import approach_pose, control_chosen, follow_control, hole_poses
 from holeseq.machine.controllers import between_blocks_s
 from holeseq.machine.model import Machine
-from holeseq.pipeline.configurations import choose_along, choose_bound, rotary_candidates
+from holeseq.nc import Program
+from holeseq.pipeline.configurations import (
+    choosable,
+    choose_along,
+    choose_bound,
+    rotary_candidates,
+)
 from holeseq.pipeline.groups import (
     EXACT_NEIGHBOURS,
     GROUP_OVERHEAD_S,
@@ -95,6 +101,9 @@ class OptimizeResult:
     rotary: dict = field(default_factory=dict)  # hole -> (r1, r2) [deg] where chosen otherwise
     configuration_alternatives: int = 0  # holes with more than one rotary solution
     program_configurations_travel_s: float | None = None  # the first order, as programmed
+    write_axes: bool = False  # tool vectors written as rotary axis positions
+    axes_written: dict = field(default_factory=dict)  # hole -> (r1, r2) [deg]: its vector's
+    control_chosen: int = 0  # holes whose rotary positions the control chooses (in order)
 
     @property
     def machine(self) -> Machine:
@@ -146,6 +155,8 @@ class OptimizeResult:
             "configurations_changed": len(self.rotary),
             "configuration_alternatives": self.configuration_alternatives,
             "program_configurations_travel_s": self.program_configurations_travel_s,
+            "write_axes": self.write_axes,
+            "control_chosen_holes": self.control_chosen,
             "method": self.method,
             "status": [st.value for st in self.statuses],
             # the clock (results may differ run to run), or the methods themselves (converged
@@ -232,6 +243,7 @@ def optimize(
     time_optimal: bool = False,
     controller: str | None = None,
     configurations: str = "program",
+    write_axes: bool = False,
 ) -> OptimizeResult:
     """Re-order ``job``'s holes (within their groups) to minimise the travel time.
 
@@ -263,25 +275,46 @@ def optimize(
         so far; the best of the three; the bound over every order and solution
         (`choose_bound`). The time limit goes 40 / 20 / 20 % to the searches, 20 % to the
         bound.
+    write_axes : bool
+        Write Sinumerik tool vectors (``A3 B3 C3``) as the rotary axis positions timed (and,
+        with ``choose``, chosen). Otherwise the control chooses them (`control_chosen`), and
+        they follow the order: the written order is timed at the positions it takes along it
+        (each nearest the previous hole's), and where it has a choice the bound holds for
+        every choice (`choose_bound`, 20 % of the time limit).
     """
     t_all = time.perf_counter()
     check_choice(method, METHODS, "method", InputError)
     check_choice(configurations, CONFIGURATIONS, "configurations", InputError)
     if time_limit is None:
-        time_limit = auto_time_limit(len(job.holes))
+        time_limit = auto_time_limit(job.n_holes)
     setup = _setup(job, machine, strategy, path, controller, start, end)
+    m = setup.timings[0].machine
+    written = _axes_written(job, m, write_axes)
+    ctrl = control_chosen(job) & ~written
     t0 = time.perf_counter()
     original_moves = walk_times(setup.timings, setup.node_group, setup.nodes,
                                 setup.walk(setup.program_order))  # fmt: skip
     choose = configurations == "choose"
-    search = _sequence_groups(job, setup, method,
-                              time_limit * (CHOOSE_FIRST_SHARE if choose else 1.0),
-                              seed, k, quiet, time.perf_counter() - t0)  # fmt: skip
+    # holes the control places: a bound over every choice it has
+    ctrl_cand = rotary_candidates(job, m, setup.poses, holes=ctrl) if ctrl.any() else None
+    ctrl_bound = ctrl_cand is not None and ctrl_cand.alternatives > 0
+    share = CHOOSE_FIRST_SHARE if choose else 1.0 - CONTROL_BOUND_SHARE if ctrl_bound else 1.0
+    search = _sequence_groups(job, setup, method, time_limit * share, seed, k, quiet,
+                              time.perf_counter() - t0)  # fmt: skip
     chosen = None
     if choose and not search.interrupted:
-        chosen = _choose(job, setup, search, method, time_limit, seed, k, quiet)
+        chosen = _choose(job, setup, search, method, time_limit, seed, k, quiet,
+                         choosable(job, m, write_axes), ctrl)  # fmt: skip
         setup, search = chosen.setup, chosen.search
+    elif ctrl_bound and not search.interrupted:
+        lb = _bound_over(setup, ctrl_cand, search.order, CONTROL_BOUND_SHARE * time_limit)
+        search = replace(search, lower_bound_s=lb.bound, bound_s=search.bound_s + lb.seconds,
+                         solve_s=search.solve_s + lb.seconds)  # fmt: skip
     order = search.order
+    program_setup = setup if chosen is None else chosen.program_setup
+    start_rotary = _control_start(job, m)
+    if ctrl.any():  # as the control drills them in this order
+        setup = _with_poses(setup, follow_control(m, setup.poses, ctrl, order, start_rotary))
     optimized_moves = walk_times(setup.timings, setup.node_group, setup.nodes, setup.walk(order))
     # groups sequenced jointly (one run, the usual case) have one bound, valid for every
     # order; a run after another has the bound of a path from any of its holes (or from the
@@ -290,8 +323,9 @@ def optimize(
         # never hand back a slower program, interrupted or not: the planner's order is a valid
         # answer too
         order, optimized_moves = setup.program_order, original_moves
+        setup = program_setup
         if chosen is not None:  # with the programmed solutions (the bound still holds)
-            setup, chosen = chosen.program_setup, replace(chosen, rotary={})
+            chosen = replace(chosen, rotary={})
     statuses = search.statuses
     res = OptimizeResult(
         order, setup.program_order, setup.poses, setup.approach, original_moves,
@@ -310,6 +344,10 @@ def optimize(
         res.configuration_alternatives = chosen.alternatives
         res.program_configurations_travel_s = chosen.program_travel
         res.lower_bound_s = chosen.lower_bound
+    res.write_axes = bool(write_axes)
+    res.axes_written = {int(i): (float(setup.poses[i, 3]), float(setup.poses[i, 4]))
+                        for i in np.flatnonzero(written)}  # fmt: skip
+    res.control_chosen = int(ctrl.sum())
     res.between_blocks_s = between_blocks_s(setup.timings[0].controller, setup.timings[0].machine,
                                             job.dwell_blocks)  # fmt: skip
     _extras(res, setup, search, time_optimal, compare, time_limit, seed, quiet)
@@ -318,6 +356,52 @@ def optimize(
 
 
 CONFIGURATIONS = ("program", "choose")
+# of the time limit, where the control chooses some holes' rotary positions among several
+# (tool vectors): the bound over every choice (the search has the rest)
+CONTROL_BOUND_SHARE = 0.2
+
+
+def _axes_written(job, machine: Machine, write_axes: bool) -> np.ndarray:
+    """The holes whose tool vector is written as rotary axis positions, shape (n,); an ISO
+    program's vectors (G43.5 I J K) cannot be: its rotary words need G43.4."""
+    if not write_axes or not isinstance(job, Program):
+        return np.zeros(job.n_holes, dtype=bool)
+    vec = np.array([h.orientation == "vector" for h in job.holes], dtype=bool)
+    if vec.any() and job.dialect != "sinumerik":
+        h = job.holes[int(np.argmax(vec))]
+        raise InputError(
+            "--write-axes: an ISO program's tool vectors (G43.5 I J K) stay as written: "
+            "rotary axis words need G43.4",
+            path=job.path, line=job.blocks[h.motion].line,
+        )  # fmt: skip
+    return choosable(job, machine, True) & vec
+
+
+def _control_start(job, machine: Machine) -> np.ndarray | None:
+    """Where the rotary axes stand before the first hole [deg] (2,), or None: the control's
+    choice for the first hole it places is the solution nearest there."""
+    a = approach_pose(job, machine)
+    return None if a is None else a[0][3:]
+
+
+@dataclass(frozen=True)
+class _Bound:
+    bound: float
+    seconds: float
+
+
+def _bound_over(setup: _Setup, cand, order: np.ndarray, budget: float) -> _Bound:
+    """`choose_bound` over the candidates ``cand`` for ``setup``'s groups and ends."""
+    t = setup.timings[0]
+    n = setup.poses.shape[0]
+    tb = time.perf_counter()
+    lb = choose_bound(t.machine, cand, setup.node_group[:n], setup.approach, order, t.strategy,
+                      t.path, max(0.05, budget),
+                      first=setup.first_hole if setup.approach is None else None,
+                      last=setup.last_hole)  # fmt: skip
+    return _Bound(lb, time.perf_counter() - tb)
+
+
 # of the time limit with ``choose``: the first search's (on the programmed solutions: where
 # none changes, the order is as good as without), each later one's; the bound has the rest
 CHOOSE_FIRST_SHARE = 0.4
@@ -344,11 +428,14 @@ def _with_poses(setup: _Setup, poses: np.ndarray) -> _Setup:
     return replace(setup, poses=poses, nodes=nodes)
 
 
-def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, quiet) -> _Chosen:
-    """`optimize`'s ``configurations="choose"`` after the first search (see there)."""
+def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, quiet,
+            holes: np.ndarray, ctrl: np.ndarray) -> _Chosen:  # fmt: skip
+    """`optimize`'s ``configurations="choose"`` after the first search (see there): the
+    solutions of ``holes`` (n,) chosen, the bound over those and the ones the control
+    chooses (``ctrl`` (n,))."""
     t = setup.timings[0]
     m = t.machine
-    cand = rotary_candidates(job, m, setup.poses)
+    cand = rotary_candidates(job, m, setup.poses, holes=holes)
     walk = setup.walk(search.order)
     program_travel = float(walk_times(setup.timings, setup.node_group, setup.nodes, walk).sum())
     choice, cost = choose_along(m, cand, search.order, setup.approach, t.strategy, t.path)
@@ -378,18 +465,13 @@ def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, qu
     poses = cand.choose(choice)
     changed = np.flatnonzero(np.any(poses[:, 3:] != setup.poses[:, 3:], axis=1))
     rotary = {int(i): (float(poses[i, 3]), float(poses[i, 4])) for i in changed}
-    n = setup.poses.shape[0]
-    if not cand.alternatives:  # nothing to choose: the search's own bound is the bound
+    bcand = rotary_candidates(job, m, setup.poses, holes=holes | ctrl) if ctrl.any() else cand
+    if not bcand.alternatives:  # nothing to choose: the search's own bound is the bound
         return _Chosen(setup, setup, best, rotary, 0, search.lower_bound_s, program_travel)
-    tb = time.perf_counter()
-    lb = choose_bound(m, cand, setup.node_group[:n], setup.approach, best.order, t.strategy,
-                      t.path,
-                      max(0.05, (1.0 - CHOOSE_FIRST_SHARE - 2 * CHOOSE_SHARE) * time_limit),
-                      first=setup.first_hole if setup.approach is None else None,
-                      last=setup.last_hole)  # fmt: skip
-    best = replace(best, bound_s=best.bound_s + time.perf_counter() - tb,
-                   solve_s=best.solve_s + time.perf_counter() - tb)  # fmt: skip
-    return _Chosen(_with_poses(setup, poses), setup, best, rotary, cand.alternatives, lb,
+    lb = _bound_over(setup, bcand, best.order,
+                     (1.0 - CHOOSE_FIRST_SHARE - 2 * CHOOSE_SHARE) * time_limit)  # fmt: skip
+    best = replace(best, bound_s=best.bound_s + lb.seconds, solve_s=best.solve_s + lb.seconds)
+    return _Chosen(_with_poses(setup, poses), setup, best, rotary, cand.alternatives, lb.bound,
                    program_travel)  # fmt: skip
 
 
