@@ -8,9 +8,13 @@ one reached soonest from the previous hole's in that order, `cam_choice`), on th
 machine and on the example head-head, A/C trunnion and head-table machines. For each: the
 travel of `optimize` with ``--configurations program`` and ``choose``, the bound and gap of
 each, the holes whose solution changed, the wall time; the written program is verified
-(geometrically for ``choose``). Prints JSON and a table.
+(geometrically for ``choose``). The same parts programmed by tool vectors (``A3 B3 C3``, as
+CAM posts for Sinumerik also write): ``program`` is then what the control chooses along the
+order (each hole's solution nearest the previous one's), ``choose`` the solutions chosen and
+written as axis positions (``--write-axes``). Prints JSON and a table.
 
-Usage: python bench/configurations.py [--time-limit 10] [--parts dome ring] [--json-only]
+Usage: python bench/configurations.py [--time-limit 10] [--parts dome ring]
+       [--programs angles vectors] [--json-only]
 """
 
 from __future__ import annotations
@@ -51,6 +55,30 @@ def _program(machine: Machine, holes, name: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def _vector_program(holes, name: str) -> str:
+    """The same part programmed by tool vectors: the control chooses the rotary positions."""
+    out = [f"; {name}: {len(holes)} holes, tool vectors", "N10 G90 G71 G17", "N20 T1 D1",
+           "N30 TRAORI", "N40 ORIWKS", "N50 G0 X0 Y0 Z80 A3=0 B3=0 C3=1"]  # fmt: skip
+    n = 60
+    for (x, y, z), d in holes:
+        out += [f"N{n} G0 X{x:.3f} Y{y:.3f} Z{z:.3f} A3={d[0]:.9f} B3={d[1]:.9f} C3={d[2]:.9f}",
+                f"N{n + 10} M64", f"N{n + 20} G4 F0.2", f"N{n + 30} M65"]  # fmt: skip
+        n += 40
+    out += [f"N{n} G0 Z80", f"N{n + 10} TRAFOOF", f"N{n + 20} M30"]
+    return "\n".join(out) + "\n"
+
+
+# what is compared on each kind of program: its own solutions (for vectors the control's,
+# along the order) against solutions chosen with the order (vectors written as axes)
+PROGRAMS = {
+    "angles": (_program, {"configurations": "choose"}),
+    "vectors": (
+        lambda m, holes, name: _vector_program(holes, name),
+        {"configurations": "choose", "write_axes": True},
+    ),
+}
+
+
 def dome(holes: int = 500, radius: float = 150.0, seed: int = 0) -> list:
     """Holes on a spherical cap (8..50 deg from the pole), beams along the normals, in the
     order of a CAD export (random): the CAM post's solutions follow that order."""
@@ -89,50 +117,57 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--parts", nargs="+", default=list(PARTS), choices=list(PARTS))
+    ap.add_argument("--programs", nargs="+", default=list(PROGRAMS), choices=list(PROGRAMS))
     ap.add_argument("--json-only", action="store_true")
     args = ap.parse_args(argv)
     rows = []
-    for mname, make in MACHINES.items():
-        m = make()
-        for part in args.parts:
-            try:
-                text = _program(m, PARTS[part](), part.upper())
-            except ValueError as exc:  # a direction this machine does not reach
-                rows.append({"machine": mname, "part": part, "skipped": str(exc)})
-                continue
+    for kind, mname, part in (
+        (k, mn, p) for k in args.programs for mn in MACHINES for p in args.parts
+    ):
+        m = MACHINES[mname]()
+        write, choose_options = PROGRAMS[kind]
+        try:
+            text = write(m, PARTS[part](), part.upper())
             job = nc.parse(text, f"{part}.mpf", rotary=m.rotary_names)
-            row = {"machine": mname, "part": part, "holes": len(job.holes)}
-            for conf in ("program", "choose"):
+            row = {"programs": kind, "machine": mname, "part": part, "holes": len(job.holes)}
+            for conf, options in (("program", {}), ("choose", choose_options)):
                 t0 = time.perf_counter()
-                res = optimize(job, m, time_limit=args.time_limit, quiet=True,
-                               configurations=conf)  # fmt: skip
-                key = geometric_key(m) if res.rotary else None
-                _, rep = nc.render(job, res.order, rotary=res.rotary or None, pose_key=key)
+                res = optimize(job, m, time_limit=args.time_limit, quiet=True, **options)
+                rotary = {**res.axes_written, **res.rotary}
+                key = geometric_key(m) if rotary else None
+                _, rep = nc.render(job, res.order, rotary=rotary or None, pose_key=key)
                 s = res.summary()
                 row[conf] = {"travel_s": s["optimized_travel_s"], "bound_s": s["lower_bound_s"],
                              "gap_pct": s["gap_pct"], "changed": s["configurations_changed"],
                              "alternatives": s["configuration_alternatives"],
+                             "control_chosen": s["control_chosen_holes"],
                              "verified": rep.checks[5],
                              "wall_s": time.perf_counter() - t0}  # fmt: skip
                 row["planner_s"] = s["original_travel_s"]
-            p, c = row["program"]["travel_s"], row["choose"]["travel_s"]
-            row["saving_pct"] = 100.0 * (p - c) / p
-            rows.append(row)
+        except ValueError as exc:  # a direction this machine does not reach
+            rows.append({"programs": kind, "machine": mname, "part": part, "skipped": str(exc)})
+            continue
+        p, c = row["program"]["travel_s"], row["choose"]["travel_s"]
+        row["saving_pct"] = 100.0 * (p - c) / p
+        rows.append(row)
     out = {"cores": os.cpu_count(), "threads": "numba default (all cores)",
            "time_limit_s": args.time_limit, "rows": rows}  # fmt: skip
     print(json.dumps(out, indent=2))
     if not args.json_only:
-        print(
-            f"\n--configurations program vs choose, {args.time_limit:g} s, {os.cpu_count()} cores"
-        )
-        print(f"{'machine':>19} {'part':>5} {'holes':>5} {'planner':>8} {'program':>8} "
-              f"{'gap %':>5} {'choose':>8} {'gap %':>5} {'saved %':>7} {'changed':>7}")  # fmt: skip
+        print(f"\n--configurations program vs choose (vectors: the control's vs chosen and "
+              f"written, --write-axes), {args.time_limit:g} s, {os.cpu_count()} cores")  # fmt: skip
+        print(f"{'programs':>8} {'machine':>19} {'part':>5} {'holes':>5} {'planner':>8} "
+              f"{'program':>8} {'gap %':>5} {'choose':>8} {'gap %':>5} {'saved %':>7} "
+              f"{'changed':>7}")  # fmt: skip
         for r in rows:
             if "skipped" in r:
-                print(f"{r['machine']:>19} {r['part']:>5}  skipped: {r['skipped']}")
+                print(
+                    f"{r['programs']:>8} {r['machine']:>19} {r['part']:>5}  skipped: {r['skipped']}"
+                )
                 continue
             p, c = r["program"], r["choose"]
-            print(f"{r['machine']:>19} {r['part']:>5} {r['holes']:>5} {r['planner_s']:>8.2f} "
+            print(f"{r['programs']:>8} {r['machine']:>19} {r['part']:>5} {r['holes']:>5} "
+                  f"{r['planner_s']:>8.2f} "
                   f"{p['travel_s']:>8.2f} {p['gap_pct'] or 0:>5.2f} {c['travel_s']:>8.2f} "
                   f"{c['gap_pct'] or 0:>5.2f} {r['saving_pct']:>7.2f} "
                   f"{c['changed']:>7}")  # fmt: skip
