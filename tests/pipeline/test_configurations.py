@@ -353,3 +353,27 @@ def test_a_hole_list_chooses_and_writes_its_rotary_columns():
     assert bad != text
     with pytest.raises(VerificationError, match="other holes"):
         nc.verify(job, nc.parse(bad, "b.csv"), pose_key=geometric_key(M))
+
+
+def test_least_bounds_is_the_least_over_every_candidate():
+    """The s1-pruned least bound of a pair's candidate moves is the plain minimum of them
+    all (s1 is a part of every bound), on a dome's candidate pairs, some masked out."""
+    from holeseq.costs.matrix import pair_bounds
+    from holeseq.pipeline.configurations import least_bounds
+
+    job = nc.parse(dome_program(40, 12), "d.mpf")
+    cand = rotary_candidates(job, M, hole_poses(job, M))
+    K = cand.poses.shape[1]
+    nodes = cand.poses.reshape(-1, 5)
+    rng = np.random.default_rng(0)
+    a, b = rng.integers(0, 40, 300), rng.integers(0, 40, 300)
+    ca, cb = np.divmod(np.arange(K * K), K)
+    x, y = a[:, None] * K + ca[None], b[:, None] * K + cb[None]
+    ok = (ca[None] < cand.count[a][:, None]) & (cb[None] < cand.count[b][:, None])
+    ok[::7, 0] = False
+    full = np.where(ok, pair_bounds(M, nodes, x, y, "tcp-great-circle"), np.inf).min(axis=1)
+    got = least_bounds(M, nodes, x, y, ok, "tcp-great-circle")
+    assert np.array_equal(got, full)
+    s1 = np.where(ok, pair_bounds(M, nodes, x, y, "joint"), np.inf).min(axis=1)
+    assert np.array_equal(least_bounds(M, nodes, x, y, ok, "joint"), s1)
+    assert np.all(got >= s1) and np.any(got > s1)

@@ -36,6 +36,7 @@ __all__ = [
     "choose_along",
     "choose_bound",
     "geometric_key",
+    "least_bounds",
     "rotary_candidates",
 ]
 
@@ -203,6 +204,31 @@ def geometric_key(machine: Machine):
     return key
 
 
+def least_bounds(
+    machine: Machine, nodes: np.ndarray, x: np.ndarray, y: np.ndarray, ok: np.ndarray,
+    path: str,
+) -> np.ndarray:  # fmt: skip
+    """The least `pair_bounds` [s] over each row's moves ``x[r, c] -> y[r, c]`` where
+    ``ok[r, c]`` (all (m, c)), shape (m,): a move's bound is taken only where its joint-space
+    time (s1, a part of that bound and ~10 times cheaper) is below the least so far (the
+    head-head dome of 500 holes with 4 candidates each: 8.3 s -> 3.0 s)."""
+    s1 = np.full(x.shape, np.inf)
+    s1[ok] = pair_bounds(machine, nodes, x[ok], y[ok], "joint")
+    best = np.full(x.shape[0], np.inf)
+    if path == "joint":
+        return s1.min(axis=1)
+    rank = np.argsort(s1, axis=1)
+    rows = np.arange(x.shape[0])
+    for r in range(rank.shape[1]):
+        c = rank[:, r]
+        need = s1[rows, c] < best
+        if not need.any():
+            break
+        sel, cs = rows[need], c[need]
+        best[sel] = np.minimum(best[sel], pair_bounds(machine, nodes, x[sel, cs], y[sel, cs], path))
+    return best
+
+
 def choose_bound(
     machine: Machine, cand: RotaryCandidates, labels: np.ndarray, start: np.ndarray | None,
     order: np.ndarray, strategy: str, path: str, time_limit: float,
@@ -238,18 +264,18 @@ def choose_bound(
     def cheapest_bound(a, b):
         x, y, ok = combos(a, b)
         if timed:
-            t = pair_times(machine, nodes, x[ok], y[ok], strategy, path)
-        else:
-            t = pair_bounds(machine, nodes, x[ok], y[ok], path)
-        out = np.full(x.shape, np.inf)
-        out[ok] = t
-        return out
+            out = np.full(x.shape, np.inf)
+            out[ok] = pair_times(machine, nodes, x[ok], y[ok], strategy, path)
+            return out.min(axis=1)
+        return least_bounds(machine, nodes, x, y, ok, path)
 
     def cheapest_time(a, b):
         """The cheapest exact move over the candidates: by increasing bound, timing only
         the candidates whose bound is below the best time so far."""
-        x, y, _ = combos(a, b)
-        lb = cheapest_bound(a, b)
+        x, y, ok = combos(a, b)
+        lb = np.full(x.shape, np.inf)
+        lb[ok] = (pair_times(machine, nodes, x[ok], y[ok], strategy, path) if timed
+                  else pair_bounds(machine, nodes, x[ok], y[ok], path))  # fmt: skip
         rank = np.argsort(lb, axis=1)
         rows = np.arange(a.size)
         best = np.full(a.size, np.inf)
@@ -266,7 +292,7 @@ def choose_bound(
     B = np.zeros((N, N))
     for c0 in range(0, ii.size, CHUNK_PAIRS):  # (pairs, K^2) index arrays: memory in step
         a, b = ii[c0 : c0 + CHUNK_PAIRS], jj[c0 : c0 + CHUNK_PAIRS]
-        B[a, b] = B[b, a] = cheapest_bound(a, b).min(axis=1)
+        B[a, b] = B[b, a] = cheapest_bound(a, b)
     exact = np.full((N, N), timed)
     np.fill_diagonal(exact, True)
     oc = OrderedClusters.around(lab, B) if lab.max() > 0 else None
