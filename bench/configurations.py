@@ -14,7 +14,7 @@ order (each hole's solution nearest the previous one's), ``choose`` the solution
 written as axis positions (``--write-axes``). Prints JSON and a table.
 
 Usage: python bench/configurations.py [--time-limit 10] [--parts dome ring]
-       [--programs angles vectors] [--json-only]
+       [--programs angles vectors] [--machines NAME ...] [--json-only]
 """
 
 from __future__ import annotations
@@ -118,11 +118,12 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--parts", nargs="+", default=list(PARTS), choices=list(PARTS))
     ap.add_argument("--programs", nargs="+", default=list(PROGRAMS), choices=list(PROGRAMS))
+    ap.add_argument("--machines", nargs="+", default=list(MACHINES), choices=list(MACHINES))
     ap.add_argument("--json-only", action="store_true")
     args = ap.parse_args(argv)
     rows = []
     for kind, mname, part in (
-        (k, mn, p) for k in args.programs for mn in MACHINES for p in args.parts
+        (k, mn, p) for k in args.programs for mn in args.machines for p in args.parts
     ):
         m = MACHINES[mname]()
         write, choose_options = PROGRAMS[kind]

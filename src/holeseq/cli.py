@@ -27,7 +27,7 @@ from holeseq.files import OutputSet
 from holeseq.fixtures.sample import PanelSpec, panel_holes, panel_program
 from holeseq.fixtures.thesis import format_table, run_thesis
 from holeseq.fixtures.warmup import warm_up
-from holeseq.machine import hole_axes, hole_poses, read_ini
+from holeseq.machine import control_chosen, hole_axes, hole_poses, read_ini
 from holeseq.machine.controllers import CONTROLLERS as CONTROLLER_NAMES
 from holeseq.machine.model import Machine
 from holeseq.motion import KERNEL_STRATEGIES, PATH_KINDS, STRATEGIES
@@ -163,10 +163,10 @@ def cli() -> None:
 
 
 # -- inspect --------------------------------------------------------------------------------
-def _kinematics_data(machine: Machine, poses) -> dict:
+def _kinematics_data(job, machine: Machine, poses) -> dict:
     """The machine's chain, and how many holes its rotary axes could reach otherwise: other
     solutions of the same beam direction inside the travel (the other branch, whole turns of
-    a limited axis)."""
+    a limited axis); how many the control places (tool vectors, swivels)."""
     others = 0
     for p in poses:
         try:
@@ -179,6 +179,7 @@ def _kinematics_data(machine: Machine, poses) -> dict:
         "chain": machine.chain.kind,
         "rotary_axes": [f"{r.axis} ({r.carrier})" for r in machine.chain.rotary],
         "holes_with_other_rotary_solutions": others,
+        "control_chosen_holes": int(control_chosen(job).sum()),
     }
 
 
@@ -196,7 +197,7 @@ def inspect_data(job, machine: Machine) -> dict:
         "program": str(job.path),
         "dialect": job.dialect,
         "machine": machine.name,
-        "kinematics": _kinematics_data(machine, poses),
+        "kinematics": _kinematics_data(job, machine, poses),
         "holes": job.n_holes,
         "groups": len(job.groups),
         "group_sizes": [len(g) for g in job.groups],
@@ -284,10 +285,18 @@ def inspect(
     con.print(
         f"kinematics {kin['kind']} ({kin['chain']}: {', '.join(kin['rotary_axes'])}); "
         f"{kin['holes_with_other_rotary_solutions']} hole(s) reachable with other rotary "
-        "positions too (kept as programmed)",
+        "positions too (kept as programmed; optimize --configurations choose chooses them)",
         markup=False,
         highlight=False,
     )
+    if kin["control_chosen_holes"]:
+        con.print(
+            f"{kin['control_chosen_holes']} hole(s) at rotary positions the control chooses "
+            "(a tool vector, a swivel): each nearest the previous hole's, so a new order moves "
+            "them; optimize --write-axes writes a Sinumerik vector's positions",
+            markup=False,
+            highlight=False,
+        )
     sections = data["sections"]
     if len(sections) == 1:
         con.print(
@@ -501,7 +510,8 @@ _PATH = click.Choice(list(PATH_KINDS))
     None,
     "Search time [s], shared by the groups; default: 3 s + 2 ms a hole, "
     "at most 30 s (each group's bound stops once its order is proven within "
-    "0.1 %).",
+    "0.1 %). Timing the moves comes on top (with --configurations choose, three times: "
+    "~2 s each for 500 holes).",
 )
 @click.option(
     "--start",

@@ -377,3 +377,42 @@ def test_least_bounds_is_the_least_over_every_candidate():
     s1 = np.where(ok, pair_bounds(M, nodes, x, y, "joint"), np.inf).min(axis=1)
     assert np.array_equal(least_bounds(M, nodes, x, y, ok, "joint"), s1)
     assert np.all(got >= s1) and np.any(got > s1)
+
+
+@pytest.mark.parametrize("kind", ["thesis", "head-head"])
+def test_one_branch_for_all_holes(kind):
+    """`branches`: the tilting axis' sign the same for every hole (B on the B/C table, the
+    second axis B on the C-then-B head-head), each hole's nearest of that sign."""
+    from ..helpers import EXAMPLES
+
+    m = M if kind == "thesis" else Machine.from_toml(EXAMPLES / "machine-head-head.toml")
+    tilt = 0 if kind == "thesis" else 1
+    rng = np.random.default_rng(13)
+    rows = []
+    for _ in range(25):
+        th, ph = np.radians(rng.uniform(10, 45)), rng.uniform(-np.pi, np.pi)
+        d = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        r = m.rotary_for_direction(d)[0]
+        rows.append([*(100.0 * d - [0.0, 0.0, 100.0]), *r])
+    r1, r2 = (a.lower() for a in m.rotary_names)
+    text = f"id,x,y,z,{r1},{r2}\n" + "".join(
+        f"h{i},{','.join(f'{v:.9f}' for v in row)}\n" for i, row in enumerate(rows)
+    )
+    job = nc.parse(text, "h.csv", rotary=m.rotary_names)
+    cand = rotary_candidates(job, m, hole_poses(job, m))
+    assert cand.alternatives == 25
+    plus, minus = cand.branches((0.0, 0.0), m.modulo)
+    assert np.all(cand.choose(plus)[:, 3 + tilt] >= -1e-9)
+    assert np.all(cand.choose(minus)[:, 3 + tilt] <= 1e-9)
+    assert not np.array_equal(plus, minus)
+
+
+def test_inspect_says_where_the_control_chooses(tmp_path, capsys):
+    f = tmp_path / "v.mpf"
+    f.write_text(vector_dome(12, 14))
+    assert main(["inspect", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "12 hole(s) at rotary positions the control chooses" in out and "--write-axes" in out
+    f.write_text(dome_program(12, 14))
+    assert main(["inspect", str(f)]) == 0
+    assert "the control chooses" not in capsys.readouterr().out

@@ -71,6 +71,35 @@ class RotaryCandidates:
         d[np.arange(d.shape[1])[None, :] >= self.count[:, None]] = np.inf
         return np.argmin(d, axis=1)
 
+    def branches(self, reference, modulo) -> list[np.ndarray]:
+        """One branch for every hole, shape (n,) each: the candidates whose tilting axis
+        (the one whose sign the other branch flips: B of a B/C table, A of an A/C trunnion)
+        is >= 0, then <= 0, each the nearest ``reference`` (`nearest`) of those (the nearest
+        of all where a hole has none of that sign); [] where no axis flips sign."""
+        has = self.count > 1
+        if not has.any():
+            return []
+        live = np.arange(self.poses.shape[1])[None, :] < self.count[:, None]
+        flips = []  # holes whose candidates on axis j are +v and -v (not C and C - 360)
+        for j in range(2):
+            hi = np.where(live, self.poses[:, :, 3 + j], -np.inf)[has].max(axis=1)
+            lo = np.where(live, self.poses[:, :, 3 + j], np.inf)[has].min(axis=1)
+            flips.append(int(((hi > 1e-9) & (np.abs(hi + lo) < 1e-6)).sum()))
+        j = int(np.argmax(flips))
+        if flips[j] < has.sum() / 2:  # no sign-symmetric branches (a general chain)
+            return []
+        d = np.zeros(self.poses.shape[:2])
+        for k, mod in enumerate(modulo):
+            x = self.poses[:, :, 3 + k] - reference[k]
+            d += np.abs((x + 180.0) % 360.0 - 180.0) if mod else np.abs(x)
+        d[~live] = np.inf
+        out = []
+        for sign in (1.0, -1.0):
+            wrong = sign * self.poses[:, :, 3 + j] < -1e-9
+            ds = np.where(wrong, d + 1e6, d)  # the other sign only where none has this one
+            out.append(np.argmin(ds, axis=1))
+        return out
+
     @property
     def alternatives(self) -> int:
         """Holes with more than one candidate."""

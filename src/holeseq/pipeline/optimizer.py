@@ -271,8 +271,8 @@ def optimize(
     configurations : "program" or "choose"
         ``choose``: every hole's rotary solution too (`holeseq.pipeline.configurations`):
         the order searched on the programmed solutions and the cheapest solutions along it;
-        the same from every hole's solution nearest the start's, then from the best choice
-        so far; the best of the three; the bound over every order and solution
+        the same from one branch of the tilting axis for every hole (`_one_branch`), then
+        from the best choice so far; the best of the three; the bound over every order and solution
         (`choose_bound`). The time limit goes 40 / 20 / 20 % to the searches, 20 % to the
         bound.
     write_axes : bool
@@ -440,13 +440,11 @@ def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, qu
     program_travel = float(walk_times(setup.timings, setup.node_group, setup.nodes, walk).sum())
     choice, cost = choose_along(m, cand, search.order, setup.approach, t.strategy, t.path)
     best, total = search, search
-    # the next searches start from one branch and turn for every hole (the one nearest where
-    # the machine starts: the program's may alternate hole by hole, and an order searched on
-    # those keeps their turns), then from the best choice so far (a dome of 500 holes, 4 s:
-    # 159.2 s after the first search and its choice, 137.2 s after the second, 134.7 s after
-    # the third)
+    # the next searches start from one branch for every hole (`_one_branch`: the program's
+    # may alternate hole by hole, and an order searched on those keeps them), then from the
+    # best choice so far
     ref = setup.poses[0, 3:] if setup.approach is None else setup.approach[3:]
-    starts = [cand.nearest(ref, m.modulo), None]
+    starts = [_one_branch(setup, cand, search.order, ref), None]
     while cand.alternatives and starts and not total.interrupted:
         start_choice = starts.pop(0)
         poses = cand.choose(choice if start_choice is None else start_choice)
@@ -473,6 +471,26 @@ def _choose(job, setup: _Setup, search: _Search, method, time_limit, seed, k, qu
     best = replace(best, bound_s=best.bound_s + lb.seconds, solve_s=best.solve_s + lb.seconds)
     return _Chosen(_with_poses(setup, poses), setup, best, rotary, cand.alternatives, lb.bound,
                    program_travel)  # fmt: skip
+
+
+def _one_branch(setup: _Setup, cand, order: np.ndarray, ref) -> np.ndarray:
+    """The second search's solutions (n,): one sign of the tilting axis for all
+    (`RotaryCandidates.branches`), the one drilling ``order`` faster; else every hole's
+    nearest the start's (``ref`` (2,) [deg]). Not the best poses in themselves, but a search
+    on them and the cheapest choice along its order leave the programmed ones' basin: a ring
+    of 500 tool vectors on the head-table machine, 10 s: 142.9 s from the nearest ones (the
+    best of their own orders: 141.6 s or more), 130.3 s from one branch (155.2 s or more)."""
+    t = setup.timings[0]
+    choices = cand.branches(ref, t.machine.modulo)
+    if not choices:
+        return cand.nearest(ref, t.machine.modulo)
+    walk = setup.walk(order)
+
+    def travel(choice):
+        s = _with_poses(setup, cand.choose(choice))
+        return float(walk_times(s.timings, s.node_group, s.nodes, walk).sum())
+
+    return min(choices, key=travel)
 
 
 def _setup(job, machine, strategy, path, controller, start, end) -> _Setup:
