@@ -63,13 +63,19 @@ class RotaryCandidates:
     def nearest(self, reference, modulo) -> np.ndarray:
         """Every hole's candidate nearest the rotary position ``reference`` (r1, r2) [deg]
         (the sum of the two angle changes, the short way on a modulo axis), shape (n,): one
-        branch and turn for all, where the program's may alternate."""
+        reference for all, where the program's may alternate (on a modulo axis not one
+        branch: past 90 deg of C the other branch is nearer; `branches`)."""
+        return np.argmin(self._distance(reference, modulo), axis=1)
+
+    def _distance(self, reference, modulo) -> np.ndarray:
+        """Every candidate's rotary distance [deg] from ``reference`` (`nearest`), shape
+        (n, K); inf for the repeats past ``count``."""
         d = np.zeros(self.poses.shape[:2])
         for j, mod in enumerate(modulo):
             x = self.poses[:, :, 3 + j] - reference[j]
             d += np.abs((x + 180.0) % 360.0 - 180.0) if mod else np.abs(x)
         d[np.arange(d.shape[1])[None, :] >= self.count[:, None]] = np.inf
-        return np.argmin(d, axis=1)
+        return d
 
     def branches(self, reference, modulo) -> list[np.ndarray]:
         """One branch for every hole, shape (n,) each: the candidates whose tilting axis
@@ -88,11 +94,7 @@ class RotaryCandidates:
         j = int(np.argmax(flips))
         if flips[j] < has.sum() / 2:  # no sign-symmetric branches (a general chain)
             return []
-        d = np.zeros(self.poses.shape[:2])
-        for k, mod in enumerate(modulo):
-            x = self.poses[:, :, 3 + k] - reference[k]
-            d += np.abs((x + 180.0) % 360.0 - 180.0) if mod else np.abs(x)
-        d[~live] = np.inf
+        d = self._distance(reference, modulo)
         out = []
         for sign in (1.0, -1.0):
             wrong = sign * self.poses[:, :, 3 + j] < -1e-9
