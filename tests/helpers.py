@@ -173,3 +173,17 @@ def random_chain_machines(n: int, seed: int) -> list[Machine]:
         except MachineFileError:
             continue  # parallel lines, a beam along the inner line: refused, as it should be
     return out
+
+
+def vector_dome(n: int, seed: int, approach: str = "A3=0 B3=0 C3=1") -> str:
+    """``n`` holes on a spherical cap programmed by tool vectors (the control chooses the
+    rotary positions), beams along the normals."""
+    rng = np.random.default_rng(seed)
+    lines = ["TRAORI", "ORIWKS", f"G0 X0 Y0 Z60 {approach}"]
+    for _ in range(n):
+        th, ph = np.radians(rng.uniform(10, 45)), rng.uniform(-np.pi, np.pi)
+        d = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        x, y, z = 100.0 * d - [0.0, 0.0, 100.0]
+        lines += [f"G0 X{x:.3f} Y{y:.3f} Z{z:.3f} A3={d[0]:.6f} B3={d[1]:.6f} C3={d[2]:.6f}",
+                  "M64", "G4 F0.1", "M65"]  # fmt: skip
+    return "\n".join([*lines, "G0 Z60", "M30", ""])

@@ -18,6 +18,8 @@ from holeseq.machine import approach_pose, hole_poses
 from holeseq.pipeline import estimate, optimize
 from holeseq.pipeline.configurations import choose_along, geometric_key, rotary_candidates
 
+from ..helpers import vector_dome
+
 M = Machine.default()
 
 
@@ -207,20 +209,6 @@ def test_every_kind_of_machine_chooses(kind):
     assert estimate(again, m)["travel_s"] == pytest.approx(s["optimized_travel_s"], rel=1e-9)
 
 
-def vector_dome(n: int, seed: int, approach: str = "A3=0 B3=0 C3=1") -> str:
-    """``n`` holes on a spherical cap programmed by tool vectors (the control chooses the
-    rotary positions), beams along the normals."""
-    rng = np.random.default_rng(seed)
-    lines = ["TRAORI", "ORIWKS", f"G0 X0 Y0 Z60 {approach}"]
-    for _ in range(n):
-        th, ph = np.radians(rng.uniform(10, 45)), rng.uniform(-np.pi, np.pi)
-        d = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
-        x, y, z = 100.0 * d - [0.0, 0.0, 100.0]
-        lines += [f"G0 X{x:.3f} Y{y:.3f} Z{z:.3f} A3={d[0]:.6f} B3={d[1]:.6f} C3={d[2]:.6f}",
-                  "M64", "G4 F0.1", "M65"]  # fmt: skip
-    return "\n".join([*lines, "G0 Z60", "M30", ""])
-
-
 def _hole_blocks(text: str) -> list[str]:
     return [ln for ln in text.splitlines() if ln.startswith("G0 X") and "Z60" not in ln]
 
@@ -254,34 +242,6 @@ def test_a_vector_program_is_timed_as_the_control_runs_it(configurations):
         for w in [np.r_[10, np.array(o) * 2 + np.array(c)]]
     )
     assert s["lower_bound_s"] <= best_any * (1 + 1e-9)
-
-
-def test_the_order_decides_where_the_control_puts_a_vector():
-    """The same vectors in another order: the program read back has other rotary positions
-    than the first program's (so timing the rewrite at the program's would be wrong), and
-    they are what `hole_poses(order=)` and `follow_control` say."""
-    from holeseq.machine import control_chosen, follow_control
-
-    job = nc.parse(vector_dome(30, 7), "v.mpf")
-    P = hole_poses(job, M)
-    order = np.arange(30)[::-1]
-    again = nc.parse(nc.format(job, order), "o.mpf")
-    Q = hole_poses(again, M)  # in the new order
-    assert np.allclose(Q, hole_poses(job, M, order)[order], atol=1e-9)
-    assert np.allclose(Q, follow_control(M, P, control_chosen(job), order,
-                                         approach_pose(job, M)[0][3:])[order], atol=1e-9)  # fmt: skip
-    assert np.abs(Q[:, 3:] - P[order, 3:]).max() > 1.0
-
-
-def test_the_first_vector_is_placed_nearest_the_approach():
-    d = np.array([0.3, 0.2, np.sqrt(1 - 0.13)])
-    sols = M.rotary_for_direction(d)
-    assert len(sols) == 2
-    for b, c in sols:
-        text = (f"TRAORI\nG0 X0 Y0 Z60 B{b:.6f} C{c:.6f}\n"
-                f"G0 X1 Y2 Z3 A3={d[0]} B3={d[1]} C3={d[2]}\nM64\nM30\n")  # fmt: skip
-        got = hole_poses(nc.parse(text, "v.mpf"), M)[0, 3:]
-        assert got == pytest.approx((b, c), abs=1e-6)
 
 
 def test_write_axes_writes_the_positions_timed_and_may_choose_them():
