@@ -16,7 +16,7 @@ import numpy as np
 
 from holeseq.errors import NCError
 from holeseq.files import read_input
-from holeseq.nc.program import check_order
+from holeseq.nc.program import angle_text, check_order
 
 __all__ = ["HoleList", "format_csv", "parse_csv", "read_csv"]
 
@@ -76,6 +76,12 @@ class HoleList:
     @property
     def firing_time_s(self) -> float:
         return 0.0
+
+    @property
+    def rotary_columns(self) -> tuple[int, int]:
+        """The columns of the rotary axes' positions (by the header's names)."""
+        names = [h.strip().lower() for h in self.header]
+        return tuple(names.index(a.lower()) for a in self.rotary_axes)
 
     def key(self, i: int) -> tuple:
         return (self.ids[i], *self.coords[i].tolist(), int(self.group_of[i]))
@@ -194,19 +200,13 @@ def format_csv(holes: HoleList, order, rotary: dict | None = None) -> str:
     order = [int(i) for i in order]
     check_order(holes, order)
     rotary = rotary or {}
-    names = [h.strip().lower() for h in holes.header]
-    cols = [names.index(a.lower()) for a in holes.rotary_axes]
+    cols = holes.rotary_columns
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(holes.header)
     for i in order:
         row = list(holes.texts[i])
         for c, v in zip(cols, rotary.get(i, ()), strict=False):
-            row[c] = _number(v)
+            row[c] = angle_text(v)
         w.writerow(row)
     return buf.getvalue()
-
-
-def _number(value: float) -> str:
-    text = f"{value:.10f}".rstrip("0").rstrip(".")
-    return "0" if text in ("", "-0") else text

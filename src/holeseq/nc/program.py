@@ -263,6 +263,13 @@ class Job(Protocol):
     def dwell_blocks(self) -> int: ...
 
 
+def angle_text(value: float) -> str:
+    """A rotary position [deg] as a rewrite writes it: up to ten decimals, no trailing zeros
+    (the direction it gives is exact to 1e-12 rad)."""
+    text = f"{value:.10f}".rstrip("0").rstrip(".")
+    return "0" if text in ("", "-0") else text
+
+
 def check_order(prog, order: list[int]) -> None:
     """`NCError` unless ``order`` is a permutation keeping groups together and in order."""
     n = prog.n_holes

@@ -62,6 +62,7 @@ from holeseq.nc.program import (
     Program,
     Separator,
     Token,
+    angle_text,
     check_order,
 )
 
@@ -914,10 +915,9 @@ SINUMERIK = Syntax("sinumerik", _Lexer, ModalState, _dwell, DEFAULT_FIRING, froz
 # Writing
 # --------------------------------------------------------------------------------------
 def rotary_word(name: str, value: float) -> str:
-    """An axis word ``name`` at ``value`` [deg] as a rotary solution is written: up to ten
-    decimals, no trailing zeros (the direction it gives is exact to 1e-12 rad)."""
-    text = f"{value:.10f}".rstrip("0").rstrip(".")
-    return f"{name}{'0' if text in ('', '-0') else text}"
+    """An axis word ``name`` at ``value`` [deg] as a rotary solution is written
+    (`angle_text`)."""
+    return f"{name}{angle_text(value)}"
 
 
 def _motion_text(prog: Program, hole: Hole, rotary: tuple[float, float] | None = None) -> str:

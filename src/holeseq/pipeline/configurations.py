@@ -216,8 +216,7 @@ def geometric_key(machine: Machine):
     def key(prog, hole) -> tuple:
         if isinstance(prog, HoleList):  # a hole by its index: its row but the rotary columns
             _, tips, dirs = _geometry(prog)
-            names = [h.strip().lower() for h in prog.header]
-            skip = {names.index(a.lower()) for a in prog.rotary_axes}
+            skip = set(prog.rotary_columns)
             row = tuple(v for c, v in enumerate(prog.texts[hole]) if c not in skip)
             return (row, int(prog.group_of[hole]), tuple(tips[hole]), tuple(dirs[hole]))
         _, tips, dirs = _geometry(prog)
