@@ -62,11 +62,13 @@ SEARCH_SHARE = 0.3
 # is not worth a planner's wait (the moves' own model is no closer to the machine than that)
 STOP_GAP = 1e-3
 EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is cheap
-# every hole's nearest timed exactly for the search (the s2 estimate elsewhere is 0.4 .. 1.9 x
-# the s3 time, 1 % .. 99 %, and misleads it): on the bundled panel's 1500 holes the search
-# wrote 535.54 s with 16 (3 s, every run), 534.79 .. 534.98 s with 24 for 0.7 s more matrix,
-# 534.79 s with 32 for 1.5 s more; the optimum on the full exact matrix is near 534.69 s
-EXACT_NEIGHBOURS = 24
+# every hole's nearest timed exactly for the search and the bound (the s2 estimate elsewhere
+# is 0.4 .. 1.9 x the s3 time, 1 % .. 99 %, and misleads the search; with 16 exact neighbours
+# the bundled panel's search wrote 535.54 s, with 24 534.79 .. 534.98 s). Nearest by the
+# estimate (`_exact_neighbours`): 32 of them are ~19 pairs a hole, fewer than finding the 24
+# nearest by s3 took (45 a hole, and their bounds); the panel's bound at 3 s 532.1 s instead
+# of 531.7 s with 24, the same orders (2 cores)
+EXACT_NEIGHBOURS = 32
 # holes of groups sequenced jointly: their search and bound matrices and penalised copies,
 # 4 x 72 MB at 3000
 JOINT_LIMIT = 3000
@@ -117,24 +119,43 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
     B = bound_matrix(machine, nodes, path, quiet=True)
     E = time_matrix(machine, nodes, "s2", path, quiet=True)
     exact = np.zeros((n, n), dtype=bool)
-    _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact)
+    _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact)
     return E, B, exact
 
 
-def _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact) -> None:
-    """Every node's k nearest timed exactly into ``E`` and ``B`` (and marked); ``E`` raised
-    to ``B`` elsewhere (an estimate below the bound would be a worse estimate than it)."""
+def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=None) -> None:
+    """Every node's k nearest by the estimate ``E`` timed exactly into ``E`` and ``B`` (and
+    marked), each pair once; ``E`` raised to ``B`` elsewhere (an estimate below the bound
+    would be a worse estimate than it). ``allowed`` (n, n) bool: the pairs an order can use
+    (the others are not ranked). The estimate (s2, raised to the bound) ranks well: on the
+    bundled panel its 32 nearest hold 99 % of every hole's 24 nearest by s3, in 19 pairs a
+    hole, where finding the 24 nearest by s3 exactly (`candidate_times`) timed 45 a hole
+    and their bounds besides."""
     n = nodes.shape[0]
-    cand = candidate_times(machine, nodes, k=min(k, n - 1), strategy=strategy, path=path,
-                           quiet=quiet)  # fmt: skip
-    rows = np.repeat(np.arange(n), cand.k)
-    cols = cand.neighbors.ravel()
-    t = cand.times.ravel()
+    k = min(k, n - 1)
+    sel = np.zeros((n, n), dtype=bool)
+    for s in range(0, n, _RANK_ROWS):  # in slices of rows: no second n x n float matrix
+        R = np.maximum(E[s : s + _RANK_ROWS], B[s : s + _RANK_ROWS])
+        rows = np.arange(s, s + R.shape[0])
+        R[rows - s, rows] = np.inf
+        if allowed is not None:
+            R[~allowed[s : s + R.shape[0]]] = np.inf
+        top = np.argpartition(R, k - 1, axis=1)[:, :k]
+        r = np.repeat(rows, k)
+        c = top.ravel()
+        keep = np.isfinite(R[r - s, c])
+        sel[r[keep], c[keep]] = True
+    sel |= sel.T
+    a, b = np.nonzero(np.triu(sel, 1))
+    t = pair_times(machine, nodes, a, b, strategy, path)
     for M in (B, E):
-        M[rows, cols] = M[cols, rows] = t
-    exact[rows, cols] = exact[cols, rows] = True
+        M[a, b] = M[b, a] = t
+    exact[a, b] = exact[b, a] = True
     np.fill_diagonal(exact, True)
     np.maximum(E, B, out=E)
+
+
+_RANK_ROWS = 512  # rows ranked at a time by `_exact_neighbours`
 
 
 def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
@@ -162,7 +183,7 @@ def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
                 t = pair_times(machine, nodes, a.ravel(), b.ravel(), strategy, path)
                 t = t.reshape(a.shape)
             else:
-                t = pair_bounds(machine, nodes, a, b, path)
+                t = _cross_bounds(machine, nodes, a, b, path)
             for M in (B, E):
                 M[a, b] = t
                 M[b, a] = t
@@ -170,8 +191,33 @@ def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
     if all(small):
         np.fill_diagonal(exact, True)
     else:
-        _exact_neighbours(machine, nodes, strategy, path, k, quiet, E, B, exact)
+        allowed = np.abs(labels[:, None] - labels[None, :]) <= 1
+        _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed)
     return E, B, exact
+
+
+# moves between two groups: the path bound (`pair_bounds`) for each hole's this many lowest
+# by the joint-space time s1, s1 elsewhere (also a bound, 5x cheaper); one move of an order
+# crosses, and those the search and the LP look at are among these (on the bundled panel:
+# 0.6 s instead of 2.4 s for the 750 x 750 block, the same orders and bounds)
+CROSS_TIGHT = 32
+
+
+def _cross_bounds(machine, nodes, a, b, path):
+    """Lower bounds [s] of the moves ``a[i, j] -> b[i, j]`` (index grids (m, p)) between two
+    groups: the joint-space time s1 everywhere, the path bound where s1 is among a row's or
+    a column's `CROSS_TIGHT` lowest."""
+    t = pair_times(machine, nodes, a.ravel(), b.ravel(), "s1", "joint").reshape(a.shape)
+    sel = np.zeros(a.shape, dtype=bool)
+    for axis in (0, 1):  # the lowest of each column, then of each row
+        if a.shape[axis] <= CROSS_TIGHT:
+            sel[:] = True
+            break
+        low = np.argpartition(t, CROSS_TIGHT - 1, axis=axis)
+        low = low[:CROSS_TIGHT] if axis == 0 else low[:, :CROSS_TIGHT]
+        np.put_along_axis(sel, low, True, axis=axis)
+    t[sel] = pair_bounds(machine, nodes, a[sel], b[sel], path)
+    return t
 
 
 LARGE_K = 10  # candidates per hole in a group above FULL_MATRIX_LIMIT

@@ -5,14 +5,14 @@ group -> write -> verify -> summary (and report).
 
 Travel times for sequencing. A full s3 matrix of a 1500-hole part is a million s3 moves; the
 order needs only short ones. So each group gets two matrices, both exact for every hole's k
-nearest holes (`candidate_times`): one to search on, with the s2 estimate elsewhere; one for the
-bound, with lower bounds elsewhere (the larger of the joint-space time s1 and the
-velocity-limited time along the path, `matrix.bound_matrix`). The sequencer works on the first;
-every move of the order it returns is then timed exactly, written into both, and the order
-polished again, until every move it uses is exact. The lower bound of the second
-(`sequencing.lower_bound`) is a valid lower bound of the true problem (no entry exceeds the
-true time), and the reported travel time
-is the exact time of the written order.
+nearest holes (by the s2 estimate, `groups._exact_neighbours`): one to search on, with the s2
+estimate elsewhere; one for the bound, with lower bounds elsewhere (the larger of the
+joint-space time s1 and the velocity-limited time along the path, `matrix.bound_matrix`;
+between groups s1 where no order is likely to cross, `groups._cross_bounds`). The sequencer
+works on the first; every move of the order it returns is then timed exactly, written into
+both, and the order polished again, until every move it uses is exact. The lower bound of the
+second (`sequencing.lower_bound`) is a valid lower bound of the true problem (no entry exceeds
+the true time), and the reported travel time is the exact time of the written order.
 """
 
 from __future__ import annotations

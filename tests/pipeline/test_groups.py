@@ -1,0 +1,67 @@
+"""The matrices a group is searched and bounded on (`holeseq.pipeline.groups`)."""
+
+import numpy as np
+import pytest
+
+from holeseq import Machine, nc
+from holeseq.costs.matrix import bound_matrix, pair_bounds, pair_times, time_matrix
+from holeseq.fixtures.sample import PanelSpec, panel_program
+from holeseq.machine import hole_poses
+from holeseq.pipeline import groups
+
+
+@pytest.fixture(scope="module")
+def poses():
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=90, seed=3)), "p.mpf")
+    return m, np.asarray(hole_poses(job, m), dtype=float)
+
+
+def test_exact_neighbours_are_each_holes_nearest_by_the_estimate(poses):
+    m, p = poses
+    n, k = p.shape[0], 5
+    B = bound_matrix(m, p, quiet=True)
+    E = time_matrix(m, p, "s2", quiet=True)
+    rank = np.maximum(E, B) + np.diag(np.full(n, np.inf))
+    exact = np.zeros((n, n), dtype=bool)
+    groups._exact_neighbours(m, p, "s3", "tcp-great-circle", k, E, B, exact)
+    want = np.zeros((n, n), dtype=bool)
+    want[np.repeat(np.arange(n), k), np.argsort(rank, axis=1)[:, :k].ravel()] = True
+    want |= want.T
+    np.fill_diagonal(want, True)
+    assert np.array_equal(exact, want)  # each pair once, both ways, nothing else
+    a, b = np.nonzero(np.triu(want, 1))
+    t = pair_times(m, p, a, b)
+    assert np.array_equal(E[a, b], t) and np.array_equal(B[b, a], t)
+    assert np.all(E >= B)  # the estimate never below the bound
+
+
+def test_exact_neighbours_only_where_an_order_can_move(poses):
+    m, p = poses
+    n = p.shape[0]
+    labels = np.repeat([0, 1, 2], n // 3)
+    allowed = np.abs(labels[:, None] - labels[None, :]) <= 1
+    B = np.where(allowed, bound_matrix(m, p, quiet=True), 0.0)
+    E = np.where(allowed, time_matrix(m, p, "s2", quiet=True), 0.0)
+    exact = np.zeros((n, n), dtype=bool)
+    groups._exact_neighbours(m, p, "s3", "tcp-great-circle", 6, E, B, exact, allowed)
+    assert not exact[~allowed].any() and not E[~allowed].any()  # groups 1 and 3: untouched
+    assert exact[labels == 0][:, labels == 1].any()  # consecutive groups' moves are timed
+
+
+def test_cross_bounds_are_bounds_tight_where_an_order_crosses(poses, monkeypatch):
+    m, p = poses
+    monkeypatch.setattr(groups, "CROSS_TIGHT", 4)
+    ia, ib = np.arange(40), np.arange(40, 90)
+    a, b = np.meshgrid(ia, ib, indexing="ij")
+    t = groups._cross_bounds(m, p, a, b, "tcp-great-circle")
+    s1 = pair_times(m, p, a.ravel(), b.ravel(), "s1", "joint").reshape(a.shape)
+    path = pair_bounds(m, p, a, b)
+    exact = pair_times(m, p, a.ravel(), b.ravel()).reshape(a.shape)
+    assert np.all(t <= exact) and np.all(t >= s1)  # a lower bound everywhere
+    low = np.zeros(a.shape, dtype=bool)
+    np.put_along_axis(low, np.argsort(s1, axis=1)[:, :4], True, axis=1)
+    np.put_along_axis(low, np.argsort(s1, axis=0)[:4], True, axis=0)
+    assert np.array_equal(t[low], path[low])  # each hole's cheapest crossings: the path bound
+    assert np.array_equal(t[~low], s1[~low])
+    assert np.any(path[low] > s1[low])  # (where it is tighter)
