@@ -156,3 +156,29 @@ def test_never_nan(xyz0, b0, c0, xyz1, b1, c1, kind):
     path = make_path(M_OFF, [*xyz0, b0, c0], [*xyz1, b1, c1], kind)
     for a in path.evaluate(np.linspace(0, 1, 33)):
         assert np.all(np.isfinite(a))
+
+
+@pytest.mark.parametrize("example", ["machine.toml", "machine-head-head.toml",
+                                     "machine-ac-trunnion.toml", "machine-head-table.toml"])  # fmt: skip
+def test_velocity_alone_is_the_full_evaluations_first_derivative(example):
+    """The velocity bounds evaluate q' alone (`path_eval` without ``higher``): the same bits
+    as with the higher derivatives, on table, head and mixed machines and every path kind."""
+    from pathlib import Path
+
+    from holeseq import Machine
+    from holeseq.motion.paths import path_eval
+
+    m = Machine.from_toml(Path(__file__).parents[2] / "examples" / example)
+    rng = np.random.default_rng(8)
+    full, alone = np.empty((4, 5)), np.empty((4, 5))
+    for _ in range(60):
+        p0, p1 = random_pair(rng, same_sign=rng.random() < 0.7)
+        for kind in KINDS:
+            path = make_path(m, p0, p1, kind)
+            for u in (0.0, 0.13, 0.5, 0.97):
+                path_eval(path.params, u, full, False)
+                alone[:] = np.nan
+                path_eval(path.params, u, alone, False, False)
+                assert np.array_equal(alone[:2], full[:2])
+                if kind != "joint":  # (whose higher rows are 0, written either way)
+                    assert np.isnan(alone[2:]).all()  # not computed

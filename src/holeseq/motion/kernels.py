@@ -734,7 +734,7 @@ def path_time_bound(kind, p0, p1, K, pole_limit, lim):
     q = np.empty((4, 5))
     total = 0.0
     for m in range(BOUND_INTERVALS):
-        path_eval(P, (m + 0.5) / BOUND_INTERVALS, q, False)
+        path_eval(P, (m + 0.5) / BOUND_INTERVALS, q, False, False)
         g = 0.0
         for i in range(5):
             v = abs(q[1, i]) / lim[0, i]
@@ -767,12 +767,12 @@ def scurve_family_bound(kind, p0, p1, K, pole_limit, lim):
     ju = np.inf
     vu = np.inf
     for u in (0.0, 1.0):
-        path_eval(P, u, q, False)
+        path_eval(P, u, q, False, False)
         for i in range(5):
             d = abs(q[1, i])
             if d > STANDSTILL:
                 ju = min(ju, lim[2, i] / d)
-    path_eval(P, 0.5, q, False)
+    path_eval(P, 0.5, q, False, False)
     for i in range(5):
         d = abs(q[1, i])
         if d > STANDSTILL:

@@ -252,9 +252,10 @@ def _solve2(d1, d2, m00, m01, m11, det, r):
 
 
 @njit(cache=True, inline="always")
-def _great_angles(P, u, positions):
+def _great_angles(P, u, positions, higher=True):
     """Rotary angles [rad] and their u-derivatives on the great circle (as `_angles`);
-    without ``positions`` the angles themselves are 0 (two arc tangents saved)."""
+    without ``positions`` the angles themselves are 0 (two arc tangents saved), without
+    ``higher`` the second and third derivatives (the first is computed as with them)."""
     K = P[KOFF:]
     theta = P[18]
     if theta == 0.0:
@@ -282,6 +283,14 @@ def _great_angles(P, u, positions):
     m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
     det = m00 * m11 - m01 * m01
     o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
+    ro = ri = 0.0
+    if positions:
+        ro = P[20] + _wrap(math.atan2(so, co) - P[21])
+        ri = P[22] + _wrap(math.atan2(si, ci) - P[23])
+    if not higher:
+        if K[K_SWAP] > 0.5:
+            return ri, i1, 0.0, 0.0, ro, o1, 0.0, 0.0, ci, si, co, so
+        return ro, o1, 0.0, 0.0, ri, i1, 0.0, 0.0, co, so, ci, si
     r2 = (
         d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
         d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
@@ -299,22 +308,18 @@ def _great_angles(P, u, positions):
                  + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
     )  # fmt: skip
     o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
-    ro = ri = 0.0
-    if positions:
-        ro = P[20] + _wrap(math.atan2(so, co) - P[21])
-        ri = P[22] + _wrap(math.atan2(si, ci) - P[23])
     if K[K_SWAP] > 0.5:
         return ri, i1, i2, i3, ro, o1, o2, o3, ci, si, co, so
     return ro, o1, o2, o3, ri, i1, i2, i3, co, so, ci, si
 
 
 @njit(cache=True)
-def _angles(P, u, positions=True):
+def _angles(P, u, positions=True, higher=True):
     """Rotary angles [rad] and their u-derivatives at ``u``: (r1, r1', r1'', r1''', r2, r2',
-    r2'', r2''', cos r1, sin r1, cos r2, sin r2)."""
+    r2'', r2''', cos r1, sin r1, cos r2, sin r2); without ``higher``, r'' and r''' are 0."""
     if int(P[0]) == KIND_AXES:
         return _linear_angles(P[12] + P[13] * u, P[13], P[14] + P[15] * u, P[15])
-    return _great_angles(P, u, positions)
+    return _great_angles(P, u, positions, higher)
 
 
 @njit(cache=True)
@@ -353,13 +358,15 @@ def _w2(w, m):
 
 
 @njit(cache=True, inline="always")
-def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a3, b1, b2, b3):
+def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a3, b1, b2, b3,
+              higher=True):  # fmt: skip
     """Add ``sign`` times ``A1(A2(x))`` and its u-derivatives to ``out`` rows 0-3, columns
     0-2: the affine rotations of the axes ``use1``, ``use2`` (the others the identity), ``x``
     moving by ``dx`` per unit u when ``moving``.
 
     The partials in (r1, r2) are ``W1^i R1 W2^j R2 (...)``; the u-derivatives follow by the
-    chain rule of two variables (Faà di Bruno), with ``x`` linear in u."""
+    chain rule of two variables (Faà di Bruno), with ``x`` linear in u. Without ``higher``,
+    rows 0 and 1 alone."""
     zero = (0.0, 0.0, 0.0)
     # the inner axis' rotation and its partials: z_j = W2^j R2 (x - q2)
     if use2:
@@ -372,28 +379,41 @@ def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a
         w2 = zero
         z1 = z2 = zero
         base = x
+    zz0 = zero
     if use1:
         w1, q1 = vec3(K, K_DIR[0]), vec3(K, K_POINT[0])
         R1 = _rotmat(w1, c1, s1)
         m0 = _apply(R1, (base[0] - q1[0], base[1] - q1[1], base[2] - q1[2]))
         g00 = (m0[0] + q1[0], m0[1] + q1[1], m0[2] + q1[2])
         g10 = cross3(w1, m0)
-        g20 = _w2(w1, m0)
         m1 = _apply(R1, z1) if use2 else zero
+    else:
+        R1 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        w1 = m0 = zero
+        g00, m1 = base, z1
+        g10 = zero
+    h00 = zero
+    if moving:
+        zz0 = rotate3(w2, c2, s2, dx) if use2 else dx
+        h00 = _apply(R1, zz0)
+    if not higher:
+        for k in (0, 1, 2):
+            out[0, k] += sign * g00[k]
+            out[1, k] += sign * (g10[k] * a1 + m1[k] * b1 + h00[k])
+        return
+    # the partials the second and third derivatives need
+    if use1:
+        g20 = _w2(w1, m0)
         m2 = _apply(R1, z2) if use2 else zero
         g11 = cross3(w1, m1)
         g21 = _w2(w1, m1)
         g12 = cross3(w1, m2)
     else:
-        R1 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        w1 = zero
-        g00, m1, m2 = base, z1, z2
-        g10 = g20 = g11 = g21 = g12 = zero
+        m2 = z2
+        g20 = g11 = g21 = g12 = zero
     # g30 = -g10 and g03 = -m1 (W^3 = -W)
-    h00 = h10 = h01 = h20 = h11 = h02 = zero
+    h10 = h01 = h20 = h11 = h02 = zero
     if moving:
-        zz0 = rotate3(w2, c2, s2, dx) if use2 else dx
-        h00 = _apply(R1, zz0)
         if use2:
             h01 = _apply(R1, cross3(w2, zz0))
             h02 = _apply(R1, _w2(w2, zz0))
@@ -420,12 +440,15 @@ def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a
 
 
 @njit(cache=True)
-def path_eval(P, u, out, positions=True):
+def path_eval(P, u, out, positions=True, higher=True):
     """Machine axes and their first three derivatives in ``u`` at ``u``.
 
     ``out`` is (4, 5): rows q, q', q'', q'''; columns X Y Z [mm] and the rotary axes [deg].
     Without ``positions`` the rotary entries of row q are 0 (the timing laws need only the
-    derivatives: two arc tangents saved on the great circle).
+    derivatives: two arc tangents saved on the great circle). Without ``higher``, rows q''
+    and q''' are not computed (left as they are; a joint path's zeros are written): the
+    velocity bounds need q' alone, which the same operations compute either way (to the
+    last bit).
     """
     kind = int(P[0])
     if kind == KIND_JOINT:
@@ -436,21 +459,22 @@ def path_eval(P, u, out, positions=True):
             out[3, i] = 0.0
         return
     K = P[KOFF:]
-    r1, a1, a2, a3, r2, b1, b2, b3, c1, s1, c2, s2 = _angles(P, u, positions)
+    r1, a1, a2, a3, r2, b1, b2, b3, c1, s1, c2, s2 = _angles(P, u, positions, higher)
     x = (P[1] + P[4] * u + K[K_ORIGIN], P[2] + P[5] * u + K[K_ORIGIN + 1],
          P[3] + P[6] * u + K[K_ORIGIN + 2])  # fmt: skip
-    for r in range(4):
+    for r in range(4 if higher else 2):
         for k in range(3):
             out[r, k] = 0.0
     head1, head2 = K[K_HEAD] > 0.5, K[K_HEAD + 1] > 0.5
     # L = T(r)(p + origin) - H(r)(0)
     _add_part(out, 1.0, K, not head1, not head2, c1, s1, c2, s2, x, (P[4], P[5], P[6]), True,
-              a1, a2, a3, b1, b2, b3)  # fmt: skip
+              a1, a2, a3, b1, b2, b3, higher)  # fmt: skip
     if head1 or head2:
         _add_part(out, -1.0, K, head1, head2, c1, s1, c2, s2, (0.0, 0.0, 0.0), x, False,
-                  a1, a2, a3, b1, b2, b3)  # fmt: skip
-    out[0, 3], out[1, 3], out[2, 3], out[3, 3] = r1 * R2D, a1 * R2D, a2 * R2D, a3 * R2D
-    out[0, 4], out[1, 4], out[2, 4], out[3, 4] = r2 * R2D, b1 * R2D, b2 * R2D, b3 * R2D
+                  a1, a2, a3, b1, b2, b3, higher)  # fmt: skip
+    out[0, 3], out[1, 3], out[0, 4], out[1, 4] = r1 * R2D, a1 * R2D, r2 * R2D, b1 * R2D
+    if higher:
+        out[2, 3], out[3, 3], out[2, 4], out[3, 4] = a2 * R2D, a3 * R2D, b2 * R2D, b3 * R2D
 
 
 @njit(cache=True)
