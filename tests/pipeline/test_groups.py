@@ -17,16 +17,19 @@ def poses():
     return m, np.asarray(hole_poses(job, m), dtype=float)
 
 
-def test_exact_neighbours_are_each_holes_nearest_by_the_estimate(poses):
+def test_exact_neighbours_are_each_holes_nearest_by_the_estimate_and_the_bound(poses, monkeypatch):
     m, p = poses
-    n, k = p.shape[0], 5
+    n, k, kb = p.shape[0], 5, 3
+    monkeypatch.setattr(groups, "BOUND_NEIGHBOURS", kb)
     B = bound_matrix(m, p, quiet=True)
     E = time_matrix(m, p, "s2", quiet=True)
     rank = np.maximum(E, B) + np.diag(np.full(n, np.inf))
+    by_bound = B + np.diag(np.full(n, np.inf))
     exact = np.zeros((n, n), dtype=bool)
     groups._exact_neighbours(m, p, "s3", "tcp-great-circle", k, E, B, exact)
     want = np.zeros((n, n), dtype=bool)
     want[np.repeat(np.arange(n), k), np.argsort(rank, axis=1)[:, :k].ravel()] = True
+    want[np.repeat(np.arange(n), kb), np.argsort(by_bound, axis=1)[:, :kb].ravel()] = True
     want |= want.T
     np.fill_diagonal(want, True)
     assert np.array_equal(exact, want)  # each pair once, both ways, nothing else
@@ -65,3 +68,19 @@ def test_cross_bounds_are_bounds_tight_where_an_order_crosses(poses, monkeypatch
     assert np.array_equal(t[low], path[low])  # each hole's cheapest crossings: the path bound
     assert np.array_equal(t[~low], s1[~low])
     assert np.any(path[low] > s1[low])  # (where it is tighter)
+
+
+def test_the_bounds_branch_and_bound_tour_is_taken_where_it_is_cheaper():
+    """Where the bound's branch and bound finishes, its tour is optimal on the bound's costs;
+    timed exactly, it replaces a worse search result (two-opt here: 128.59 s before, with a
+    bound of 123.79 s), and the order is then proven optimal."""
+    from holeseq.pipeline import optimize
+
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=160, seed=3)), "p.mpf")
+    res = optimize(job, m, method="two-opt", time_limit=20, quiet=True)
+    s = res.summary()
+    assert s["status"] == ["optimal"]
+    assert s["optimized_travel_s"] == pytest.approx(s["lower_bound_s"], rel=1e-8)
+    assert s["optimized_travel_s"] < 124.0
+    nc.render(job, res.order)  # the same job (verified)

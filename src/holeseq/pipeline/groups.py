@@ -21,7 +21,7 @@ from holeseq.costs.matrix import (
 from holeseq.errors import INTERRUPTS, InputError, is_interrupt
 from holeseq.machine.model import Machine
 from holeseq.pipeline.timing import order_times
-from holeseq.sequencing import OrderedClusters, Status, lower_bound, solve
+from holeseq.sequencing import OrderedClusters, Status, bound_and_tour, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import DP_LIMIT
 from holeseq.sequencing.heuristics import polish
@@ -124,27 +124,29 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
 
 
 def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=None) -> None:
-    """Every node's k nearest by the estimate ``E`` timed exactly into ``E`` and ``B`` (and
-    marked), each pair once; ``E`` raised to ``B`` elsewhere (an estimate below the bound
-    would be a worse estimate than it). ``allowed`` (n, n) bool: the pairs an order can use
-    (the others are not ranked). The estimate (s2, raised to the bound) ranks well: on the
-    bundled panel its 32 nearest hold 99 % of every hole's 24 nearest by s3, in 19 pairs a
-    hole, where finding the 24 nearest by s3 exactly (`candidate_times`) timed 45 a hole
-    and their bounds besides."""
+    """Every node's k nearest by the estimate ``E`` and `BOUND_NEIGHBOURS` nearest by the
+    bound ``B`` timed exactly into ``E`` and ``B`` (and marked), each pair once; ``E`` raised
+    to ``B`` elsewhere (an estimate below the bound would be a worse estimate than it).
+    ``allowed`` (n, n) bool: the pairs an order can use (the others are not ranked). The
+    estimate (s2, raised to the bound) ranks well: on the bundled panel its 32 nearest hold
+    99 % of every hole's 24 nearest by s3, in 19 pairs a hole, where finding the 24 nearest
+    by s3 exactly (`candidate_times`) timed 45 a hole and their bounds besides; the bound's
+    nearest add the moves the estimate overrates (s2 is up to 1.9 x s3)."""
     n = nodes.shape[0]
     k = min(k, n - 1)
     sel = np.zeros((n, n), dtype=bool)
+    kb = min(BOUND_NEIGHBOURS, n - 1)
     for s in range(0, n, _RANK_ROWS):  # in slices of rows: no second n x n float matrix
-        R = np.maximum(E[s : s + _RANK_ROWS], B[s : s + _RANK_ROWS])
-        rows = np.arange(s, s + R.shape[0])
-        R[rows - s, rows] = np.inf
-        if allowed is not None:
-            R[~allowed[s : s + R.shape[0]]] = np.inf
-        top = np.argpartition(R, k - 1, axis=1)[:, :k]
-        r = np.repeat(rows, k)
-        c = top.ravel()
-        keep = np.isfinite(R[r - s, c])
-        sel[r[keep], c[keep]] = True
+        rows = np.arange(s, min(n, s + _RANK_ROWS))
+        for R, kk in ((np.maximum(E[rows], B[rows]), k), (B[rows].copy(), kb)):
+            R[rows - s, rows] = np.inf
+            if allowed is not None:
+                R[~allowed[rows]] = np.inf
+            top = np.argpartition(R, kk - 1, axis=1)[:, :kk]
+            r = np.repeat(rows, kk)
+            c = top.ravel()
+            keep = np.isfinite(R[r - s, c])
+            sel[r[keep], c[keep]] = True
     sel |= sel.T
     a, b = np.nonzero(np.triu(sel, 1))
     t = pair_times(machine, nodes, a, b, strategy, path)
@@ -156,6 +158,9 @@ def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=No
 
 
 _RANK_ROWS = 512  # rows ranked at a time by `_exact_neighbours`
+# and each node's nearest by the bound: on the 300-hole sample part the search wrote 179.19 s
+# with the estimate's 32 alone, 179.00 s with these 16 besides (the optimum: 178.97 s)
+BOUND_NEIGHBOURS = 16
 
 
 def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
@@ -303,45 +308,60 @@ def _search_group(
               seed=seed, start=start, end=end, bound=bound and not own_bound, poses=nodes,
               distance=distance, clusters=labels if joint else None)  # fmt: skip
     order = r.order
-    rounds = 0
-    # the search's costs, with the groups' penalties
-    Es = E if oc is None else oc.apply(E.copy())
     F = None if oc is None else oc.forbidden()
-    problem = Problem(C=Es, start=start, end=end, forbidden=F, clusters=oc)
     exact_pairs = _ExactPairs(machine, nodes, strategy, path, E, B if separate else None,
                               exact, oc)  # fmt: skip
-    while rounds < 10 and r.status != Status.INFEASIBLE:
-        a, b = order[:-1], order[1:]
-        todo = ~exact[a, b]
-        if not todo.any():
-            break
-        a, b = a[todo], b[todo]
-        t = exact_pairs(a, b)
-        if oc is not None:
-            Es[a, b] = Es[b, a] = t
-        order = polish(problem, order)
-        rounds += 1
+
+    def search_problem() -> Problem:
+        """The search's costs as they are now, the groups' penalties on."""
+        return Problem(C=E if oc is None else oc.apply(E.copy()), start=start, end=end,
+                       forbidden=F, clusters=oc)  # fmt: skip
+
+    def settle(problem: Problem, order: np.ndarray) -> np.ndarray:
+        """Time the order's moves exactly and polish it again, until every move it uses is
+        exact (at most 10 rounds)."""
+        for _ in range(10):
+            a, b = order[:-1], order[1:]
+            todo = ~exact[a, b]
+            if not todo.any():
+                break
+            a, b = a[todo], b[todo]
+            t = exact_pairs(a, b)
+            if oc is not None:
+                problem.C[a, b] = problem.C[b, a] = t
+            order = polish(problem, order)
+        return order
+
+    problem = search_problem()
+    if r.status != Status.INFEASIBLE:
+        order = settle(problem, order)
     lb = r.lower_bound
     status = Status.INFEASIBLE if problem.violations(order) else r.status
     interrupted = r.interrupted
     bound_s = r.bound_s
     if own_bound and bound and not interrupted and status != Status.INFEASIBLE:
-        Bs = B if oc is None else oc.apply(B.copy())
-        cost = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc).order_cost(order)
         if free_start:  # the holes alone, from any of them (the start is node n - 1)
             m = n - 1
             sub = None if oc is None else OrderedClusters(oc.labels[:m], oc.penalty)
-            pb = Problem(C=np.ascontiguousarray(Bs[:m, :m]), end=end,
-                         forbidden=None if F is None else F[:m, :m], clusters=sub)  # fmt: skip
+            Bs = B[:m, :m].copy() if oc is None else sub.apply(B[:m, :m].copy())
+            pb = Problem(C=Bs, end=end, forbidden=None if F is None else F[:m, :m],
+                         clusters=sub)  # fmt: skip
             seed_order = order[order != start]
         else:
-            pb = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc)
+            pb = Problem(C=B if oc is None else oc.apply(B.copy()), start=start, end=end,
+                         forbidden=F, clusters=oc)  # fmt: skip
             seed_order = order
         left = max(0.005, time_limit - (time.perf_counter() - t0))
         tb = time.perf_counter()
         try:
-            lb = lower_bound(pb, seed_order, left, refine=exact_pairs, stop_gap=STOP_GAP)
-            lb = min(lb, cost)
+            res = bound_and_tour(pb, seed_order, left, refine=exact_pairs, stop_gap=STOP_GAP)
+            if res.tour is not None:  # branch and bound finished: its tour may be cheaper
+                found = pb.tour_to_order(res.tour)
+                found = np.r_[start, found] if free_start else found
+                order = _cheaper(search_problem(), order, found, settle, exact)
+            Bs = B if oc is None else oc.apply(B.copy())
+            cost = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc).order_cost(order)
+            lb = min(res.lower_bound, cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
             if not is_interrupt(exc):
                 raise
@@ -353,6 +373,17 @@ def _search_group(
             lb = max(lb - pb.offset, 0.0)
         bound_s += time.perf_counter() - tb
     return GroupSearch(order, lb, status, bound_s, interrupted)
+
+
+def _cheaper(problem: Problem, order: np.ndarray, other: np.ndarray, settle,
+             exact: np.ndarray) -> np.ndarray:  # fmt: skip
+    """The cheaper of ``order`` (every move exact) and ``other`` (settled first: its moves
+    timed exactly) on ``problem``'s costs; ``order`` where ``other`` breaks a rule of the
+    problem or is not exact, and on ties."""
+    other = settle(problem, other)
+    if problem.violations(other) or not exact[other[:-1], other[1:]].all():
+        return order
+    return other if problem.order_cost(other) < problem.order_cost(order) - 1e-9 else order
 
 
 def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, last_hole, budget,

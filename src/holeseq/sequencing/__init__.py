@@ -34,12 +34,13 @@ from holeseq.sequencing.exact import exact
 from holeseq.sequencing.heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
 from holeseq.sequencing.industry import nn_distance, zigzag, zigzag_order
 from holeseq.sequencing.lpbound import MAX_NODES as LP_MAX_NODES
-from holeseq.sequencing.lpbound import lp_bound
+from holeseq.sequencing.lpbound import lp_bound, solve_lp
 from holeseq.sequencing.lpbound import warm_up as lp_warm_up
 from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 __all__ = [
     "METHODS",
+    "BoundResult",
     "ConfigurationChoice",
     "CostRefiner",
     "OrderedClusters",
@@ -47,6 +48,7 @@ __all__ = [
     "SequenceResult",
     "Status",
     "best_configurations",
+    "bound_and_tour",
     "held_karp_bound",
     "lower_bound",
     "lp_bound",
@@ -155,6 +157,15 @@ def _canonical(problem: Problem, order: np.ndarray) -> np.ndarray:
     return o
 
 
+@dataclass(frozen=True)
+class BoundResult:
+    """A lower bound [cost unit] and, where branch and bound finished (small problems), the
+    optimal closed tour it found on the bound's costs ((N,), else None)."""
+
+    lower_bound: float
+    tour: np.ndarray | None = None
+
+
 def lower_bound(
     problem: Problem,
     order: np.ndarray,
@@ -169,6 +180,17 @@ def lower_bound(
     subgradient's). ``refine``: the LP raises the costs it uses to their final values
     (`CostRefiner`), in ``problem.C``; ``stop_gap``: the LP stops once ``order`` is proven
     within this fraction of optimal."""
+    return bound_and_tour(problem, order, time_limit, refine, stop_gap).lower_bound
+
+
+def bound_and_tour(
+    problem: Problem,
+    order: np.ndarray,
+    time_limit: float,
+    refine: CostRefiner | None = None,
+    stop_gap: float | None = None,
+) -> BoundResult:
+    """`lower_bound`, with the tour branch and bound found where it finished."""
     # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
     # 0.8 s); in less time the LP has no bound yet
     use_lp = problem.N <= LP_MAX_NODES and time_limit >= 3e-8 * problem.N**2
@@ -176,10 +198,11 @@ def lower_bound(
         lp_warm_up()  # a cold numba cache would spend the time limit compiling
     t0 = time.perf_counter()
     lb = -np.inf
+    tour = None
     feasible = not problem.violations(order)
     upper = problem.order_cost(order)
     if use_lp:
-        lb = lp_bound(
+        lb, tour = solve_lp(
             problem,
             tour=problem.order_to_tour(order),
             upper=upper if feasible else None,
@@ -190,7 +213,7 @@ def lower_bound(
     left = time_limit - (time.perf_counter() - t0)
     if lb == -np.inf:
         lb = held_karp_bound(problem, upper, time_limit=max(0.05, left))
-    return lb
+    return BoundResult(float(lb), tour)
 
 
 def _check_options(method: str, options: dict) -> None:
