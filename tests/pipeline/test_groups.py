@@ -62,11 +62,15 @@ def test_cross_bounds_are_bounds_tight_where_an_order_crosses(poses, monkeypatch
     path = pair_bounds(m, p, a, b)
     exact = pair_times(m, p, a.ravel(), b.ravel()).reshape(a.shape)
     assert np.all(t <= exact) and np.all(t >= s1)  # a lower bound everywhere
-    low = np.zeros(a.shape, dtype=bool)
-    np.put_along_axis(low, np.argsort(s1, axis=1)[:, :4], True, axis=1)
-    np.put_along_axis(low, np.argsort(s1, axis=0)[:4], True, axis=0)
+    # each hole's 4 cheapest crossings by s1 (ties at the 4th may go either way)
+    row_cut = np.sort(s1, axis=1)[:, 3:4]
+    col_cut = np.sort(s1, axis=0)[3:4]
+    low = (s1 < row_cut) | (s1 < col_cut)
+    high = (s1 > row_cut) & (s1 > col_cut)
     assert np.array_equal(t[low], path[low])  # each hole's cheapest crossings: the path bound
-    assert np.array_equal(t[~low], s1[~low])
+    assert np.array_equal(t[high], s1[high])
+    tie = ~low & ~high
+    assert np.all((t[tie] == s1[tie]) | (t[tie] == path[tie]))
     assert np.any(path[low] > s1[low])  # (where it is tighter)
 
 

@@ -65,9 +65,9 @@ EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is
 # every hole's nearest timed exactly for the search and the bound (the s2 estimate elsewhere
 # is 0.4 .. 1.9 x the s3 time, 1 % .. 99 %, and misleads the search; with 16 exact neighbours
 # the bundled panel's search wrote 535.54 s, with 24 534.79 .. 534.98 s). Nearest by the
-# estimate (`_exact_neighbours`): 32 of them are ~19 pairs a hole, fewer than finding the 24
-# nearest by s3 took (45 a hole, and their bounds); the panel's bound at 3 s 532.1 s instead
-# of 531.7 s with 24, the same orders (2 cores)
+# estimate (`_exact_neighbours`, with `BOUND_NEIGHBOURS`): 21 pairs a hole on the panel,
+# fewer than finding the 24 nearest by s3 took (45 a hole, and their bounds); the panel's
+# bound at 3 s 532.1 s instead of 531.7 s with 24, the same orders (2 cores)
 EXACT_NEIGHBOURS = 32
 # holes of groups sequenced jointly: their search and bound matrices and penalised copies,
 # 4 x 72 MB at 3000
@@ -129,9 +129,9 @@ def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=No
     to ``B`` elsewhere (an estimate below the bound would be a worse estimate than it).
     ``allowed`` (n, n) bool: the pairs an order can use (the others are not ranked). The
     estimate (s2, raised to the bound) ranks well: on the bundled panel its 32 nearest hold
-    99 % of every hole's 24 nearest by s3, in 19 pairs a hole, where finding the 24 nearest
-    by s3 exactly (`candidate_times`) timed 45 a hole and their bounds besides; the bound's
-    nearest add the moves the estimate overrates (s2 is up to 1.9 x s3)."""
+    99 % of every hole's 24 nearest by s3; the bound's nearest add the moves the estimate
+    overrates (s2 is up to 1.9 x s3); 21 pairs a hole in all, where finding the 24 nearest
+    by s3 exactly (`candidate_times`) timed 45 a hole and their bounds besides."""
     n = nodes.shape[0]
     k = min(k, n - 1)
     sel = np.zeros((n, n), dtype=bool)
