@@ -138,7 +138,7 @@ def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=No
     kb = min(BOUND_NEIGHBOURS, n - 1)
     for s in range(0, n, _RANK_ROWS):  # in slices of rows: no second n x n float matrix
         rows = np.arange(s, min(n, s + _RANK_ROWS))
-        for R, kk in ((np.maximum(E[rows], B[rows]), k), (B[rows].copy(), kb)):
+        for R, kk in ((np.maximum(E[rows], B[rows]), k), (B[rows], kb)):  # (copies)
             R[rows - s, rows] = np.inf
             if allowed is not None:
                 R[~allowed[rows]] = np.inf
@@ -359,8 +359,8 @@ def _search_group(
                 found = pb.tour_to_order(res.tour)
                 found = np.r_[start, found] if free_start else found
                 order = _cheaper(search_problem(), order, found, settle, exact)
-            Bs = B if oc is None else oc.apply(B.copy())
-            cost = Problem(C=Bs, start=start, end=end, forbidden=F, clusters=oc).order_cost(order)
+            a, b = order[:-1], order[1:]  # its cost on the bound's matrix, penalties on
+            cost = float(B[a, b].sum()) + (0.0 if oc is None else float(oc.extra(a, b).sum()))
             lb = min(res.lower_bound, cost)
         except INTERRUPTS as exc:  # the order stands, without a bound
             if not is_interrupt(exc):
