@@ -396,10 +396,10 @@ def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a
     if moving:
         zz0 = rotate3(w2, c2, s2, dx) if use2 else dx
         h00 = _apply(R1, zz0)
+    for k in (0, 1, 2):  # unrolled: the tuples are indexed by constants
+        out[0, k] += sign * g00[k]
+        out[1, k] += sign * (g10[k] * a1 + m1[k] * b1 + h00[k])
     if not higher:
-        for k in (0, 1, 2):
-            out[0, k] += sign * g00[k]
-            out[1, k] += sign * (g10[k] * a1 + m1[k] * b1 + h00[k])
         return
     # the partials the second and third derivatives need
     if use1:
@@ -425,9 +425,7 @@ def _add_part(out, sign, K, use1, use2, c1, s1, c2, s2, x, dx, moving, a1, a2, a
     e11, e12, e22 = a1 * a1, 2.0 * a1 * b1, b1 * b1
     f30, f21, f12, f03 = -(a1**3), 3.0 * a1 * a1 * b1, 3.0 * a1 * b1 * b1, -(b1**3)
     f20, f11, f02 = 3.0 * a1 * a2, 3.0 * (a1 * b2 + a2 * b1), 3.0 * b1 * b2
-    for k in (0, 1, 2):  # unrolled: the tuples are indexed by constants
-        out[0, k] += sign * g00[k]
-        out[1, k] += sign * (g10[k] * a1 + m1[k] * b1 + h00[k])
+    for k in (0, 1, 2):
         out[2, k] += sign * (
             g20[k] * e11 + g11[k] * e12 + m2[k] * e22 + g10[k] * a2 + m1[k] * b2
             + 2.0 * (h10[k] * a1 + h01[k] * b1)

@@ -102,7 +102,7 @@ class GroupOrder:
     large: bool
 
 
-def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
+def _group_matrix(machine, nodes, strategy, path, k, labels=None):
     """The group's matrices (see the module docstring): ``E`` to search on (exact times of
     the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
     nearest, lower bounds elsewhere), and which entries are exact. With ``labels`` (the
@@ -115,7 +115,7 @@ def _group_matrix(machine, nodes, strategy, path, k, quiet, labels=None):
         H = time_matrix(machine, nodes, strategy, path, quiet=True)
         return H, H, np.ones((n, n), dtype=bool)
     if labels is not None and labels.max() > 0:
-        return _joint_matrix(machine, nodes, strategy, path, k, quiet, labels)
+        return _joint_matrix(machine, nodes, strategy, path, k, labels)
     B = bound_matrix(machine, nodes, path, quiet=True)
     E = time_matrix(machine, nodes, "s2", path, quiet=True)
     exact = np.zeros((n, n), dtype=bool)
@@ -163,7 +163,7 @@ _RANK_ROWS = 512  # rows ranked at a time by `_exact_neighbours`
 BOUND_NEIGHBOURS = 16
 
 
-def _joint_matrix(machine, nodes, strategy, path, k, quiet, labels):
+def _joint_matrix(machine, nodes, strategy, path, k, labels):
     """`_group_matrix` of groups sequenced jointly: a small group's block (and the block to
     the next group, if that is small too) exact, a large one's as a single group's; between
     non-consecutive groups nothing (no order moves there)."""
@@ -431,7 +431,7 @@ def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, l
         s_s, intr, large, b_s = time.perf_counter() - tm - m_s, False, True, 0.0
     else:
         lab = labels if len(parts) > 1 else None
-        E, B, exact = _group_matrix(machine, sub, strategy, path, k, quiet, lab)
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, lab)
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
         r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
