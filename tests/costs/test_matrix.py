@@ -4,8 +4,10 @@ import pytest
 from holeseq import Machine, nc, travel_time
 from holeseq.costs.matrix import (
     FULL_MATRIX_LIMIT,
+    bound_matrix,
     cache_key,
     candidate_times,
+    estimate_and_bound_matrices,
     pair_times,
     time_matrix,
 )
@@ -43,6 +45,15 @@ def test_lower_bound_holds(poses):
     T1 = time_matrix(M, poses, "s1", quiet=True)
     T3 = time_matrix(M, poses, "s3", quiet=True)
     assert np.all(T1 <= T3 * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("path", ["tcp-great-circle", "tcp-axes-linear", "joint"])
+def test_estimate_and_bound_in_one_pass(poses, path):
+    # the one-pass kernel shares the path build, nothing else: the same bits as apart
+    E, B = estimate_and_bound_matrices(M, poses, path, quiet=True)
+    assert np.array_equal(E, time_matrix(M, poses, "s2", path, quiet=True))
+    assert np.array_equal(B, bound_matrix(M, poses, path, quiet=True))
+    assert np.array_equal(E, E.T) and np.all(np.diag(B) == 0)
 
 
 def test_pair_times(poses):

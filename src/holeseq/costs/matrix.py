@@ -35,6 +35,7 @@ __all__ = [
     "TimeOracle",
     "bound_matrix",
     "candidate_times",
+    "estimate_and_bound_matrices",
     "pair_times",
     "time_matrix",
 ]
@@ -57,6 +58,13 @@ def _bounds_kernel(poses, ii, jj, kind, K, pole, lim, scurve, out):
             out[k] = kernels.s3_candidate_bound(kind, a, b, K, pole, lim)
         else:
             out[k] = kernels.path_time_bound(kind, a, b, K, pole, lim)
+
+
+@njit(parallel=True, cache=True)
+def _estimate_bound_kernel(poses, ii, jj, kind, K, pole, lim, M, est, low):
+    for k in prange(ii.shape[0]):
+        est[k], low[k] = kernels.estimate_and_bound(kind, poses[ii[k]], poses[jj[k]], K, pole,
+                                                    lim, M)  # fmt: skip
 
 
 def pair_bounds(
@@ -268,27 +276,47 @@ def bound_matrix(
     return _symmetric(p.shape[0], fill, "time bounds", quiet)
 
 
-def _symmetric(n: int, fill, label: str, quiet: bool, progress=None) -> np.ndarray:
+def estimate_and_bound_matrices(
+    machine: Machine, poses, path: str = "tcp-great-circle", *, quiet: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """`time_matrix` of s2 (the estimate a search runs on) and `bound_matrix`, each (n, n),
+    in one pass over the pairs (one path build a pair; `kernels.estimate_and_bound`): the
+    same values to the last bit as the two computed apart, in about 60 % of their time."""
+    check_choice(path, PATH_KINDS, "path")
+    p = _poses(poses)
+    args = (PATH_KINDS.index(path), machine.kinematic_array,
+            DEFAULT_POLE_LIMIT_DEG * D2R, machine.limits, int(Knobs().grid_points))  # fmt: skip
+
+    def fill(ii, jj, est, low):
+        _estimate_bound_kernel(p, ii, jj, *args, est, low)
+
+    return _symmetric(p.shape[0], fill, "time estimates and bounds", quiet, count=2)
+
+
+def _symmetric(n: int, fill, label: str, quiet: bool, progress=None, count: int = 1):
     """An (n, n) symmetric matrix, zero diagonal, its upper half computed chunk by chunk by
-    ``fill(ii, jj, out)`` (the parallel kernels), with progress."""
+    ``fill(ii, jj, out)`` (the parallel kernels), with progress; ``count`` > 1: that many
+    matrices at once, ``fill(ii, jj, out_1, .., out_count)``, returned as a tuple."""
     total = n * (n - 1) // 2
-    M = np.zeros((n, n))
+    Ms = [np.zeros((n, n)) for _ in range(count)]
     ii = np.empty(min(_CHUNK, max(total, 1)), dtype=np.int64)
     jj = np.empty_like(ii)
-    out = np.empty(ii.shape[0])
+    outs = [np.empty(ii.shape[0]) for _ in range(count)]
     bar = _Progress(total, label, quiet)
     try:
         for start in range(0, total, _CHUNK):
             cnt = min(_CHUNK, total - start)
             _upper_pairs(n, start, cnt, ii, jj)
-            fill(ii[:cnt], jj[:cnt], out[:cnt])
-            M[ii[:cnt], jj[:cnt]] = out[:cnt]
+            fill(ii[:cnt], jj[:cnt], *(o[:cnt] for o in outs))
+            for M, o in zip(Ms, outs, strict=True):
+                M[ii[:cnt], jj[:cnt]] = o[:cnt]
             bar.advance(cnt)
             if progress:
                 progress(start + cnt, total)
     finally:
         bar.close()
-    return M + M.T
+    full = tuple(M + M.T for M in Ms)
+    return full[0] if count == 1 else full
 
 
 def _save_npy(path: FsPath, a: np.ndarray) -> None:

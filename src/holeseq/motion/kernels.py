@@ -68,12 +68,14 @@ def s1_time(dq, lim):
 
 
 @njit(cache=True)
-def path_grid(P, M, D):
-    """q', q'', q''' on the uniform grid of M points in u: ``D`` (3, M, 5)."""
+def path_grid(P, M, D, higher=True):
+    """q', q'', q''' on the uniform grid of M points in u: ``D`` (3, M, 5); without
+    ``higher``, q' alone into ``D[0]`` (s2 needs no more; q' is the same to the last bit
+    either way, `path_eval`)."""
     tmp = np.empty((4, 5))
     for m in range(M):
-        path_eval(P, m / (M - 1.0), tmp, False)
-        for k in range(3):
+        path_eval(P, m / (M - 1.0), tmp, False, higher)
+        for k in range(3 if higher else 1):
             for i in range(5):
                 D[k, m, i] = tmp[k + 1, i]
 
@@ -616,8 +618,8 @@ def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
 @njit(cache=True)
 def s2_plan(P, lim, M):
     """u-limits and duration [s] of the s2 move along path ``P``."""
-    D = np.empty((3, M, 5))
-    path_grid(P, M, D)
+    D = np.empty((1, M, 5))  # eq. (4.16), (4.19) need q' alone
+    path_grid(P, M, D, False)
     vu, au, ju = s2_limits(D, lim)
     if not np.isfinite(vu):
         return 1.0, 1.0, 1.0, 0.0
@@ -731,6 +733,12 @@ def path_time_bound(kind, p0, p1, K, pole_limit, lim):
     if kind == 0:
         return t1
     build_path(kind, p0, p1, K, pole_limit, P)
+    return _velocity_bound(P, lim, t1)
+
+
+@njit(cache=True)
+def _velocity_bound(P, lim, t1):
+    """`path_time_bound` on the built path ``P``, ``t1`` its joint-space time [s]."""
     q = np.empty((4, 5))
     total = 0.0
     for m in range(BOUND_INTERVALS):
@@ -742,6 +750,22 @@ def path_time_bound(kind, p0, p1, K, pole_limit, lim):
                 g = v
         total += g
     return max(t1, BOUND_MARGIN * total / BOUND_INTERVALS)
+
+
+@njit(cache=True)
+def estimate_and_bound(kind, p0, p1, K, pole_limit, lim, M):
+    """The s2 time on a grid of M points in u (the search's estimate) and `path_time_bound`
+    of one move [s], from one build of its path: each to the last bit what the two kernels
+    give alone (the same operations on the same path)."""
+    if reversed_is_canonical(p0, p1):
+        p0, p1 = p1, p0
+    P = np.empty(NPARAM)
+    build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
+    t1 = s1_time(P[6:11], lim)
+    if kind == KIND_JOINT:
+        return s2_plan(P, lim, M)[3], t1
+    build_path(kind, p0, p1, K, pole_limit, P)
+    return s2_plan(P, lim, M)[3], _velocity_bound(P, lim, t1)
 
 
 @njit(cache=True)

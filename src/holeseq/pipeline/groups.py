@@ -12,8 +12,8 @@ import numpy as np
 from holeseq.costs import weighted_distance
 from holeseq.costs.matrix import (
     FULL_MATRIX_LIMIT,
-    bound_matrix,
     candidate_times,
+    estimate_and_bound_matrices,
     pair_bounds,
     pair_times,
     time_matrix,
@@ -116,8 +116,7 @@ def _group_matrix(machine, nodes, strategy, path, k, labels=None):
         return H, H, np.ones((n, n), dtype=bool)
     if labels is not None and labels.max() > 0:
         return _joint_matrix(machine, nodes, strategy, path, k, labels)
-    B = bound_matrix(machine, nodes, path, quiet=True)
-    E = time_matrix(machine, nodes, "s2", path, quiet=True)
+    E, B = estimate_and_bound_matrices(machine, nodes, path, quiet=True)
     exact = np.zeros((n, n), dtype=bool)
     _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact)
     return E, B, exact
@@ -179,8 +178,7 @@ def _joint_matrix(machine, nodes, strategy, path, k, labels):
             B[own] = E[own] = time_matrix(machine, nodes[ig], strategy, path, quiet=True)
             exact[own] = True
         else:
-            B[own] = bound_matrix(machine, nodes[ig], path, quiet=True)
-            E[own] = time_matrix(machine, nodes[ig], "s2", path, quiet=True)
+            E[own], B[own] = estimate_and_bound_matrices(machine, nodes[ig], path, quiet=True)
         if g + 1 < len(idx):
             a, b = np.meshgrid(ig, idx[g + 1], indexing="ij")
             both = small[g] and small[g + 1]
