@@ -11,10 +11,12 @@ STAMP := $(VENV)/.installed
 # other files: drop it whenever any source changed since it was last checked.
 NUMBA_STAMP := .venv/.numba-stamp
 # Then compile every kernel a default run uses once (holeseq warm-up, ~40 s), so that no run
-# spends its time limit compiling.
+# spends its time limit compiling, and the package's bytecode (with PYTHONDONTWRITEBYTECODE
+# set, as on some machines, every start would compile ~110 modules again: 0.3-1 s).
 numba-cache: $(STAMP)
 	@if [ -n "$$(find src -name '*.py' -newer $(NUMBA_STAMP) 2>/dev/null | head -n 1)" ] || [ ! -f $(NUMBA_STAMP) ]; then \
 		find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; \
+		$(BIN)/python -m compileall -q src && \
 		$(BIN)/holeseq warm-up && touch $(NUMBA_STAMP); fi
 
 $(STAMP): pyproject.toml

@@ -15,6 +15,7 @@ case    cruise (T4 > 0)        constant acceleration (T2 > 0)
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -56,9 +57,15 @@ def scurve_time(L, V, A, J):
     return 4.0 * tj + 2.0 * ta + tv
 
 
-@vectorize([float64(float64, float64, float64, float64)], cache=True)
-def _duration_ufunc(L, V, A, J):
+def _scurve_time(L, V, A, J):
     return scurve_time(L, V, A, J)
+
+
+@functools.cache
+def _duration_ufunc():
+    """`scurve_time` as a ufunc, made on first use: a signature given at import compiles (or
+    loads from the cache) there, 0.2-0.3 s of every start of the command."""
+    return vectorize([float64(float64, float64, float64, float64)], cache=True)(_scurve_time)
 
 
 def scurve_duration(distance, max_velocity, max_acceleration, max_jerk):
@@ -83,7 +90,7 @@ def scurve_duration(distance, max_velocity, max_acceleration, max_jerk):
     for name, x in (("max_velocity", V), ("max_acceleration", A), ("max_jerk", J)):
         if not np.all(x > 0):
             raise ValueError(f"{name} must be > 0, got {x.min() if x.size else x}")
-    out = _duration_ufunc(np.asarray(distance, dtype=float), V, A, J)
+    out = _duration_ufunc()(np.asarray(distance, dtype=float), V, A, J)
     return float(out) if np.ndim(out) == 0 else out
 
 

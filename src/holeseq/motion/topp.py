@@ -58,8 +58,6 @@ from functools import lru_cache
 
 import highspy
 import numpy as np
-from scipy import sparse
-from scipy.interpolate import BSpline
 
 from holeseq.highs import silent_highs
 from holeseq.machine import Machine
@@ -87,6 +85,20 @@ _K = Knobs()
 _S3_KNOBS = (_K.grid_points, _K.fp_iters, _K.step0, _K.shape_tol, _K.g_min, _K.verify_samples)
 
 
+def _bspline(knots, coefficients, degree, **options):
+    """scipy's BSpline, imported on first use: scipy.interpolate is 0.4 s of every start of
+    the command, and only s4 needs it."""
+    from scipy.interpolate import BSpline
+
+    return BSpline(knots, coefficients, degree, **options)
+
+
+def _sparse():
+    from scipy import sparse
+
+    return sparse
+
+
 class ToppError(RuntimeError):
     """HiGHS reported something other than an optimum (never expected: w = 0 is feasible)."""
 
@@ -104,7 +116,7 @@ class ToppResult:
 
     def w(self, s, nu: int = 0) -> np.ndarray:
         """``w`` or its ``nu``-th derivative in ``s`` at ``s`` (array)."""
-        spl = BSpline(self.knots, self.alpha, DEGREE, extrapolate=False)
+        spl = _bspline(self.knots, self.alpha, DEGREE, extrapolate=False)
         return spl(np.clip(s, 0.0, 1.0), nu)
 
 
@@ -173,7 +185,7 @@ def _basis(n_ctrl: int, n_samples: int):
     """Samples ``s`` and the basis ``N, N', N''`` there, each (n_samples, n_ctrl)."""
     knots = _knots(n_ctrl)
     s = np.linspace(0.0, 1.0, n_samples)
-    spl = BSpline(knots, np.eye(n_ctrl), DEGREE)
+    spl = _bspline(knots, np.eye(n_ctrl), DEGREE)
     out = (s, spl(s), spl(s, 1), spl(s, 2))
     for a in out:
         a.setflags(write=False)
@@ -188,7 +200,7 @@ def _gauss_basis(n_ctrl: int, nodes: int = 8):
     br = np.unique(knots)
     a, b = br[:-1, None], br[1:, None]
     s = (0.5 * (b - a) * x + 0.5 * (b + a)).ravel()
-    out = (BSpline(knots, np.eye(n_ctrl), DEGREE)(s), (0.5 * (b - a) * wt).ravel())
+    out = (_bspline(knots, np.eye(n_ctrl), DEGREE)(s), (0.5 * (b - a) * wt).ravel())
     for a in out:
         a.setflags(write=False)
     return out
@@ -246,7 +258,7 @@ def _singular_time(knots: np.ndarray, alpha: np.ndarray) -> float:
     spans ``s = h r^2`` to take out the ``s^(-1/2)`` singularity."""
     br = np.unique(knots)
     x, wt = np.polynomial.legendre.leggauss(16)
-    spl = BSpline(knots, alpha, DEGREE)
+    spl = _bspline(knots, alpha, DEGREE)
     a, b = br[1:-2, None], br[2:-1, None]
     total = 0.0
     if a.size:
@@ -390,7 +402,7 @@ class _LP:
             if not add.any():
                 break
             add |= ~take & ((act > 0.9 * hi) | (act < 0.9 * lo))
-            csr = sparse.csr_matrix(A[add])
+            csr = _sparse().csr_matrix(A[add])
             h.addRows(int(add.sum()), lo[add], hi[add], csr.nnz, csr.indptr, csr.indices, csr.data)
             take |= add
         self.rows_used = int(take.sum())
@@ -398,7 +410,7 @@ class _LP:
         return x * self.w_ref
 
     def _lp(self, A, lo, hi, cost) -> highspy.HighsLp:
-        csc = sparse.csc_matrix(A)
+        csc = _sparse().csc_matrix(A)
         lp = highspy.HighsLp()
         lp.num_col_ = self.n
         lp.num_row_ = A.shape[0]
@@ -542,7 +554,7 @@ def _solve(
         if rp.rest_ends:
             return _gauss_time(alpha)
         if thesis:
-            return _thesis_time(s_grid, BSpline(knots, alpha, DEGREE)(s_grid))
+            return _thesis_time(s_grid, _bspline(knots, alpha, DEGREE)(s_grid))
         return _singular_time(knots, alpha)
 
     idx = np.arange(0, s_fine.size, verify_factor)  # the LP grid among the samples
@@ -590,7 +602,7 @@ def _solve(
     if thesis:
         info["time_eq_4_43_s"] = best_t
         info["time_exact_s"] = _singular_time(knots, alpha)
-        w1 = float(BSpline(knots, alpha, DEGREE)(0.0, 1))
+        w1 = float(_bspline(knots, alpha, DEGREE)(0.0, 1))
         info["start_acceleration"] = (0.5 * path.evaluate([0.0])[1][0] * w1).tolist()
         return ToppResult(knots, alpha, rp, best_t, info)
     if ratio > 1.0:  # stretch time into the limits

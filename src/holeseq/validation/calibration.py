@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from holeseq.costs.retime import move_times
 from holeseq.errors import check_choice
@@ -145,6 +144,8 @@ def calibrate(
             m = build(np.exp(x))
             r = (raw_times(m) + shift - measured) / max(trace.period, 1e-3)
             return np.concatenate([r, PULL * np.sqrt(idx.size) * (x - x0)])
+
+        from scipy.optimize import least_squares  # 0.7 s to import: here, not at start-up
 
         sol = least_squares(
             residual,
