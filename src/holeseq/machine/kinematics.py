@@ -268,7 +268,7 @@ def named_chain(kind: str, offsets: dict) -> Chain:
 
 
 # -- compiled kernels ------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: else one compiled version per constant i
 def vec3(K, i):
     return (K[i], K[i + 1], K[i + 2])
 

@@ -49,6 +49,10 @@ from holeseq.machine.kinematics import K_MODULO
 from holeseq.motion.paths import D2R, KIND_JOINT, NPARAM, R2D, _wrap, build_path, path_eval
 from holeseq.motion.scurve import scurve_segments, scurve_time
 
+# the joint path's kind as a numpy integer: numba compiles a function once for each Python
+# int constant it is called with (and once for int64 variables), so `build_path` twice
+JOINT_KIND = np.int64(KIND_JOINT)
+
 EPS_SHAPE = 1e-6
 # an axis moving less than this [mm or deg] stands still (no time, no overflow in V / q')
 STANDSTILL = 1e-12
@@ -499,7 +503,7 @@ def _stretch_at(P, ilim, tj, ta, J, bd, s, q):
     u, ud, udd, _ = _profile_t1(tj, ta, J, bd, s)
     jl = _jerk_at(tj, ta, J, max(s - 1e-12, 1e-300))
     jr = _jerk_at(tj, ta, J, min(s + 1e-12, 1.0 - 1e-16))
-    path_eval(P, u, q, False)
+    path_eval(P, u, q, False, True)
     return _scale(*_axes_ratios(q[1], q[2], q[3], ilim, ud, udd, jl, jr))
 
 
@@ -604,7 +608,7 @@ def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
     """Shape (f, g) and duration [s] of the s3 move along path ``P``: the search on the grid
     model, then the exact check at K instants (stretching the move if a limit is exceeded)."""
     D = np.empty((3, M, 5))
-    path_grid(P, M, D)
+    path_grid(P, M, D, True)
     f, g, lam = s3_shape(D, lim, fp_iters, step0, tol, gmin)
     if lam == 0.0:
         return f, g, 0.0
@@ -705,7 +709,7 @@ def move_time(strategy, kind, p0, p1, K, pole_limit, lim, opts):
         return linuxcnc_time(d, lim, opts[OPT_SERVO])
     P = np.empty(NPARAM)
     if strategy == CODE_S1:
-        build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
+        build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
         return s1_time(P[6:11], lim)
     build_path(kind, p0, p1, K, pole_limit, P)
     M = int(opts[0])
@@ -728,7 +732,7 @@ def path_time_bound(kind, p0, p1, K, pole_limit, lim):
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
+    build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
     t1 = s1_time(P[6:11], lim)
     if kind == 0:
         return t1
@@ -760,7 +764,7 @@ def estimate_and_bound(kind, p0, p1, K, pole_limit, lim, M):
     if reversed_is_canonical(p0, p1):
         p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(KIND_JOINT, p0, p1, K, pole_limit, P)
+    build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
     t1 = s1_time(P[6:11], lim)
     if kind == KIND_JOINT:
         return s2_plan(P, lim, M)[3], t1

@@ -132,14 +132,17 @@ def _near_singular(K, lo, hi, pole_limit):
 
 
 @njit(cache=True)
-def build_path(kind, p0, p1, K, pole_limit, P):
+def build_path(kind, p0, p1, Kv, pole_limit, P):
     """Fill the parameter vector ``P`` (NPARAM floats) of the path from workpiece pose ``p0`` to
-    ``p1`` ([x, y, z, r1, r2] in mm and deg) on the machine of vector ``K``. Returns the
+    ``p1`` ([x, y, z, r1, r2] in mm and deg) on the machine of vector ``Kv``. Returns the
     fallback code (0: none)."""
     for k in range(NPARAM):
         P[k] = 0.0
     for k in range(KVEC):
-        P[KOFF + k] = K[k]
+        P[KOFF + k] = Kv[k]
+    # the kinematics read the copy, as `path_eval` does: numba compiles a function once per
+    # array type, and ``Kv`` is often read-only (`Machine.kinematic_array`)
+    K = P[KOFF:]
     a0, b0 = p0[3] * D2R, p0[4] * D2R
     da = _wrap(p1[3] * D2R - a0) if K[K_MODULO] > 0.5 else p1[3] * D2R - a0
     db = _wrap(p1[4] * D2R - b0) if K[K_MODULO + 1] > 0.5 else p1[4] * D2R - b0
@@ -484,7 +487,7 @@ def path_pose(P, u, out):
         for i in range(5):
             out[i] = P[1 + i] + P[6 + i] * u
         return
-    ang = _angles(P, u)
+    ang = _angles(P, u, True, True)
     for i in range(3):
         out[i] = P[1 + i] + P[4 + i] * u
     out[3] = ang[0] * R2D
@@ -496,7 +499,7 @@ def path_eval_many(P, us):
     out = np.empty((4, us.shape[0], 5))
     tmp = np.empty((4, 5))
     for m in range(us.shape[0]):
-        path_eval(P, us[m], tmp)
+        path_eval(P, us[m], tmp, True, True)
         for k in range(4):
             for i in range(5):
                 out[k, m, i] = tmp[k, i]
