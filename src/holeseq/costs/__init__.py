@@ -1,6 +1,7 @@
 """Stage 4, costs: hole-to-hole times in bulk: full matrices (`time_matrix`), lower-bound
-matrices (`bound_matrix`), every hole's k nearest by exact time (`candidate_times`, the cost
-oracle of large parts), the moves of a sequence (`move_times`, `retime`).
+matrices (`bound_matrix`; with the `s2` estimate in one pass, `estimate_and_bound_matrices`),
+every hole's k nearest by exact time (`candidate_times`, the cost oracle of large parts), the
+moves of a sequence (`move_times`, `retime`).
 
 Imports only from the stages before it and the foundation modules.
 """
@@ -13,6 +14,7 @@ from holeseq.costs.matrix import (
     CandidateTimes,
     bound_matrix,
     candidate_times,
+    estimate_and_bound_matrices,
     pair_times,
     time_matrix,
 )
@@ -23,6 +25,7 @@ __all__ = [
     "CandidateTimes",
     "bound_matrix",
     "candidate_times",
+    "estimate_and_bound_matrices",
     "move_times",
     "pair_times",
     "retime",
