@@ -50,7 +50,7 @@ def _static_png(res: OptimizeResult) -> bytes:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib import cm, colors
+    from matplotlib import cm, colors, ticker
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     fig = plt.figure(figsize=(13, 5.6))
@@ -81,8 +81,12 @@ def _static_png(res: OptimizeResult) -> bytes:
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
-    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cm.viridis), ax=fig.axes, shrink=0.7,
-                 label="move time [s]")  # fmt: skip
+    cb = fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cm.viridis), ax=fig.axes, shrink=0.7,
+                      label="move time [s]")  # fmt: skip
+    # plain numbers (0.01, 0.1, 1), not mathtext powers of ten: easier to read, and the first
+    # mathtext label costs 0.25 s of every report (its parser is built then)
+    cb.ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: f"{v:g}"))
+    cb.ax.yaxis.set_minor_formatter(ticker.NullFormatter())
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
