@@ -56,6 +56,15 @@ def test_estimate_and_bound_in_one_pass(poses, path):
     assert np.array_equal(E, E.T) and np.all(np.diag(B) == 0)
 
 
+def test_pair_times_in_chunks(poses):
+    # with progress (not quiet) the pairs go in chunks: the same values, in order
+    rng = np.random.default_rng(1)
+    i, j = rng.integers(0, len(poses), (2, 10_000))
+    t = pair_times(M, poses, i, j, "s1", "joint", quiet=False)
+    assert np.array_equal(t, pair_times(M, poses, i, j, "s1", "joint"))
+    assert np.array_equal(t[-5:], pair_times(M, poses, i[-5:], j[-5:], "s1", "joint"))
+
+
 def test_pair_times(poses):
     t = pair_times(M, poses, [0, 5, 9], [1, 2, 9])
     assert t[2] == 0.0

@@ -42,6 +42,7 @@ __all__ = [
 
 FULL_MATRIX_LIMIT = 6000  # holes; above it, `candidate_times` (n x n would not fit or finish)
 _CHUNK = 1 << 15  # pairs per parallel call: progress granularity
+_PAIR_CHUNK = 1 << 12  # the same for `pair_times` (s3 pairs: ~0.1 s a chunk on 2 cores)
 
 
 @njit(parallel=True, cache=True)
@@ -132,15 +133,26 @@ def pair_times(
     j,
     strategy: str = "s3",
     path: str = "tcp-great-circle",
+    *,
+    quiet: bool = True,
 ) -> np.ndarray:
-    """Travel times [s] of the pairs ``(i[k], j[k])``, in parallel. Shape of ``i``."""
+    """Travel times [s] of the pairs ``(i[k], j[k])``, in parallel. Shape of ``i``. Not
+    ``quiet``: a progress bar on a terminal for work over ~2 s."""
     _check(strategy, path)
     p = _poses(poses)
     ii = np.ascontiguousarray(np.asarray(i, dtype=np.int64).ravel())
     jj = np.ascontiguousarray(np.asarray(j, dtype=np.int64).ravel())
     out = np.empty(ii.shape[0])
-    if ii.size:
-        _pairs_kernel(p, ii, jj, *_kernel_args(machine, strategy, path), out)
+    args = _kernel_args(machine, strategy, path)
+    step = ii.size if quiet else _PAIR_CHUNK
+    bar = _Progress(ii.size, f"{strategy} times", quiet)
+    try:
+        for s in range(0, ii.size, max(step, 1)):
+            e = min(ii.size, s + step)
+            _pairs_kernel(p, ii[s:e], jj[s:e], *args, out[s:e])
+            bar.advance(e - s)
+    finally:
+        bar.close()
     return out.reshape(np.shape(i))
 
 

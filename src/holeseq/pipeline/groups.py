@@ -102,27 +102,29 @@ class GroupOrder:
     large: bool
 
 
-def _group_matrix(machine, nodes, strategy, path, k, labels=None):
+def _group_matrix(machine, nodes, strategy, path, k, labels=None, quiet=True):
     """The group's matrices (see the module docstring): ``E`` to search on (exact times of
     the k nearest, the s2 estimate elsewhere), ``B`` for the bound (exact times of the k
     nearest, lower bounds elsewhere), and which entries are exact. With ``labels`` (the
     groups of a joint sequencing, (n,)), only the blocks an order can use are timed: each
-    group's own and those between consecutive groups, exactly where both groups are small."""
+    group's own and those between consecutive groups, exactly where both groups are small.
+    Not ``quiet``: progress bars on a terminal for the parts over ~2 s."""
     n = nodes.shape[0]
     # cheap timings are exact everywhere; and the bound matrix keeps the axes' limits, which
     # LinuxCNC does not and s2 need not (it would be no bound for them)
     if n <= EXACT_MATRIX_LIMIT or strategy in ("s1", "s2", "linuxcnc"):
-        H = time_matrix(machine, nodes, strategy, path, quiet=True)
+        H = time_matrix(machine, nodes, strategy, path, quiet=quiet)
         return H, H, np.ones((n, n), dtype=bool)
     if labels is not None and labels.max() > 0:
-        return _joint_matrix(machine, nodes, strategy, path, k, labels)
-    E, B = estimate_and_bound_matrices(machine, nodes, path, quiet=True)
+        return _joint_matrix(machine, nodes, strategy, path, k, labels, quiet)
+    E, B = estimate_and_bound_matrices(machine, nodes, path, quiet=quiet)
     exact = np.zeros((n, n), dtype=bool)
-    _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact)
+    _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, quiet=quiet)
     return E, B, exact
 
 
-def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=None) -> None:
+def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=None,
+                      quiet=True) -> None:  # fmt: skip
     """Every node's k nearest by the estimate ``E`` and `BOUND_NEIGHBOURS` nearest by the
     bound ``B`` timed exactly into ``E`` and ``B`` (and marked), each pair once; ``E`` raised
     to ``B`` elsewhere (an estimate below the bound would be a worse estimate than it).
@@ -148,7 +150,7 @@ def _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed=No
             sel[r[keep], c[keep]] = True
     sel |= sel.T
     a, b = np.nonzero(np.triu(sel, 1))
-    t = pair_times(machine, nodes, a, b, strategy, path)
+    t = pair_times(machine, nodes, a, b, strategy, path, quiet=quiet)
     for M in (B, E):
         M[a, b] = M[b, a] = t
     exact[a, b] = exact[b, a] = True
@@ -162,7 +164,7 @@ _RANK_ROWS = 512  # rows ranked at a time by `_exact_neighbours`
 BOUND_NEIGHBOURS = 16
 
 
-def _joint_matrix(machine, nodes, strategy, path, k, labels):
+def _joint_matrix(machine, nodes, strategy, path, k, labels, quiet=True):
     """`_group_matrix` of groups sequenced jointly: a small group's block (and the block to
     the next group, if that is small too) exact, a large one's as a single group's; between
     non-consecutive groups nothing (no order moves there)."""
@@ -175,10 +177,11 @@ def _joint_matrix(machine, nodes, strategy, path, k, labels):
     for g, ig in enumerate(idx):
         own = np.ix_(ig, ig)
         if small[g]:
-            B[own] = E[own] = time_matrix(machine, nodes[ig], strategy, path, quiet=True)
+            B[own] = E[own] = time_matrix(machine, nodes[ig], strategy, path, quiet=quiet)
             exact[own] = True
         else:
-            E[own], B[own] = estimate_and_bound_matrices(machine, nodes[ig], path, quiet=True)
+            E[own], B[own] = estimate_and_bound_matrices(machine, nodes[ig], path,
+                                                         quiet=quiet)  # fmt: skip
         if g + 1 < len(idx):
             a, b = np.meshgrid(ig, idx[g + 1], indexing="ij")
             both = small[g] and small[g + 1]
@@ -195,7 +198,7 @@ def _joint_matrix(machine, nodes, strategy, path, k, labels):
         np.fill_diagonal(exact, True)
     else:
         allowed = np.abs(labels[:, None] - labels[None, :]) <= 1
-        _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed)
+        _exact_neighbours(machine, nodes, strategy, path, k, E, B, exact, allowed, quiet)
     return E, B, exact
 
 
@@ -429,7 +432,7 @@ def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, l
         s_s, intr, large, b_s = time.perf_counter() - tm - m_s, False, True, 0.0
     else:
         lab = labels if len(parts) > 1 else None
-        E, B, exact = _group_matrix(machine, sub, strategy, path, k, lab)
+        E, B, exact = _group_matrix(machine, sub, strategy, path, k, lab, quiet)
         m_s = time.perf_counter() - tm
         ts = time.perf_counter()
         r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
