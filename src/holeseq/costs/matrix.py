@@ -293,7 +293,8 @@ def estimate_and_bound_matrices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """`time_matrix` of s2 (the estimate a search runs on) and `bound_matrix`, each (n, n),
     in one pass over the pairs (one path build a pair; `kernels.estimate_and_bound`): the
-    same values to the last bit as the two computed apart, in about 60 % of their time."""
+    same values to the last bit as the two computed apart, in about two thirds of their time
+    (a 748-hole group: 1.13-1.39 s against 1.76-1.95 s, 2 cores)."""
     check_choice(path, PATH_KINDS, "path")
     p = _poses(poses)
     args = (PATH_KINDS.index(path), machine.kinematic_array,
