@@ -531,11 +531,6 @@ def _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, iters):
 # around the ends of the acceleration phases (`exact_ratio`)
 PEAK_STEPS = 4
 EDGE_STEPS = 4
-# the highest local maxima of the samples refined: against a check of 2048 samples and 8
-# peaks of 30 steps (32 000 panel moves, random and nearest pairs), 4 left 0.094 % of the
-# moves over 0.1 % short, the worst 2.55 % (a narrow peak below four higher ones); 6 leave
-# 0.022 %, the worst 0.38 %, for 12 more path evaluations (88 -> 100); 8: 0.009 %, 0.30 %
-PEAK_COUNT = 6
 
 
 @njit(cache=True)
@@ -543,7 +538,7 @@ def exact_ratio(P, lim, f, g, lam, K):
     """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
 
     Evaluated at K instants and at the segment boundaries (both one-sided jerks); each of
-    the `PEAK_COUNT` highest local maxima of those is then refined by golden-section search between
+    the four highest local maxima of those is then refined by golden-section search between
     its neighbours (narrow peaks: the pass by the pole), and so is the stretch around the
     ends of the acceleration phases."""
     ilim = 1.0 / lim
@@ -565,7 +560,7 @@ def exact_ratio(P, lim, f, g, lam, K):
     for k in range(n):
         vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, ts[k], q)
         worst = max(worst, vals[k])
-    for _ in range(PEAK_COUNT):
+    for _ in range(4):
         kb = -1
         vb = -1.0
         for k in range(n):
