@@ -10,9 +10,9 @@ STAMP := $(VENV)/.installed
 # numba's on-disk cache is keyed on each file's own source, not on the kernels it calls from
 # other files: drop it whenever any source changed since it was last checked.
 NUMBA_STAMP := .venv/.numba-stamp
-# Then compile every kernel a default run uses once (holeseq warm-up, ~40 s), so that no run
+# Then compile every kernel a default run uses once (holeseq warm-up, 110 s on 2 cores), so that no run
 # spends its time limit compiling, and the package's bytecode (with PYTHONDONTWRITEBYTECODE
-# set, as on some machines, every start would compile ~110 modules again: 0.3-1 s).
+# set, as on some machines, every start would compile ~110 modules again: 0.1-0.3 s).
 numba-cache: $(STAMP)
 	@if [ -n "$$(find src -name '*.py' -newer $(NUMBA_STAMP) 2>/dev/null | head -n 1)" ] || [ ! -f $(NUMBA_STAMP) ]; then \
 		find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; \

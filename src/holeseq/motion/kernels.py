@@ -531,6 +531,11 @@ def _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, iters):
 # around the ends of the acceleration phases (`exact_ratio`)
 PEAK_STEPS = 4
 EDGE_STEPS = 4
+# the highest local maxima of the samples refined: against a check of 2048 samples and 8
+# peaks of 30 steps (32 000 panel moves, random and nearest pairs), 4 left 0.094 % of the
+# moves over 0.1 % short, the worst 2.55 % (a narrow peak below four higher ones); 6 leave
+# 0.022 %, the worst 0.38 %, for 12 more path evaluations (88 -> 100); 8: 0.009 %, 0.30 %
+PEAK_COUNT = 6
 
 
 @njit(cache=True)
@@ -538,7 +543,7 @@ def exact_ratio(P, lim, f, g, lam, K):
     """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
 
     Evaluated at K instants and at the segment boundaries (both one-sided jerks); each of
-    the four highest local maxima of those is then refined by golden-section search between
+    the `PEAK_COUNT` highest local maxima of those is then refined by golden-section search between
     its neighbours (narrow peaks: the pass by the pole), and so is the stretch around the
     ends of the acceleration phases."""
     ilim = 1.0 / lim
@@ -560,7 +565,7 @@ def exact_ratio(P, lim, f, g, lam, K):
     for k in range(n):
         vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, ts[k], q)
         worst = max(worst, vals[k])
-    for _ in range(4):
+    for _ in range(PEAK_COUNT):
         kb = -1
         vb = -1.0
         for k in range(n):
@@ -729,15 +734,22 @@ BOUND_MARGIN = 0.95
 def path_time_bound(kind, p0, p1, K, pole_limit, lim):
     """A lower bound [s] on any velocity-limited move along the path from p0 to p1, and on
     the joint-space time: ``max(s1, margin * integral of max_i |q_i'(u)| / V_i du)``."""
-    if reversed_is_canonical(p0, p1):
-        p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
-    t1 = s1_time(P[6:11], lim)
-    if kind == 0:
+    p0, p1, t1 = _canonical_s1(p0, p1, K, pole_limit, lim, P)
+    if kind == KIND_JOINT:
         return t1
     build_path(kind, p0, p1, K, pole_limit, P)
     return _velocity_bound(P, lim, t1)
+
+
+@njit(cache=True)
+def _canonical_s1(p0, p1, K, pole_limit, lim, P):
+    """The move's ends in canonical order (the two directions of a move share one path)
+    and its joint-space time s1 [s]; leaves the joint path built in ``P``."""
+    if reversed_is_canonical(p0, p1):
+        p0, p1 = p1, p0
+    build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
+    return p0, p1, s1_time(P[6:11], lim)
 
 
 @njit(cache=True)
@@ -761,11 +773,8 @@ def estimate_and_bound(kind, p0, p1, K, pole_limit, lim, M):
     """The s2 time on a grid of M points in u (the search's estimate) and `path_time_bound`
     of one move [s], from one build of its path: each to the last bit what the two kernels
     give alone (the same operations on the same path)."""
-    if reversed_is_canonical(p0, p1):
-        p0, p1 = p1, p0
     P = np.empty(NPARAM)
-    build_path(JOINT_KIND, p0, p1, K, pole_limit, P)
-    t1 = s1_time(P[6:11], lim)
+    p0, p1, t1 = _canonical_s1(p0, p1, K, pole_limit, lim, P)
     if kind == KIND_JOINT:
         return s2_plan(P, lim, M)[3], t1
     build_path(kind, p0, p1, K, pole_limit, P)
@@ -776,7 +785,7 @@ def estimate_and_bound(kind, p0, p1, K, pole_limit, lim, M):
 def s3_candidate_bound(kind, p0, p1, K, pole_limit, lim):
     """The larger of `path_time_bound` and `scurve_family_bound`: a lower bound of s2 / s3."""
     a = path_time_bound(kind, p0, p1, K, pole_limit, lim)
-    if kind == 0:
+    if kind == KIND_JOINT:
         return a
     return max(a, scurve_family_bound(kind, p0, p1, K, pole_limit, lim))
 
