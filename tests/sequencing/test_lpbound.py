@@ -278,3 +278,43 @@ def test_clustered_instance_within_target(monkeypatch):
         assert k % 2 == 1 and teeth.sum(axis=0).max() == 1
         assert np.all((teeth & H).any(axis=1)) and np.all((teeth & ~H).any(axis=1))
         assert rhs == H.sum() + (teeth.sum(axis=1) - 1).sum() - (k + 1) / 2
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_cut_forms_are_the_same_lp(monkeypatch, closed):
+    """A cut row's set in its subtour form x(E(S)) or its cut form -x(delta(S)) / 2 (HiGHS
+    gets the sparser): the same LP under the degree rows, so the same optimum, and pricing
+    over every edge (all in the LP) gives back exactly that optimum in either form. The
+    rows are those a cutting-plane run found on clustered points (binding ones among them)."""
+    from holeseq.sequencing.lpbound import bound, model
+
+    rng = np.random.default_rng(4)
+    P = (rng.uniform(0, 100, (8, 1, 2)) + rng.normal(0, 3, (8, 5, 2))).reshape(-1, 2)
+    C = np.sqrt(((P[:, None] - P[None]) ** 2).sum(axis=2))
+    problem = Problem(C=C, closed=closed, start=None if closed else 3)
+    made = []
+    monkeypatch.setattr(bound, "_Model", lambda *a, **k: made.append(model._Model(*a, **k))
+                        or made[-1])  # fmt: skip
+    lp_bound(problem, time_limit=np.inf, max_rounds=6, branch=False)
+    monkeypatch.undo()
+    run = made[0]
+    cuts = [(list(run.sets[run.set_row == r]), float(run.rhs[r])) for r in range(run.rhs.size)]
+    a, b = np.triu_indices(problem.N, 1)
+    values = []
+    for form in (False, True, None):  # all subtour forms, all cut forms, the sparser
+        if form is not None:
+            monkeypatch.setattr(model, "_cut_form", lambda S, eu, ev, f=form: np.full(len(S), f))
+        lp = model._Model(problem)
+        lp.add_cuts(cuts[::2])  # rows before the columns, and after
+        lp.add_edges(np.column_stack([a, b]))
+        lp.add_cuts(cuts[1::2])
+        monkeypatch.undo()
+        assert lp.solve()
+        assert (lp.z < -1e-6).sum() >= 3  # the cuts bind: their form matters
+        if form is not None:
+            assert lp.cut_form.all() == form and lp.cut_form.any() == form
+        obj = lp.h.getInfo().objective_function_value
+        assert lp.price(0)[0] == pytest.approx(obj, rel=1e-9)
+        values.append(obj)
+    assert values[1] == pytest.approx(values[0], rel=1e-9)
+    assert values[2] == pytest.approx(values[0], rel=1e-9)

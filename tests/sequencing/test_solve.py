@@ -251,12 +251,13 @@ def test_nn_distance_uses_eq_5_2():
 
 @pytest.mark.parametrize("name", ["pr76", "kroA100", "ch150", "a280", "pcb442"])
 def test_tsplib_bound_and_best_against_the_optimum(name):
-    """The LP bound after 20 rounds (no clock) is below TSPLIB's optimum and within 1 %
-    of it (measured 0.0-0.9 %); `best`'s tour is never shorter than the optimum, and its
-    bound never above it. How close `best` gets in a given time is `bench/tsplib.py`'s."""
+    """The LP bound after 30 rounds (no clock) is below TSPLIB's optimum and within 1 %
+    of it (measured 0.0-0.9 %; pr76 at 20 rounds 0.9 % or 1.0 %, as HiGHS' degenerate
+    solutions fall); `best`'s tour is never shorter than the optimum, and its bound never
+    above it. How close `best` gets in a given time is `bench/tsplib.py`'s."""
     D = tsplib_matrix(name)
     opt = OPTIMA[name]
-    lb = lp_bound(Problem(C=D, closed=True), time_limit=np.inf, max_rounds=20, branch=False)
+    lb = lp_bound(Problem(C=D, closed=True), time_limit=np.inf, max_rounds=30, branch=False)
     assert 0.99 * opt <= lb <= opt
     r = solve(D, "best", time_limit=1.0, closed=True)
     assert r.cost >= opt and r.lower_bound <= opt

@@ -13,14 +13,15 @@ from holeseq.sequencing.lpbound.knobs import EPS, LEAN_NODES, PURGE_ROUNDS
 
 
 @njit(cache=True)
-def _entries(sets, set_row, first_row, a, b, N):
-    """Sparse coefficients of edges (a[q], b[q]) in the rows sum_S x(E(S)) <= r whose
-    node sets are ``sets`` (M, N), set m in row ``first_row + set_row[m]`` (non-decreasing):
-    per edge, the two degree rows (when ``N`` > 0) and every cut row holding both ends, with
-    the number of its sets that do. Returns CSR-like (starts (q+1,), rows, values)."""
+def _entries(sets, cut_form, set_row, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the cut rows whose node sets are ``sets``
+    (M, N), set m in row ``first_row + set_row[m]``: a set in its subtour form counts
+    x(E(S)) (1 where both ends are in S), one in its cut form (``cut_form[m]``) counts
+    -x(delta(S)) / 2 (-1/2 where one end is); and, when ``N`` > 0, the two degree rows.
+    Returns CSR-like (starts (q+1,), rows, values), each edge's rows in increasing order."""
     q = a.size
     M, V = sets.shape
-    # the sets of each node, in increasing order (CSR): an edge looks at its first end's only
+    # the sets of each node (CSR): an edge looks at its two ends' only
     cnt = np.zeros(V + 1, dtype=np.int64)
     for m in range(M):
         for v in range(V):
@@ -38,11 +39,13 @@ def _entries(sets, set_row, first_row, a, b, N):
     rows = np.empty(cap, dtype=np.int32)
     vals = np.empty(cap)
     starts = np.empty(q + 1, dtype=np.int32)
+    er = np.empty(2 * M + 2, dtype=np.int64)  # one edge's (row, value) entries
+    ev = np.empty(2 * M + 2)
     k = 0
     for e in range(q):
         starts[e] = k
-        if k + 2 + M > cap:
-            cap = 2 * (k + 2 + M)
+        if k + 2 + 2 * M > cap:
+            cap = 2 * (k + 2 + 2 * M)
             r2 = np.empty(cap, dtype=np.int32)
             v2 = np.empty(cap)
             r2[:k] = rows[:k]
@@ -52,19 +55,74 @@ def _entries(sets, set_row, first_row, a, b, N):
             rows[k], vals[k] = a[e], 1.0
             rows[k + 1], vals[k + 1] = b[e], 1.0
             k += 2
-        last = -1
-        for p in range(node_start[a[e]], node_start[a[e] + 1]):
-            m = node_sets[p]
-            if sets[m, b[e]]:
-                r = first_row + set_row[m]
-                if r == last:
-                    vals[k - 1] += 1.0
+        t = 0
+        for end in range(2):
+            u, w = (a[e], b[e]) if end == 0 else (b[e], a[e])
+            for p in range(node_start[u], node_start[u + 1]):
+                m = node_sets[p]
+                inside = sets[m, w]
+                if cut_form[m] and not inside:
+                    er[t], ev[t] = first_row + set_row[m], -0.5
+                    t += 1
+                elif not cut_form[m] and inside and end == 0:
+                    er[t], ev[t] = first_row + set_row[m], 1.0
+                    t += 1
+        if t:  # merged by row (a comb's sets share one), entries that cancel left out
+            for i in range(1, t):  # insertion sort: a handful of entries
+                r, v = er[i], ev[i]
+                j = i - 1
+                while j >= 0 and er[j] > r:
+                    er[j + 1], ev[j + 1] = er[j], ev[j]
+                    j -= 1
+                er[j + 1], ev[j + 1] = r, v
+            last = -1
+            for i in range(t):
+                if er[i] == last:
+                    vals[k - 1] += ev[i]
                 else:
-                    rows[k], vals[k] = r, 1.0
+                    if last >= 0 and vals[k - 1] == 0.0:
+                        k -= 1
+                    rows[k], vals[k] = er[i], ev[i]
                     k += 1
-                    last = r
+                    last = er[i]
+            if vals[k - 1] == 0.0:
+                k -= 1
     starts[q] = k
     return starts, rows[:k].copy(), vals[:k].copy()
+
+
+@njit(cache=True)
+def _cut_form(sets, eu, ev):
+    """Per set (M, N) of a new cut row: whether its cut form -x(delta(S)) / 2 has fewer
+    entries over the LP's columns (eu, ev) than its subtour form x(E(S)). From each set's
+    degree sum (2 |E(S)| + |delta(S)|) and its inner columns, found from the sets of each
+    column's first end."""
+    M, V = sets.shape
+    deg = np.zeros(V, dtype=np.int64)
+    for c in range(eu.size):
+        deg[eu[c]] += 1
+        deg[ev[c]] += 1
+    cnt = np.zeros(V + 1, dtype=np.int64)
+    degsum = np.zeros(M, dtype=np.int64)
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                cnt[v + 1] += 1
+                degsum[m] += deg[v]
+    node_start = np.cumsum(cnt)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    for m in range(M):
+        for v in range(V):
+            if sets[m, v]:
+                node_sets[fill[v]] = m
+                fill[v] += 1
+    inner = np.zeros(M, dtype=np.int64)
+    for c in range(eu.size):
+        for p in range(node_start[eu[c]], node_start[eu[c] + 1]):
+            if sets[node_sets[p], ev[c]]:
+                inner[node_sets[p]] += 1
+    return degsum - 2 * inner < inner
 
 
 @njit(cache=True, inline="always")
@@ -192,7 +250,11 @@ class _Model:
         self.inlp = np.zeros((self.N, self.N), dtype=np.bool_)
         self.sets = np.zeros((0, self.N), dtype=np.bool_)
         self.set_row = np.empty(0, dtype=np.int64)  # cut row of each set (0-based)
+        # a large set's row is written with x(delta(S)) (`_cut_form`): sparser, the same LP
+        # under the degree rows; ``rhs`` is every row's in the subtour form, ``hrhs`` HiGHS'
+        self.cut_form = np.empty(0, dtype=np.bool_)
         self.rhs = np.empty(0)
+        self.hrhs = np.empty(0)
         self.age = np.empty(0, dtype=np.int64)
         N = self.N
         self.h.addRows(N, np.full(N, 2.0), np.full(N, 2.0), 0, np.zeros(N, dtype=np.int32),
@@ -216,7 +278,8 @@ class _Model:
         if a.size == 0:
             return 0
         cost, lo, hi = _edges_bounds(self.C, self.n, self.s, self.e, a, b)
-        starts, rows, vals = _entries(self.sets, self.set_row, self.N, a, b, self.N)
+        starts, rows, vals = _entries(self.sets, self.cut_form, self.set_row, self.N, a, b,
+                                      self.N)  # fmt: skip
         self.h.addCols(a.size, cost, lo, hi, rows.size, starts[:-1], rows, vals)
         self.inlp[a, b] = True
         self.eu = np.concatenate([self.eu, a])
@@ -224,24 +287,29 @@ class _Model:
         return int(a.size)
 
     def add_cuts(self, cuts: list[tuple[list[np.ndarray], float]]) -> None:
-        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs)."""
+        """Rows sum_S x(E(S)) <= rhs; each cut is (membership rows (N,) bool, rhs). HiGHS
+        gets each set in the sparser of its two forms (x(E(S)) = |S| - x(delta(S)) / 2)."""
         if not cuts:
             return
         R0 = self.rhs.size
         sets = np.array([S for S_list, _r in cuts for S in S_list])
         owner = np.repeat(np.arange(len(cuts)), [len(S_list) for S_list, _r in cuts])
+        form = _cut_form(sets, self.eu, self.ev)
+        rhs = np.array([r for _S, r in cuts], dtype=float)
+        hrhs = rhs - np.bincount(owner, weights=sets.sum(axis=1) * form, minlength=len(cuts))
         # the new rows' entries, column by column, then transposed to rows
-        starts, rows, vals = _entries(sets, owner, 0, self.eu, self.ev, 0)
+        starts, rows, vals = _entries(sets, form, owner, 0, self.eu, self.ev, 0)
         cols = np.repeat(np.arange(self.eu.size, dtype=np.int32), np.diff(starts))
         order = np.lexsort((cols, rows))
         rows, cols, vals = rows[order], cols[order], vals[order]
         rstart = np.searchsorted(rows, np.arange(len(cuts))).astype(np.int32)
-        rhs = np.array([r for _S, r in cuts], dtype=float)
-        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), rhs, cols.size, rstart, cols,
+        self.h.addRows(len(cuts), np.full(len(cuts), -np.inf), hrhs, cols.size, rstart, cols,
                        vals)  # fmt: skip
         self.sets = np.vstack([self.sets, sets])
+        self.cut_form = np.concatenate([self.cut_form, form])
         self.set_row = np.concatenate([self.set_row, R0 + owner])
         self.rhs = np.concatenate([self.rhs, rhs])
+        self.hrhs = np.concatenate([self.hrhs, hrhs])
         self.age = np.concatenate([self.age, np.zeros(len(cuts), dtype=np.int64)])
 
     def purge(self, rounds: int | None = None) -> None:
@@ -252,7 +320,7 @@ class _Model:
         if rounds is None:
             rounds = PURGE_ROUNDS[self.N >= LEAN_NODES]
         act = np.asarray(self.h.getSolution().row_value)[self.N :]
-        slack = self.rhs[: act.size] - act
+        slack = self.hrhs[: act.size] - act
         self.age[: act.size] = np.where(slack > 1e-3, self.age[: act.size] + 1, 0)
         drop = np.flatnonzero(self.age >= rounds)
         if drop.size == 0:
@@ -263,8 +331,10 @@ class _Model:
         new_index = np.cumsum(keep) - 1
         ks = keep[self.set_row]
         self.sets = self.sets[ks]
+        self.cut_form = self.cut_form[ks]
         self.set_row = new_index[self.set_row[ks]]
         self.rhs = self.rhs[keep]
+        self.hrhs = self.hrhs[keep]
         self.age = self.age[keep]
         self.z = self.z[keep[: self.z.size]]
 
@@ -279,8 +349,13 @@ class _Model:
         sol = self.h.getSolution()
         self.x = np.asarray(sol.col_value)
         dual = np.asarray(sol.row_dual)
-        self.y = dual[: self.N].copy()
         self.z = np.minimum(dual[self.N :], 0.0)  # the sign a <= row's dual can take
+        # the duals of the rows in their subtour forms (what `price` sums): a cut form row
+        # is its subtour form less half the degree rows of its set's nodes
+        self.y = dual[: self.N].copy()
+        if self.cut_form.any():
+            cf = self.cut_form
+            self.y -= 0.5 * (self.z[self.set_row[cf]] @ self.sets[cf])
         return True
 
     def refine(self, refiner, edges: np.ndarray | None = None) -> int:
