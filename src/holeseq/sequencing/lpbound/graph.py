@@ -4,7 +4,7 @@ on the shrunk graph, segment cuts along a tour, max flow), single-linkage trees.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from holeseq.sequencing.lpbound.knobs import EPS
 
@@ -73,19 +73,19 @@ def _adjacency(N, eu, ev, x):
     return start, nbr, w, rev
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _segment_cuts(N, start, nbr, w, tour, max_cuts):
     """Tour intervals whose cut value is below 2: (first position, length) of the most
-    violated interval starting at each position, the worst ``max_cuts`` of them."""
-    pos = np.empty(N, dtype=np.int64)
-    for i in range(N):
-        pos[tour[i]] = i
-    inS = np.zeros(N, dtype=np.bool_)
+    violated interval starting at each position, the worst ``max_cuts`` of them. The
+    positions in parallel (each O(N deg / 2); 22 ms a round at N = 1500 on one core)."""
     best_len = np.zeros(N, dtype=np.int64)
     best_val = np.full(N, np.inf)
     half = N // 2
-    for i in range(N):
+    for i in prange(N):
+        inS = np.zeros(N, dtype=np.bool_)
         cut = 0.0
+        bv = np.inf
+        bl = 0
         for L in range(1, half + 1):
             v = tour[(i + L - 1) % N]
             inner = 0.0
@@ -94,11 +94,11 @@ def _segment_cuts(N, start, nbr, w, tour, max_cuts):
                     inner += w[a]
             cut += 2.0 - 2.0 * inner
             inS[v] = True
-            if L >= 2 and cut < best_val[i]:
-                best_val[i] = cut
-                best_len[i] = L
-        for L in range(half):
-            inS[tour[(i + L) % N]] = False
+            if L >= 2 and cut < bv:
+                bv = cut
+                bl = L
+        best_val[i] = bv
+        best_len[i] = bl
     order = np.argsort(best_val)
     k = 0
     out = np.empty((max_cuts, 2), dtype=np.int64)

@@ -147,6 +147,36 @@ def _edges_bounds(C, n, s, e, a, b):
     return cost, lo, hi
 
 
+@njit(cache=True, inline="always")
+def _heap_push(hu, hv, hr, m, a, b, r):
+    """Put (a, b, r) into the max-heap on hr of m entries."""
+    i = m
+    while i > 0:
+        p = (i - 1) // 2
+        if hr[p] >= r:
+            break
+        hu[i], hv[i], hr[i] = hu[p], hv[p], hr[p]
+        i = p
+    hu[i], hv[i], hr[i] = a, b, r
+
+
+@njit(cache=True, inline="always")
+def _heap_replace_top(hu, hv, hr, m, a, b, r):
+    """Replace the max-heap's top (of m entries) by (a, b, r), r below it."""
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= m:
+            break
+        if c + 1 < m and hr[c + 1] > hr[c]:
+            c += 1
+        if hr[c] <= r:
+            break
+        hu[i], hv[i], hr[i] = hu[c], hv[c], hr[c]
+        i = c
+    hu[i], hv[i], hr[i] = a, b, r
+
+
 @njit(cache=True)
 def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     """The Lagrangian bound over all edges and the ``limit`` most negative reduced costs of
@@ -154,75 +184,72 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
 
     sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
     row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
-    Returns (L, edges (m, 2), reduced costs (m,))."""
+    Returns (L, edges (m, 2), reduced costs (m,)), the edges by reduced cost."""
     # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
-    # members of every set with a nonzero dual, and the sets of every node
+    # members of every set with a nonzero dual (increasing), and the sets of every node
     M = sets.shape[0]
-    cnt = np.zeros(N + 1, dtype=np.int64)
     msize = np.zeros(M + 1, dtype=np.int64)
     for k in range(M):
         if set_z[k] != 0.0:
-            for v in range(N):
-                if sets[k, v]:
-                    cnt[v + 1] += 1
-                    msize[k + 1] += 1
-    node_start = np.cumsum(cnt)
+            msize[k + 1] = sets[k].sum()
     mstart = np.cumsum(msize)
-    node_sets = np.empty(node_start[-1], dtype=np.int64)
     members = np.empty(mstart[-1], dtype=np.int64)
-    fill = node_start[:-1].copy()
-    mfill = mstart[:-1].copy()
+    cnt = np.zeros(N + 1, dtype=np.int64)
     for k in range(M):
         if set_z[k] != 0.0:
+            j = mstart[k]
             for v in range(N):
                 if sets[k, v]:
-                    node_sets[fill[v]] = k
-                    fill[v] += 1
-                    members[mfill[k]] = v
-                    mfill[k] += 1
+                    members[j] = v
+                    j += 1
+                    cnt[v + 1] += 1
+    node_start = np.cumsum(cnt)
+    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    fill = node_start[:-1].copy()
+    for k in range(M):
+        for r in range(mstart[k], mstart[k + 1]):
+            node_sets[fill[members[r]]] = k
+            fill[members[r]] += 1
     Zrow = np.zeros(N)
-    L = 2.0 * y.sum() + zr
     full = rc_out.shape[0] == N
+    L = 2.0 * y.sum() + zr
     cand_u = np.empty(limit, dtype=np.int64)
     cand_v = np.empty(limit, dtype=np.int64)
     cand_r = np.empty(limit)
-    m = 0
-    worst = 0  # index of the largest reduced cost among the kept ones
+    m = 0  # kept, as a max-heap on cand_r: the largest kept reduced cost at 0
     for a in range(N):
+        # a set's members after a alone: the edges (a, b > a); a Σ|S|^2 / 2 sweep in all
         for q in range(node_start[a], node_start[a + 1]):
             k = node_sets[q]
-            for r in range(mstart[k], mstart[k + 1]):
+            lo = mstart[k] + np.searchsorted(members[mstart[k] : mstart[k + 1]], a, "right")
+            for r in range(lo, mstart[k + 1]):
                 Zrow[members[r]] += set_z[k]
         for b in range(a + 1, N):
             if b < n and has_f and F[a, b]:
                 if full:
                     rc_out[a, b] = np.inf
                 continue
-            cab, lo, hi = _edge(C, n, s, e, a, b)
+            cab, lo_b, hi_b = _edge(C, n, s, e, a, b)
             rc = cab - y[a] - y[b] - Zrow[b]
             if full:
-                rc_out[a, b] = rc if hi > 0.0 else np.inf
-            L += rc * lo if rc >= 0.0 else rc * hi
-            if rc < -1e-9 * max(1.0, abs(cab)) and hi > 0.0 and not inlp[a, b] and limit > 0:
+                rc_out[a, b] = rc if hi_b > 0.0 else np.inf
+            L += rc * lo_b if rc >= 0.0 else rc * hi_b
+            if rc < -1e-9 * max(1.0, abs(cab)) and hi_b > 0.0 and not inlp[a, b] and limit > 0:
                 if m < limit:
-                    cand_u[m], cand_v[m], cand_r[m] = a, b, rc
-                    if m == 0 or rc > cand_r[worst]:
-                        worst = m
+                    _heap_push(cand_u, cand_v, cand_r, m, a, b, rc)
                     m += 1
-                elif rc < cand_r[worst]:
-                    cand_u[worst], cand_v[worst], cand_r[worst] = a, b, rc
-                    worst = 0
-                    for q in range(limit):
-                        if cand_r[q] > cand_r[worst]:
-                            worst = q
+                elif rc < cand_r[0]:
+                    _heap_replace_top(cand_u, cand_v, cand_r, m, a, b, rc)
         for q in range(node_start[a], node_start[a + 1]):
             k = node_sets[q]
-            for r in range(mstart[k], mstart[k + 1]):
+            lo = mstart[k] + np.searchsorted(members[mstart[k] : mstart[k + 1]], a, "right")
+            for r in range(lo, mstart[k + 1]):
                 Zrow[members[r]] = 0.0
+    keep = np.argsort(cand_r[:m], kind="mergesort")
     edges = np.empty((m, 2), dtype=np.int64)
-    edges[:, 0] = cand_u[:m]
-    edges[:, 1] = cand_v[:m]
-    return L, edges, cand_r[:m].copy()
+    edges[:, 0] = cand_u[keep]
+    edges[:, 1] = cand_v[keep]
+    return L, edges, cand_r[keep].copy()
 
 
 def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
