@@ -166,3 +166,22 @@ def test_the_lp_stops_once_the_order_is_proven_close(monkeypatch):
                         stop_gap=0.05)  # fmt: skip
     assert len(solves) < n_full
     assert loose <= full + 1e-9 and ref.cost - loose <= 0.05 * loose + 1e-9
+
+
+@pytest.mark.parametrize("start", [None, 0])
+def test_lp_pays_the_groups_penalties_from_its_first_solve(start):
+    """The LP starts with the subtour rows of the groups' unions on either side of each
+    boundary: its first solve already pays the penalty of every crossing, so one round's
+    bound (less the offset) is within 6 % of the order found, not far below zero (without
+    those rows -425 and -426 here, against orders of 110 and 112)."""
+    rng = np.random.default_rng(7)
+    G, per = 4, 30
+    P = np.concatenate([rng.normal(0, 1.5, (per, 2)) + np.array([12.0 * g, 0.0]) for g in range(G)])
+    C = np.sqrt(((P[:, None] - P[None]) ** 2).sum(-1))
+    labels = np.repeat(np.arange(G), per)
+    oc = OrderedClusters.around(labels, C)
+    problem = Problem(C=oc.apply(C.copy()), start=start, forbidden=oc.forbidden(), clusters=oc)
+    r = solve(C, "best", clusters=labels, start=start, time_limit=1.0, bound=False)
+    lb = solve_lp(problem, problem.order_to_tour(r.order), time_limit=np.inf, branch=False,
+                  max_rounds=1)[0] - problem.offset  # fmt: skip
+    assert 0.8 * r.cost <= lb <= r.cost

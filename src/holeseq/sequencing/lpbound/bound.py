@@ -62,6 +62,28 @@ def _branch_and_bound(lp: _Model, L: float, rc: np.ndarray, upper: float, time_l
     return min(best, upper), tour
 
 
+def _cluster_cuts(problem: Problem) -> list:
+    """The subtour rows of the groups' unions before and after each boundary (the real
+    nodes of groups 0..k and of k+1..G-1, k < G - 1), for a problem with ordered clusters:
+    together they make an LP path cross each boundary at least once (x(delta(S)) >= 2
+    for both sides, the dummy node's two edges counted in one of them), so from its first
+    solve the LP pays the penalties every order pays (`Problem.offset`). Found by
+    separation only rounds later, by which a short budget's bound is all penalty (the
+    bundled panel at 1 s: 207 s against 526 s after 3 rounds)."""
+    oc = problem.clusters
+    if oc is None or oc.count < 2:
+        return []
+    cuts = []
+    N = problem.N
+    for k in range(oc.count - 1):
+        for side in (oc.labels <= k, oc.labels > k):
+            S = np.zeros(N, dtype=np.bool_)
+            S[: problem.n] = side
+            if 2 <= S.sum() <= N - 2:
+                cuts.append(([S], float(S.sum()) - 1.0))
+    return cuts
+
+
 def _within(lb: float, upper: float | None, offset: float, gap: float | None) -> bool:
     """Whether ``upper`` is proven within ``gap`` (a fraction) of the optimum by ``lb``."""
     if gap is None or upper is None or not np.isfinite(lb) or lb - offset <= 0:
@@ -176,6 +198,7 @@ def solve_lp(
     tree = _single_linkage(C, n, N)
     edges.append(tree[3])
     lp.add_edges(np.concatenate(edges))
+    lp.add_cuts(_cluster_cuts(problem))
     best = -np.inf
     k = neighbours
     bb = branch and upper is not None and N <= branch_nodes
