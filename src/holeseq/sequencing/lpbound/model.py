@@ -13,15 +13,10 @@ from holeseq.sequencing.lpbound.knobs import EPS, LEAN_NODES, PURGE_ROUNDS
 
 
 @njit(cache=True)
-def _entries(sets, cut_form, set_row, first_row, a, b, N):
-    """Sparse coefficients of edges (a[q], b[q]) in the cut rows whose node sets are ``sets``
-    (M, N), set m in row ``first_row + set_row[m]``: a set in its subtour form counts
-    x(E(S)) (1 where both ends are in S), one in its cut form (``cut_form[m]``) counts
-    -x(delta(S)) / 2 (-1/2 where one end is); and, when ``N`` > 0, the two degree rows.
-    Returns CSR-like (starts (q+1,), rows, values), each edge's rows in increasing order."""
-    q = a.size
+def _node_sets(sets):
+    """The sets (M, N) holding each node, in increasing order: CSR (node_start (N+1,),
+    node_sets)."""
     M, V = sets.shape
-    # the sets of each node (CSR): an edge looks at its two ends' only
     cnt = np.zeros(V + 1, dtype=np.int64)
     for m in range(M):
         for v in range(V):
@@ -35,6 +30,19 @@ def _entries(sets, cut_form, set_row, first_row, a, b, N):
             if sets[m, v]:
                 node_sets[fill[v]] = m
                 fill[v] += 1
+    return node_start, node_sets
+
+
+@njit(cache=True)
+def _entries(sets, cut_form, set_row, first_row, a, b, N):
+    """Sparse coefficients of edges (a[q], b[q]) in the cut rows whose node sets are ``sets``
+    (M, N), set m in row ``first_row + set_row[m]``: a set in its subtour form counts
+    x(E(S)) (1 where both ends are in S), one in its cut form (``cut_form[m]``) counts
+    -x(delta(S)) / 2 (-1/2 where one end is); and, when ``N`` > 0, the two degree rows.
+    Returns CSR-like (starts (q+1,), rows, values), each edge's rows in increasing order."""
+    q = a.size
+    M = sets.shape[0]
+    node_start, node_sets = _node_sets(sets)  # an edge looks at its two ends' sets only
     cap = q * 2 + 16
     rows = np.empty(cap, dtype=np.int32)
     vals = np.empty(cap)
@@ -98,25 +106,15 @@ def _cut_form(sets, eu, ev):
     degree sum (2 |E(S)| + |delta(S)|) and its inner columns, found from the sets of each
     column's first end."""
     M, V = sets.shape
+    node_start, node_sets = _node_sets(sets)
     deg = np.zeros(V, dtype=np.int64)
     for c in range(eu.size):
         deg[eu[c]] += 1
         deg[ev[c]] += 1
-    cnt = np.zeros(V + 1, dtype=np.int64)
     degsum = np.zeros(M, dtype=np.int64)
-    for m in range(M):
-        for v in range(V):
-            if sets[m, v]:
-                cnt[v + 1] += 1
-                degsum[m] += deg[v]
-    node_start = np.cumsum(cnt)
-    node_sets = np.empty(node_start[-1], dtype=np.int64)
-    fill = node_start[:-1].copy()
-    for m in range(M):
-        for v in range(V):
-            if sets[m, v]:
-                node_sets[fill[v]] = m
-                fill[v] += 1
+    for v in range(V):
+        for p in range(node_start[v], node_start[v + 1]):
+            degsum[node_sets[p]] += deg[v]
     inner = np.zeros(M, dtype=np.int64)
     for c in range(eu.size):
         for p in range(node_start[eu[c]], node_start[eu[c] + 1]):
