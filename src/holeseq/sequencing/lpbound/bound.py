@@ -67,9 +67,9 @@ def _cluster_cuts(problem: Problem) -> list:
     nodes of groups 0..k and of k+1..G-1, k < G - 1), for a problem with ordered clusters:
     together they make an LP path cross each boundary at least once (x(delta(S)) >= 2
     for both sides, the dummy node's two edges counted in one of them), so from its first
-    solve the LP pays the penalties every order pays (`Problem.offset`). Found by
-    separation only rounds later, by which a short budget's bound is all penalty (the
-    bundled panel at 1 s: 207 s against 526 s after 3 rounds)."""
+    solve the LP pays the penalties every order pays (`Problem.offset`). Separation finds
+    them in round 3; before, the bound is mostly penalty short (the bundled panel's after
+    rounds 1 and 2: 134 and 232 s, with these rows 502 s; its order 534.69 s)."""
     oc = problem.clusters
     if oc is None or oc.count < 2:
         return []
