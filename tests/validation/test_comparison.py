@@ -84,14 +84,12 @@ def test_calibrate_recovers_the_limits():
     assert abs(s["before"]["mean_ms"]) > 50
     # near zero: within half the 4 ms sampling period, spread about one period
     assert abs(s["after"]["mean_ms"]) < 2.0 and s["after"]["std_ms"] < 4.0
-    # the limits these moves run into come back (durations cannot tell the others); X's
-    # acceleration only roughly: fits of 40-80 such moves (seeds 0, 1) land 7 % below to
-    # 16 % above it, their residuals as small (the wrong start is 30 % below)
+    # the limits these moves run into come back (durations cannot tell the others)
     checks = [
         ("X", "max_velocity", 0.02),
         ("Y", "max_velocity", 0.02),
         ("Z", "max_velocity", 0.02),
-        ("X", "max_acceleration", 0.2),
+        ("X", "max_acceleration", 0.08),
         ("X", "max_jerk", 0.05),
         ("Y", "max_jerk", 0.05),
     ]
