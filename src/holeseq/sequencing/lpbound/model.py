@@ -182,35 +182,35 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
 
     sets (M, N) bool: the node sets of the cut rows, set_z (M,) <= 0 the dual of each set's
     row, zr = sum of z_k rhs_k. Fills rc_out (N, N) (upper triangle) unless it is (1, 1).
-    Returns (L, edges (m, 2), reduced costs (m,)), the edges by reduced cost."""
+    Returns (L, edges (m, 2), reduced costs (m,))."""
     # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
     # members of every set with a nonzero dual (increasing), and the sets of every node
     M = sets.shape[0]
+    cnt = np.zeros(N + 1, dtype=np.int64)
     msize = np.zeros(M + 1, dtype=np.int64)
     for k in range(M):
         if set_z[k] != 0.0:
-            msize[k + 1] = sets[k].sum()
-    mstart = np.cumsum(msize)
-    members = np.empty(mstart[-1], dtype=np.int64)
-    cnt = np.zeros(N + 1, dtype=np.int64)
-    for k in range(M):
-        if set_z[k] != 0.0:
-            j = mstart[k]
             for v in range(N):
                 if sets[k, v]:
-                    members[j] = v
-                    j += 1
                     cnt[v + 1] += 1
+                    msize[k + 1] += 1
     node_start = np.cumsum(cnt)
+    mstart = np.cumsum(msize)
     node_sets = np.empty(node_start[-1], dtype=np.int64)
+    members = np.empty(mstart[-1], dtype=np.int64)
     fill = node_start[:-1].copy()
+    mfill = mstart[:-1].copy()
     for k in range(M):
-        for r in range(mstart[k], mstart[k + 1]):
-            node_sets[fill[members[r]]] = k
-            fill[members[r]] += 1
+        if set_z[k] != 0.0:
+            for v in range(N):
+                if sets[k, v]:
+                    node_sets[fill[v]] = k
+                    fill[v] += 1
+                    members[mfill[k]] = v
+                    mfill[k] += 1
     Zrow = np.zeros(N)
-    full = rc_out.shape[0] == N
     L = 2.0 * y.sum() + zr
+    full = rc_out.shape[0] == N
     cand_u = np.empty(limit, dtype=np.int64)
     cand_v = np.empty(limit, dtype=np.int64)
     cand_r = np.empty(limit)
@@ -243,11 +243,10 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
             lo = mstart[k] + np.searchsorted(members[mstart[k] : mstart[k + 1]], a, "right")
             for r in range(lo, mstart[k + 1]):
                 Zrow[members[r]] = 0.0
-    keep = np.argsort(cand_r[:m], kind="mergesort")
     edges = np.empty((m, 2), dtype=np.int64)
-    edges[:, 0] = cand_u[keep]
-    edges[:, 1] = cand_v[keep]
-    return L, edges, cand_r[keep].copy()
+    edges[:, 0] = cand_u[:m]
+    edges[:, 1] = cand_v[:m]
+    return L, edges, cand_r[:m].copy()
 
 
 def _nearest_edges(C, n, F, has_f, k, big: float = 0.0) -> np.ndarray:
