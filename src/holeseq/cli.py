@@ -858,9 +858,16 @@ def calibrate(machine_path, trace_path, columns, units, controller, path_kind, b
     b, a = summ["before"], summ["after"]
     click.echo(f"{controller} on {summ['moves']} moves: error {b['mean_ms']:+.2f} ± "
                f"{b['std_ms']:.2f} ms -> {a['mean_ms']:+.2f} ± {a['std_ms']:.2f} ms")  # fmt: skip
+    kept = []
     for k, p in summ["parameters"].items():
-        if abs(p["fitted"] / p["start"] - 1) > 1e-6:
-            click.echo(f"  {k}: {p['start']:.6g} -> {p['fitted']:.6g}")
+        if abs(p["fitted"] / p["start"] - 1) <= 1e-6:
+            kept += [] if p["determined"] else [k]
+        else:
+            sure = "" if p["determined"] else ", weakly determined"
+            click.echo(f"  {k}: {p['start']:.6g} -> {p['fitted']:.6g} "
+                       f"(± {100 * p['uncertainty']:.2g} %{sure})")  # fmt: skip
+    if kept:
+        click.echo(f"  not determined by the trace, kept as given: {', '.join(kept)}")
     click.echo(f"wrote {output}")
 
 

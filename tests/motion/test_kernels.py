@@ -79,3 +79,24 @@ def test_lower_bounds_hold():
         assert sb <= t3 * (1 + 1e-9) and sb <= t2 * (1 + 1e-9)
         tighter += sb > vb * (1 + 1e-6)
     assert tighter > 10  # the s-curve bound adds something
+
+
+# panel moves (the sample panel of 1500 holes, default machine) whose narrow peak of the
+# stretch lay below four higher sampled maxima: s3 was 2.55 %, 0.70 % and 2.4 % short of what
+# a check of 2048 samples needs
+NARROW_PEAK_MOVES = [
+    ([91.765, -67.037, -6.48, -43.423, 126.16], [-14.118, 56.586, -4.605, -9.304, -90.0]),
+    ([98.824, 84.376, -10.323, -13.95, -90.0], [91.765, -147.904, -32.787, -55.178, 119.607]),
+    ([-112.941, 138.205, -28.442, 59.334, 44.607], [-21.176, -24.829, -0.882, -37.972, 131.238]),
+]
+
+
+def test_s3_check_finds_narrow_peaks():
+    from holeseq.motion.plan import canonical
+
+    k = Knobs()
+    for p0, p1 in NARROW_PEAK_MOVES:
+        P = canonical(M, make_path(M, np.array(p0), np.array(p1))).params
+        f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, k.fp_iters, k.step0,
+                                    k.shape_tol, k.g_min, k.verify_samples)  # fmt: skip
+        assert kernels.exact_ratio(P, M.limits, f, g, lam, 2048) < 1.002

@@ -73,29 +73,39 @@ def test_linuxcnc_maturity_on_world_limits():
     assert not v.matured.any()
 
 
-def test_calibrate_recovers_the_limits():
+# the file's limits against the truth: (velocity, acceleration, jerk) factors per axis X..C
+ALIKE = [(1.4, 0.7, 2.0)] * 5
+# per axis, as a file gets them wrong (before the family fit, the start at the trace's peaks
+# and the compass search, this one came back 26 +- 291 ms per move)
+APART = [(1.38, 0.8, 1.69), (1.59, 0.6, 1.0), (1.06, 1.3, 1.57), (1.3, 1.6, 1.94),
+         (1.24, 0.6, 0.82)]  # fmt: skip
+KEYS = ("max_velocity", "max_acceleration", "max_jerk")
+
+
+@pytest.mark.parametrize("factors", [ALIKE, APART], ids=["alike", "apart"])
+def test_calibrate_recovers_the_limits(factors):
     P = poses(40)
     tr = simulate_trace(M, P, "s3", period=0.004, noise=1e-4, seed=1)
-    wrong = M.with_limits(**{a: {"max_velocity": M.axes[a].max_velocity * 1.4,
-                                 "max_acceleration": M.axes[a].max_acceleration * 0.7,
-                                 "max_jerk": M.axes[a].max_jerk * 2} for a in "XYZBC"})  # fmt: skip
+    wrong = M.with_limits(**{a: {k: getattr(M.axes[a], k) * f for k, f in zip(KEYS, fa, strict=True)}
+                             for a, fa in zip("XYZBC", factors, strict=True)})  # fmt: skip
     cal = calibrate(wrong, tr, "sinumerik-traori")
     s = cal.summary()
     assert abs(s["before"]["mean_ms"]) > 50
     # near zero: within half the 4 ms sampling period, spread about one period
-    assert abs(s["after"]["mean_ms"]) < 2.0 and s["after"]["std_ms"] < 4.0
-    # the limits these moves run into come back (durations cannot tell the others)
-    checks = [
-        ("X", "max_velocity", 0.02),
-        ("Y", "max_velocity", 0.02),
-        ("Z", "max_velocity", 0.02),
-        ("X", "max_acceleration", 0.08),
-        ("X", "max_jerk", 0.05),
-        ("Y", "max_jerk", 0.05),
-    ]
-    for a, k, tol in checks:
-        assert getattr(cal.machine.axes[a], k) == pytest.approx(getattr(M.axes[a], k), rel=tol)
+    assert abs(s["after"]["mean_ms"]) < 1.0 and s["after"]["std_ms"] < 2.5
+    for name, p in cal.parameters.items():
+        a, k = name.split(".")
+        truth = getattr(M.axes[a], k)
+        if p.determined:  # back within its stated uncertainty
+            assert abs(np.log(p.fitted / truth)) <= 3 * p.uncertainty + 0.01, name
+        else:  # durations cannot tell it: as given
+            assert p.fitted == p.start, name
+    # the limits these moves run into are determined
+    for name in ("X.max_velocity", "Y.max_velocity", "Z.max_velocity", "X.max_jerk",
+                 "Y.max_jerk"):  # fmt: skip
+        assert cal.parameters[name].determined, name
     # and the ones never reached stay where the file had them
+    assert not cal.parameters["B.max_velocity"].determined
     assert cal.machine.axes["B"].max_velocity == pytest.approx(wrong.axes["B"].max_velocity)
 
 

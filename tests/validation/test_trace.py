@@ -39,9 +39,9 @@ def test_split_recovers_the_moves(period, noise):
 
 def test_noise_estimate_and_a_slow_stretch_is_not_a_rest():
     tr = simulate_trace(M, poses(6, 1), "s3", period=0.004, noise=1e-3, seed=2)
-    from holeseq.validation.trace import _noise
+    from holeseq.validation.trace import position_noise
 
-    assert np.allclose(_noise(tr.q), 1e-3, rtol=0.15)
+    assert np.allclose(position_noise(tr.q), 1e-3, rtol=0.15)
     assert len(split_moves(tr)) == 5
 
 

@@ -532,12 +532,10 @@ def _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, iters):
 PEAK_STEPS = 4
 EDGE_STEPS = 4
 # the highest local maxima of the samples refined: against a check of 2048 samples and 8
-# peaks of 30 steps (32 000 panel moves, random and nearest pairs), 4 leave 0.094 % of the
-# moves over 0.1 % short, the worst 2.55 % (a narrow peak below four higher ones); 6 would
-# leave 0.022 %, the worst 0.38 %, for 12 more path evaluations (88 -> 100), but then
-# test_calibrate_recovers_the_limits' fit lands in a worse minimum with scipy 1.10 (the
-# oldest supported: mean residual -3.5 ms against its 2 ms; -1.0 ms with scipy 1.17)
-PEAK_COUNT = 4
+# peaks of 30 steps (32 000 panel moves, random and nearest pairs), 6 leave 0.022 % of the
+# moves over 0.1 % short, the worst 0.38 %; 4 left 0.094 %, the worst 2.55 % (a narrow peak
+# below four higher ones), for 12 fewer path evaluations (100 -> 88)
+PEAK_COUNT = 6
 
 
 @njit(cache=True)

@@ -27,7 +27,7 @@ from holeseq.errors import InputError
 from holeseq.files import read_input
 from holeseq.motion.trajectory import move_plan
 
-__all__ = ["Move", "Trace", "read_trace", "simulate_trace", "split_moves"]
+__all__ = ["Move", "Trace", "position_noise", "read_trace", "simulate_trace", "split_moves"]
 
 AXES = ("X", "Y", "Z", "B", "C")
 TIME_NAMES = ("t", "t_s", "time", "time_s", "timestamp")
@@ -200,7 +200,7 @@ def read_trace(
     return Trace(t - t[0], q, str(path))
 
 
-def _noise(q: np.ndarray) -> np.ndarray:
+def position_noise(q: np.ndarray) -> np.ndarray:
     """Per-axis position noise (5,) [mm, deg] from the fourth differences: they vanish on
     the piecewise-cubic (s-curve) and piecewise-quadratic (trapezoid) motion of a controller
     but at its few switching instants, and are ``sqrt(70) sigma`` for white noise; the
@@ -265,7 +265,7 @@ def split_moves(
     are still runs of at least ``min_rest`` [s]. Returns the moves in the order of the trace.
     """
     t, q = trace.t, trace.q
-    sig = _noise(q) if noise is None else np.asarray(noise, dtype=float)
+    sig = position_noise(q) if noise is None else np.asarray(noise, dtype=float)
     scale = np.maximum(np.ptp(q, axis=0), 1.0)
     tol = np.maximum(k * sig, 1e-12 * scale)
     step = np.abs(np.diff(q, axis=0))
