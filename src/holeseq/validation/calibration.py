@@ -210,8 +210,10 @@ def calibrate(
         fitted = build(values(x))
         if not before.noise_corrected:
             break
-    x = _keep_given(residual, x, x0, _log_uncertainty(residual, x, idx.size), idx.size)
     sigma = _log_uncertainty(residual, x, idx.size)
+    kept = _keep_given(residual, x, x0, sigma, idx.size)
+    if not np.array_equal(kept, x):  # the errors where the fit now stands
+        x, sigma = kept, _log_uncertainty(residual, kept, idx.size)
     fitted = build(values(x))
     mm1, models1 = spec(fitted)
     after = validate(mm1, trace, models1, moves=moves)
