@@ -534,7 +534,10 @@ EDGE_STEPS = 4
 # the highest local maxima of the samples refined: against a check of 2048 samples and 8
 # peaks of 30 steps (32 000 panel moves, random and nearest pairs), 6 leave 0.022 % of the
 # moves over 0.1 % short, the worst 0.38 %; 4 left 0.094 %, the worst 2.55 % (a narrow peak
-# below four higher ones), for 12 fewer path evaluations (100 -> 88)
+# below four higher ones), for 12 fewer path evaluations (100 -> 88). On two more sets (24 000
+# moves, random and among the 16 nearest) 6 leave 0.054 %, the worst 1.55 %. Nearly every
+# sampled local maximum is within 5 % of the move's binding stretch (the profile rides its
+# limits), so refining only the high ones would save nothing
 PEAK_COUNT = 6
 
 
