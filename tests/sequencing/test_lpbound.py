@@ -318,3 +318,78 @@ def test_cut_forms_are_the_same_lp(monkeypatch, closed):
         values.append(obj)
     assert values[1] == pytest.approx(values[0], rel=1e-9)
     assert values[2] == pytest.approx(values[0], rel=1e-9)
+
+
+def _half_integral_mix(rng):
+    """A point with every degree 2 off the tour polytope, (n, eu, ev, x): an even number of
+    odd cycles at x = 1/2 whose nodes a perfect matching at 1 joins (the two triangles'
+    point, bigger and random), nodes beside them on a cycle at 1, mixed with a random
+    2-factor (unions of disjoint cycles of 3+ nodes) at a random weight."""
+    while True:
+        lengths = rng.choice([3, 5], size=2 * int(rng.integers(1, 3)))
+        m = int(lengths.sum())
+        n = m + int(rng.choice([0, 3, 4]))
+        if n <= 12:
+            break
+    x: dict = {}
+
+    def add(a, b, v):
+        e = (min(a, b), max(a, b))
+        x[e] = x.get(e, 0.0) + v
+
+    perm = rng.permutation(n)
+    cyc_edges, at = set(), 0
+    for L in lengths:
+        cyc = perm[at : at + L]
+        at += L
+        for i in range(L):
+            a, b = int(cyc[i]), int(cyc[(i + 1) % L])
+            cyc_edges.add((min(a, b), max(a, b)))
+    while True:  # a perfect matching of the cycles' nodes off their edges
+        mt = rng.permutation(perm[:m]).reshape(-1, 2)
+        if not any((min(a, b), max(a, b)) in cyc_edges for a, b in mt.tolist()):
+            break
+    lam = float(rng.uniform(0.0, 0.4))
+    for a, b in cyc_edges:
+        add(a, b, 0.5 * (1 - lam))
+    for a, b in mt.tolist():
+        add(a, b, 1.0 - lam)
+    rest = perm[m:]
+    for i in range(rest.size):
+        add(int(rest[i]), int(rest[(i + 1) % rest.size]), 1.0 - lam)
+    tour = rng.permutation(n)
+    for i in range(n):
+        add(int(tour[i]), int(tour[(i + 1) % n]), lam)
+    eu, ev = (np.array(c, dtype=np.int64) for c in zip(*x, strict=True))
+    return n, eu, ev, np.minimum(np.array(list(x.values())), 1.0)
+
+
+def test_exact_blossoms_find_the_most_violated():
+    """Against every handle of small graphs (each with its best teeth): the most violated
+    blossom is found, whatever the fractional components (Letchford, Reinelt and Theis)."""
+    import itertools
+
+    from holeseq.sequencing.lpbound.knobs import MAX_TEETH
+    from holeseq.sequencing.lpbound.separation import _best_teeth, _exact_blossoms
+
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(100):
+        n, eu, ev, x = _half_integral_mix(rng)
+        best = 0.0
+        tb = np.empty(2 * n, dtype=np.int64)
+        for r in range(3, n - 2):
+            for H in itertools.combinations(range(n), r):
+                h = np.zeros(n, dtype=np.bool_)
+                h[list(H)] = True
+                val, t, _inner, _xt = _best_teeth(n, eu, ev, x, h, tb)
+                if 1 <= t <= MAX_TEETH:
+                    best = max(best, (1.0 - val) / 2.0)  # the violation, degrees at 2
+        H, teeth, rhs = _exact_blossoms(n, eu, ev, x, 10 * n)
+        found = 0.0
+        for q in range(H.shape[0]):
+            inner = x[H[q][eu] & H[q][ev]].sum()
+            found = max(found, inner + x[teeth[q][teeth[q] >= 0]].sum() - rhs[q])
+        assert found == pytest.approx(best, abs=1e-9)
+        checked += best > 1e-6
+    assert checked > 30  # about half of them off the polytope

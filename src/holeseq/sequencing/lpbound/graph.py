@@ -179,15 +179,18 @@ def _min_cuts(N, eu, ev, x, max_cuts, max_nodes):
 
 
 @njit(cache=True)
-def _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side):
+def _max_flow_cut(start, nbr, cap, rev, s, t, nodes, flow, level, it, queue, side):
     """Dinic's max flow s -> t on the symmetric arc lists (``cap`` per arc, ``rev`` its
-    reverse); fills ``side`` with the nodes reachable from s in the residual graph. ``flow``
-    is scratch (arcs,)."""
-    for q in range(flow.size):
-        flow[q] = 0.0
+    reverse) within ``nodes``, the component of s and t under the arcs with capacity (no
+    other arc is ever used, so the work is the component's, not the graph's); fills
+    ``side[nodes]`` with whether each is reachable from s in the residual graph. ``flow``
+    (arcs,) is zero outside the component's arcs (scratch within)."""
+    for v in nodes:
+        for q in range(start[v], start[v + 1]):
+            flow[q] = 0.0
     total = 0.0
     while True:
-        for v in range(N):
+        for v in nodes:
             level[v] = -1
         level[s] = 0
         qh, qt = 0, 1
@@ -203,7 +206,7 @@ def _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side):
                     qt += 1
         if level[t] < 0:
             break
-        for v in range(N):
+        for v in nodes:
             it[v] = start[v]
         while True:  # blocking flow by repeated DFS (iterative)
             # find a path s -> t in the level graph
@@ -245,7 +248,7 @@ def _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side):
                 flow[q] += push
                 flow[rev[q]] -= push
             total += push
-    for v in range(N):
+    for v in nodes:
         side[v] = level[v] >= 0
     return total
 

@@ -134,36 +134,76 @@ def _blossoms(N, eu, ev, x, max_cuts, lo_thr=EPS):
 def _exact_blossoms(N, eu, ev, x, max_cuts):
     """Blossoms from the cuts of a Gomory–Hu tree (Gusfield) under the weights
     min(x, 1 - x) (Letchford, Reinelt and Theis: a most violated blossom is among them),
-    teeth by `_best_teeth`. Same returns as `_blossoms`."""
+    teeth by `_best_teeth`. Same returns as `_blossoms`. The weights vanish on integral
+    edges, so the tree is one per component of the fractional edges, joined by cuts of
+    value 0 around each component: the components are handles, and each one's own tree is
+    built on it alone (a few hundred fractional nodes of 1500, late in a cutting-plane run)."""
     start, nbr, w, rev = _adjacency(N, eu, ev, x)
     cap = np.minimum(w, 1.0 - w)
     A = nbr.size
-    parent = np.zeros(N, dtype=np.int64)
-    flow = np.empty(A)
+    # the components under the arcs with capacity (what the flows can use), node by node
+    lab = -np.ones(N, dtype=np.int64)
+    members = np.empty(N, dtype=np.int64)
+    first = np.zeros(N + 1, dtype=np.int64)
+    c = 0
+    m = 0
+    for r in range(N):
+        if lab[r] >= 0:
+            continue
+        first[c] = m
+        lab[r] = c
+        members[m] = r
+        m += 1
+        h = m - 1
+        while h < m:
+            u = members[h]
+            h += 1
+            for q in range(start[u], start[u + 1]):
+                if cap[q] > 1e-12 and lab[nbr[q]] < 0:
+                    lab[nbr[q]] = c
+                    members[m] = nbr[q]
+                    m += 1
+        c += 1
+    first[c] = m
+    flow = np.zeros(A)
     level = np.empty(N, dtype=np.int64)
     it = np.empty(N, dtype=np.int64)
     queue = np.empty(max(N, A) + 1, dtype=np.int64)
     side = np.zeros(N, dtype=np.bool_)
+    H = np.zeros(N, dtype=np.bool_)
     out = np.zeros((max_cuts, N), dtype=np.bool_)
     teeth = -np.ones((max_cuts, MAX_TEETH), dtype=np.int64)
     rhs = np.empty(max_cuts)
     tb = np.empty(2 * N, dtype=np.int64)  # edges above 1/2: at most 1.5 N
     k = 0
-    for s in range(1, N):
-        t = parent[s]
-        val = _max_flow_cut(N, start, nbr, cap, rev, s, t, flow, level, it, queue, side)
-        for i in range(s + 1, N):
-            if side[i] and parent[i] == t:
-                parent[i] = s
-        if val >= 1.0 - 1e-6 or k >= max_cuts:
-            continue
-        nh = 0
-        for v in range(N):
-            if side[v]:
-                nh += 1
-        if nh < 3 or nh > N - 3:
-            continue
-        k = _add_blossom(N, eu, ev, x, side, nh, tb, out, teeth, rhs, k)
+    for comp in range(c):
+        nodes = members[first[comp] : first[comp + 1]]
+        size = nodes.size
+        if size < 2:
+            continue  # a node alone: its cuts are single nodes
+        if 3 <= size <= N - 3 and k < max_cuts:  # the cut of value 0 around it
+            H[nodes] = True
+            k = _add_blossom(N, eu, ev, x, H, size, tb, out, teeth, rhs, k)
+            H[nodes] = False
+        parent = np.zeros(size, dtype=np.int64)  # Gusfield, in the component's indices
+        for a in range(1, size):
+            s, t = nodes[a], nodes[parent[a]]
+            val = _max_flow_cut(start, nbr, cap, rev, s, t, nodes, flow, level, it, queue, side)
+            for i in range(a + 1, size):
+                if side[nodes[i]] and parent[i] == parent[a]:
+                    parent[i] = a
+            if val >= 1.0 - 1e-6 or k >= max_cuts:
+                continue
+            nh = 0
+            for v in nodes:
+                if side[v]:
+                    nh += 1
+            if nh < 3 or nh > N - 3:
+                continue
+            for v in nodes:
+                H[v] = side[v]
+            k = _add_blossom(N, eu, ev, x, H, nh, tb, out, teeth, rhs, k)
+            H[nodes] = False
     return out[:k], teeth[:k], rhs[:k]
 
 
