@@ -24,6 +24,7 @@ from the previous round).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -170,7 +171,9 @@ def calibrate(
                              for a, b in zip(ii, jj, strict=True)])  # fmt: skip
         return move_times(mm, nodes, ii, jj, strategy, p, quiet=True)
 
-    names, start, floor, build, family, axis = _parameters(machine, trace, moves, strategy, fit)
+    ps = _parameters(machine, trace, moves, strategy, fit)
+    names, start, floor, build, family, axis = (ps.names, ps.start, ps.floor, ps.build,
+                                                ps.family, ps.axis)  # fmt: skip
     x0 = np.log(start)
 
     def values(x):  # a parameter at its start is the given value to the last bit
@@ -221,8 +224,8 @@ def calibrate(
     mm0s, models0s = spec(start_m)
     at_start = validate(mm0s, trace, models0s, moves=moves)
     sq = lambda v: float(np.sum(v.error[controller][idx] ** 2))  # noqa: E731
-    if sq(after) > sq(at_start):
-        fitted, after, x = start_m, at_start, x0
+    if sq(after) > sq(at_start):  # not taken: the trace tells nothing of the given values
+        fitted, after, x, sigma = start_m, at_start, x0, np.full(x0.size, np.inf)
     params = {n: Parameter(float(s), float(f), float(u))
               for n, s, f, u in zip(names, start, values(x), sigma, strict=True)}  # fmt: skip
     return Calibration(fitted, before, after, params, controller)
@@ -271,12 +274,12 @@ def _compass(residual, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, axis: np.n
     once only), the first direction that lowers the sum taken, the step halved when none
     does, down to ``tol`` or ``max_evaluations``."""
     n = x.size
-    dirs = [np.eye(n)[k] * sign for k in range(n) for sign in (1.0, -1.0)]
+    e = np.eye(n)
+    dirs = [e[k] * sign for k in range(n) for sign in (1.0, -1.0)]
     for k in range(n):
         for m in range(k + 1, n):
             if axis[k] == axis[m]:
-                dirs += [np.eye(n)[k] * a + np.eye(n)[m] * b
-                         for a in (1.0, -1.0) for b in (1.0, -1.0)]  # fmt: skip
+                dirs += [e[k] * a + e[m] * b for a in (1.0, -1.0) for b in (1.0, -1.0)]
     c = float(np.sum(residual(x) ** 2))
     evaluations = 0
     while step > tol and evaluations < max_evaluations:
@@ -344,10 +347,23 @@ def _peak_floor(peak: np.ndarray, sigma: np.ndarray, period: float) -> np.ndarra
     return np.maximum(SEEN_MARGIN * peak - SEEN_SIGMAS * noise, 0.0)
 
 
-def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
-    """Names, start values, lower bounds, ``build(values) -> Machine`` of the fitted
-    parameters, each one's family (an index: the limits of one kind over the axes; every
-    parameter one family where there is nothing to scale together) and axis (an index)."""
+@dataclass(frozen=True)
+class _Parameters:
+    """The fitted parameters: ``names``, ``start`` values, lower bounds ``floor`` (0: none),
+    ``build(values) -> Machine``, each one's ``family`` (an index: the limits of one kind
+    over the axes; all one family where there is nothing to scale together) and ``axis``
+    (an index; all one where the parameters are not an axis')."""
+
+    names: list[str]
+    start: np.ndarray
+    floor: np.ndarray
+    build: Callable[[np.ndarray], Machine]
+    family: np.ndarray
+    axis: np.ndarray
+
+
+def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str) -> _Parameters:
+    """The parameters `calibrate` fits (`_Parameters`)."""
     if fit == "factors":
         ctl = machine.controller
         names = ["g00_accel_factor", "g00_jerk_factor"]
@@ -357,7 +373,8 @@ def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
             return replace(machine, controller={**machine.controller, names[0]: float(v[0]),
                                                 names[1]: float(v[1])})  # fmt: skip
 
-        return names, start, np.zeros(2), build, np.zeros(2, dtype=int), np.zeros(2, dtype=int)
+        one = np.zeros(2, dtype=np.int64)
+        return _Parameters(names, start, np.zeros(2), build, one, one)
     if strategy == "linuxcnc":
         w0 = np.array(machine.controller.get("world", machine.limits[:2]), dtype=float)
         seen = _world_peaks(machine, trace, moves)
@@ -373,8 +390,8 @@ def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
             ww = np.asarray(v).reshape(2, 5)
             return replace(machine, controller={**machine.controller, "world": ww.tolist()})
 
-        family, axis = np.repeat(np.arange(2), 5), np.tile(np.arange(5), 2)
-        return names, w.ravel(), floor.ravel(), build, family, axis
+        return _Parameters(names, w.ravel(), floor.ravel(), build, np.repeat(np.arange(2), 5),
+                           np.tile(np.arange(5), 2))  # fmt: skip
     lim = np.array(machine.limits, dtype=float)
     vseen = np.max([m.peak_velocity for m in moves], axis=0)
     aseen = np.max([m.peak_acceleration for m in moves], axis=0)
@@ -390,5 +407,5 @@ def _parameters(machine: Machine, trace: Trace, moves, strategy: str, fit: str):
 
     floor = _peak_floor(np.vstack([vseen, aseen]), position_noise(trace.q), trace.period)
     floor = np.concatenate([floor.ravel(), np.zeros(5)])
-    family, axis = np.repeat(np.arange(3), 5), np.tile(np.arange(5), 3)
-    return names, lim.ravel(), floor, build, family, axis
+    return _Parameters(names, lim.ravel(), floor, build, np.repeat(np.arange(3), 5),
+                       np.tile(np.arange(5), 3))  # fmt: skip
