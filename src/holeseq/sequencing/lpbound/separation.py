@@ -142,29 +142,16 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
     cap = np.minimum(w, 1.0 - w)
     A = nbr.size
     # the components under the arcs with capacity (what the flows can use), node by node
-    lab = -np.ones(N, dtype=np.int64)
+    lab, c = _components(N, eu, ev, x, 1e-12, 1.0 - 1e-12)
+    first = np.zeros(c + 1, dtype=np.int64)
+    for v in range(N):
+        first[lab[v] + 1] += 1
+    first = np.cumsum(first)
+    fill = first[:-1].copy()
     members = np.empty(N, dtype=np.int64)
-    first = np.zeros(N + 1, dtype=np.int64)
-    c = 0
-    m = 0
-    for r in range(N):
-        if lab[r] >= 0:
-            continue
-        first[c] = m
-        lab[r] = c
-        members[m] = r
-        m += 1
-        h = m - 1
-        while h < m:
-            u = members[h]
-            h += 1
-            for q in range(start[u], start[u + 1]):
-                if cap[q] > 1e-12 and lab[nbr[q]] < 0:
-                    lab[nbr[q]] = c
-                    members[m] = nbr[q]
-                    m += 1
-        c += 1
-    first[c] = m
+    for v in range(N):
+        members[fill[lab[v]]] = v
+        fill[lab[v]] += 1
     flow = np.zeros(A)
     level = np.empty(N, dtype=np.int64)
     it = np.empty(N, dtype=np.int64)
