@@ -143,15 +143,8 @@ def _exact_blossoms(N, eu, ev, x, max_cuts):
     A = nbr.size
     # the components under the arcs with capacity (what the flows can use), node by node
     lab, c = _components(N, eu, ev, x, 1e-12, 1.0 - 1e-12)
-    first = np.zeros(c + 1, dtype=np.int64)
-    for v in range(N):
-        first[lab[v] + 1] += 1
-    first = np.cumsum(first)
-    fill = first[:-1].copy()
-    members = np.empty(N, dtype=np.int64)
-    for v in range(N):
-        members[fill[lab[v]]] = v
-        fill[lab[v]] += 1
+    members = np.argsort(lab, kind="mergesort")  # stable: each component in index order
+    first = np.searchsorted(lab[members], np.arange(c + 1))
     flow = np.zeros(A)
     level = np.empty(N, dtype=np.int64)
     it = np.empty(N, dtype=np.int64)
