@@ -88,3 +88,37 @@ def test_the_bounds_branch_and_bound_tour_is_taken_where_it_is_cheaper():
     assert s["optimized_travel_s"] == pytest.approx(s["lower_bound_s"], rel=1e-8)
     assert s["optimized_travel_s"] < 124.0
     nc.render(job, res.order)  # the same job (verified)
+
+
+def test_the_bound_runs_alongside_the_search_on_large_groups(monkeypatch):
+    """Groups of `ALONGSIDE_HOLES` and more (lowered here) are bounded while fast-tsp runs in
+    its thread: the LP takes the search's order when it has ended (`better`), the written
+    order is that one or better, every move of it timed exactly, the bound below its travel,
+    and numba's thread count is back as it was."""
+    import numba
+
+    from holeseq.pipeline import optimize
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
+    finished = []
+    finish = heuristics.BackgroundBest.finish
+
+    def spy(self):
+        finished.append(finish(self).copy())
+        return finished[-1]
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "finish", spy)
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=160, seed=3)), "p.mpf")
+    threads = numba.get_num_threads()
+    res = optimize(job, m, time_limit=3, quiet=True)
+    assert numba.get_num_threads() == threads
+    assert len(finished) == 1  # one group, one background search
+    s = res.summary()
+    assert s["lower_bound_s"] <= s["optimized_travel_s"]
+    poses = hole_poses(job, m)
+    order = np.asarray(res.order)
+    t = pair_times(res.machine, poses, order[:-1], order[1:], res.strategy, res.path)
+    assert np.allclose(res.optimized_move_s[-t.size :], t, rtol=1e-12, atol=1e-12)
+    nc.render(job, res.order)  # the same job (verified)

@@ -181,6 +181,46 @@ def test_best_gives_fast_tsp_what_is_left_of_the_limit(monkeypatch):
     assert len(budgets) == 1 and 0.05 <= budgets[0] <= 4.0 - min(0.5, 0.05 * 4.0)
 
 
+def test_background_search_runs_beside_the_caller_and_reports_its_errors(monkeypatch):
+    """`BackgroundBest`: the polished nearest-neighbour order at once, fast-tsp's in a thread
+    of its own while the caller works (here: it waits on an event the caller sets), its
+    tour polished by `finish`; an error in the thread is raised in the caller's."""
+    import threading
+
+    import fast_tsp
+
+    from holeseq.sequencing.heuristics import BackgroundBest
+
+    C, _ = random_costs(60, 4)
+    problem = Problem(C=C, start=0)
+    real = fast_tsp.find_tour
+    go = threading.Event()
+    seen = []
+
+    def waits(M, duration, **kw):
+        seen.append((threading.current_thread() is not threading.main_thread(), kw))
+        assert go.wait(10.0)  # the caller runs meanwhile
+        return real(M, 0.05, **kw)
+
+    monkeypatch.setattr(fast_tsp, "find_tour", waits)
+    search = BackgroundBest(problem, 2.0)
+    first = search.order.copy()
+    assert sorted(first.tolist()) == list(range(60)) and first[0] == 0
+    assert not search.done()
+    go.set()
+    order = search.finish()
+    assert search.done() and seen == [(True, {"max_threads": 1})]
+    assert order[0] == 0 and sorted(order.tolist()) == list(range(60))
+    assert problem.order_cost(order) <= problem.order_cost(first)
+
+    def fails(M, duration, **kw):
+        raise MemoryError("fast-tsp ran out")
+
+    monkeypatch.setattr(fast_tsp, "find_tour", fails)
+    with pytest.raises(MemoryError, match="fast-tsp ran out"):
+        BackgroundBest(problem, 2.0).finish()
+
+
 def test_result_fields():
     C, _ = random_costs(30, 0)
     r = solve(C, "best", time_limit=1)

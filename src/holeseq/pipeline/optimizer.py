@@ -12,7 +12,9 @@ between groups s1 where no order is likely to cross, `groups._cross_bounds`). Th
 works on the first; every move of the order it returns is then timed exactly, written into
 both, and the order polished again, until every move it uses is exact. The lower bound of the
 second (`sequencing.lower_bound`) is a valid lower bound of the true problem (no entry exceeds
-the true time), and the reported travel time is the exact time of the written order.
+the true time), and the reported travel time is the exact time of the written order. On large
+groups the bound runs alongside the search (fast-tsp in a thread of its own,
+`groups.ALONGSIDE_HOLES`), not after it.
 """
 
 from __future__ import annotations

@@ -189,8 +189,11 @@ def bound_and_tour(
     time_limit: float,
     refine: CostRefiner | None = None,
     stop_gap: float | None = None,
+    better: Callable[[], np.ndarray | None] | None = None,
 ) -> BoundResult:
-    """`lower_bound`, with the tour branch and bound found where it finished."""
+    """`lower_bound`, with the tour branch and bound found where it finished. ``better``:
+    asked after each of the LP's solves for a better order found meanwhile (or None): its
+    cost is then the one ``stop_gap`` is proven for (`lpbound.solve_lp`)."""
     # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
     # 0.8 s); in less time the LP has no bound yet
     use_lp = problem.N <= LP_MAX_NODES and time_limit >= 3e-8 * problem.N**2
@@ -209,6 +212,7 @@ def bound_and_tour(
             time_limit=time_limit,
             refine=refine,
             stop_gap=stop_gap,
+            better=better,
         )
     left = time_limit - (time.perf_counter() - t0)
     if lb == -np.inf:

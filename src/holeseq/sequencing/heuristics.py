@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -274,29 +275,88 @@ def polish(problem: Problem, order: np.ndarray, neighbours: int = 12, nb=None) -
     return problem.tour_to_order(tour)
 
 
+class BackgroundBest:
+    """`best` with its Lin–Kernighan search (fast-tsp) in a thread of its own, so that the
+    caller's thread can compute a bound meanwhile. fast-tsp's C++ runs without the GIL and is
+    all that runs in that thread: numba's kernels stay on the caller's (its workqueue layer
+    takes one parallel launch at a time). The nearest-neighbour order and its polish are made
+    at once (`order`); `finish` waits for the search and polishes its tour.
+
+    Parameters
+    ----------
+    problem : Problem
+        What to search; its costs may be raised meanwhile (exact times for estimates): the
+        polish in `finish` uses them as they are then.
+    time_limit : float
+        [s] for the whole search, polish included.
+    threads : int
+        fast-tsp's threads: 1 where the caller computes meanwhile (on 2 cores one thread finds
+        the bundled panel's orders as often as two: 3 of 3 runs at 3 s against 3 of 5).
+    inc : Incumbent, optional
+        Where the orders go (a new one if not given).
+    """
+
+    def __init__(self, problem: Problem, time_limit: float, threads: int = 1,
+                 inc: Incumbent | None = None) -> None:  # fmt: skip
+        t0 = time.perf_counter()
+        self.problem = problem
+        self.inc = Incumbent() if inc is None else inc
+        self._tour: np.ndarray | None = None
+        self._error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+        n = problem.n
+        # a quick incumbent first: what Ctrl-C returns if it comes early
+        nn(problem, time_limit, 0, self.inc)
+        C, dcost, F, has_f, big = problem.arrays()
+        self._nb = neighbour_lists(C, n, dcost, F, has_f, big, problem.N, 12)
+        tp = time.perf_counter()
+        if n <= 2000:  # on large parts the time is better spent in fast-tsp
+            self.inc.offer(problem, polish(problem, self.inc.order, nb=self._nb))
+        t_polish = time.perf_counter() - tp
+        if n <= 3:
+            return
+        M = _uint16_matrix(problem)
+        remaining = time_limit - (time.perf_counter() - t0)
+        # keep time for the final polish (from a good tour it is quicker than from NN's)
+        budget = max(0.05, remaining - min(0.5, 0.05 * time_limit) - 0.5 * t_polish)
+        self._thread = threading.Thread(target=self._search, args=(M, budget, threads),
+                                        name="holeseq-fast-tsp", daemon=True)  # fmt: skip
+        self._thread.start()
+
+    def _search(self, M: np.ndarray, budget: float, threads: int) -> None:
+        import fast_tsp
+
+        try:
+            self._tour = np.asarray(fast_tsp.find_tour(M, budget, max_threads=threads),
+                                    dtype=np.int64)  # fmt: skip
+        except BaseException as exc:  # raised again in the caller's thread
+            self._error = exc
+
+    @property
+    def order(self) -> np.ndarray:
+        """The best order so far (the polished nearest-neighbour order until `finish`)."""
+        return self.inc.order
+
+    def done(self) -> bool:
+        """Whether the search has ended (`finish` then returns without waiting)."""
+        return self._thread is None or not self._thread.is_alive()
+
+    def finish(self) -> np.ndarray:
+        """Wait for the search, polish its tour on the costs as they are now; the best order."""
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+            if self._error is not None:
+                raise self._error
+            order = _repair(self.problem, self._tour)
+            self.inc.offer(self.problem, order)
+            self.inc.offer(self.problem, polish(self.problem, order, nb=self._nb))
+        return self.inc.order
+
+
 def best(problem: Problem, time_limit: float, seed: int, inc: Incumbent, **_) -> str:
     """fast-tsp (MIT; Lin–Kernighan steps on alpha-nearness candidates, both cores) on the
     scaled integer form, then 2-opt + Or-opt on the exact float costs."""
-    t0 = time.perf_counter()
-    n = problem.n
-    # a quick incumbent first: what Ctrl-C returns if it comes early
-    nn(problem, time_limit, seed, inc)
-    C, dcost, F, has_f, big = problem.arrays()
-    nb = neighbour_lists(C, n, dcost, F, has_f, big, problem.N, 12)
-    tp = time.perf_counter()
-    if n <= 2000:  # on large parts the time is better spent in fast-tsp
-        inc.offer(problem, polish(problem, inc.order, nb=nb))
-    t_polish = time.perf_counter() - tp
-    if n <= 3:
-        return "converged"
-    import fast_tsp
-
-    M = _uint16_matrix(problem)
-    remaining = time_limit - (time.perf_counter() - t0)
-    # keep time for the final polish (from a good tour it is quicker than from NN's)
-    budget = max(0.05, remaining - min(0.5, 0.05 * time_limit) - 0.5 * t_polish)
-    tour = np.asarray(fast_tsp.find_tour(M, budget, max_threads=2), dtype=np.int64)
-    order = _repair(problem, tour)
-    inc.offer(problem, order)
-    inc.offer(problem, polish(problem, order, nb=nb))
-    return "time-limit"
+    search = BackgroundBest(problem, time_limit, threads=2, inc=inc)
+    search.finish()
+    return "converged" if problem.n <= 3 else "time-limit"

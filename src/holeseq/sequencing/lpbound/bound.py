@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import highspy
 import numpy as np
@@ -169,6 +170,7 @@ def solve_lp(
     max_rounds: int | None = None,
     refine: CostRefiner | None = None,
     stop_gap: float | None = None,
+    better: Callable[[], np.ndarray | None] | None = None,
 ) -> tuple[float, np.ndarray | None]:
     """`lp_bound` and, when branch and bound (up to ``branch_nodes`` nodes) finished, the
     optimal closed tour (N,) it found (else None). ``max_rounds`` caps the cutting-plane
@@ -176,7 +178,10 @@ def solve_lp(
     the same on any machine. ``refine``: costs that may be raised (`CostRefiner`): after
     every solve, the edges the LP uses and those it prices in are refined first.
     ``stop_gap``: stop once ``upper`` is proven within this fraction of optimal (the
-    problem's ``offset`` taken off both)."""
+    problem's ``offset`` taken off both). ``better``: asked after every solve for an order
+    found meanwhile (a search in another thread; None if there is none): where it keeps the
+    problem's rules, its cost becomes ``upper`` if lower (branch and bound, decided at the
+    start, still needs ``upper`` then)."""
     t0 = time.perf_counter()
     n, N = problem.n, problem.N
     C, _, F, has_f, big = problem.arrays()
@@ -222,6 +227,10 @@ def solve_lp(
             refined += lp.refine(refine, add)
             L, add, _rc = lp.price(4 * N)
         best = max(best, L)
+        if better is not None and (order := better()) is not None:
+            if not problem.violations(order):
+                c = problem.order_cost(order)
+                upper = c if upper is None else min(upper, c)
         if time.perf_counter() - t0 > lp_limit or _within(best, upper, problem.offset, stop_gap):
             break
         lp.purge()
