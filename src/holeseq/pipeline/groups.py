@@ -64,10 +64,12 @@ SEARCH_SHARE = 0.3
 # (`_search_group`): fast-tsp in a thread of its own for this share of the budget, the bound
 # all of it. One thread of fast-tsp needs about twice the time of two (the panel's joint
 # group, 10 runs each: the best order 8 times in 3 s on 2 threads, 4 times in 3 s and 8 in
-# 6 s on one), so its share doubles; the bound's value at 10 s is the same with 0.3 as with
-# 0.6 (it has one core while the search runs). Below `ALONGSIDE_HOLES` the search comes
-# first: branch and bound (up to `lpbound.BRANCH_NODES` nodes) needs its order from the start
-ALONGSIDE_SHARE = 0.6
+# 6 s on one), and the bound has one core either way (the second one's parallel kernels
+# gain it little): 0.9 instead of 0.6 found the best known orders in 6 of 6 runs at 10 s
+# (panel and ring), against 5 of 7, with the same bounds. Below `ALONGSIDE_HOLES` the search
+# comes first: branch and bound (up to `lpbound.BRANCH_NODES` nodes) needs its order from
+# the start
+ALONGSIDE_SHARE = 0.9
 ALONGSIDE_HOLES = 500
 # a group's bound stops once its order is proven this close to optimal (a fraction): closer
 # is not worth a planner's wait (the moves' own model is no closer to the machine than that)
