@@ -221,6 +221,44 @@ def test_background_search_runs_beside_the_caller_and_reports_its_errors(monkeyp
         BackgroundBest(problem, 2.0).finish()
 
 
+def test_best_is_bounded_alongside_its_search_on_large_problems(monkeypatch):
+    """From `ALONGSIDE_HOLES` holes, `solve(..., "best")` bounds while fast-tsp runs in its
+    thread: the bound sees the search's order when it has ended, the result is that order
+    (or better) with a bound below it, and the caller's numba threads are as they were, also
+    when the bound fails."""
+    import numba
+
+    import holeseq.sequencing as seq
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(seq, "ALONGSIDE_HOLES", 120)
+    finished = []
+    finish = heuristics.BackgroundBest.finish
+
+    def spy(self):
+        finished.append(finish(self).copy())
+        return finished[-1]
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "finish", spy)
+    pts = np.random.default_rng(3).uniform(0, 100, (150, 2))
+    C = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    threads = numba.get_num_threads()
+    r = solve(C, "best", time_limit=2.0, start=0)
+    assert numba.get_num_threads() == threads and len(finished) == 1
+    assert r.order[0] == 0 and sorted(r.order.tolist()) == list(range(150))
+    problem = Problem(C=C, start=0)
+    assert r.cost <= problem.order_cost(finished[0]) + 1e-9
+    assert r.lower_bound <= r.cost + 1e-9 and r.lower_bound > 0.95 * r.cost
+
+    def fails(*a, **k):
+        raise RuntimeError("the LP failed")
+
+    monkeypatch.setattr(seq, "bound_and_tour", fails)
+    with pytest.raises(RuntimeError, match="the LP failed"):
+        solve(C, "best", time_limit=2.0, start=0)
+    assert numba.get_num_threads() == threads
+
+
 def test_result_fields():
     C, _ = random_costs(30, 0)
     r = solve(C, "best", time_limit=1)

@@ -8,7 +8,6 @@ import os
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from holeseq.costs import weighted_distance
@@ -26,7 +25,12 @@ from holeseq.pipeline.timing import order_times
 from holeseq.sequencing import OrderedClusters, Status, bound_and_tour, solve
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import DP_LIMIT
-from holeseq.sequencing.heuristics import BackgroundBest, polish
+from holeseq.sequencing.heuristics import (
+    ALONGSIDE_HOLES,
+    ALONGSIDE_SHARE,
+    BackgroundBest,
+    polish,
+)
 from holeseq.sequencing.sparse import candidate_bound, sparse_search
 
 __all__ = [
@@ -60,17 +64,6 @@ GROUP_OVERHEAD_S = 0.003
 # groups jointly, 2 cores) 0.3 instead of 0.5 gives gaps of 0.34 % instead of 0.35 % at 10 s
 # and 0.46 % instead of 0.51 % at 3 s, the same order (534.79 s)
 SEARCH_SHARE = 0.3
-# groups of this many holes and more are bounded alongside their search, on 2 cores and more
-# (`_search_group`): fast-tsp in a thread of its own for this share of the budget, the bound
-# all of it. One thread of fast-tsp needs about twice the time of two (the panel's joint
-# group, 10 runs each: the best order 8 times in 3 s on 2 threads, 4 times in 3 s and 8 in
-# 6 s on one), and the bound has one core either way (the second one's parallel kernels
-# gain it little): 0.9 instead of 0.6 found the best known orders in 6 of 6 runs at 10 s
-# (panel and ring), against 5 of 7, with the same bounds. Below `ALONGSIDE_HOLES` the search
-# comes first: branch and bound (up to `lpbound.BRANCH_NODES` nodes) needs its order from
-# the start
-ALONGSIDE_SHARE = 0.9
-ALONGSIDE_HOLES = 500
 # a group's bound stops once its order is proven this close to optimal (a fraction): closer
 # is not worth a planner's wait (the moves' own model is no closer to the machine than that)
 STOP_GAP = 1e-3
@@ -347,90 +340,88 @@ def _search_group(
     # second core for it: the LP gets the whole budget, not what the search leaves
     alongside = (method == "best" and own_bound and bound and n >= ALONGSIDE_HOLES
                  and (os.cpu_count() or 1) >= 2)  # fmt: skip
-    search = None
-    if alongside:
-        search = BackgroundBest(problem, time_limit * ALONGSIDE_SHARE)
-        r = GroupSearch(search.order, np.nan, Status.TIME_LIMIT, 0.0, False)
-    else:
-        share = SEARCH_SHARE if own_bound and bound else 1.0
-        r = solve(E, method, time_limit=time_limit * share, seed=seed, start=start, end=end,
-                  bound=bound and not own_bound, poses=nodes, distance=distance,
-                  clusters=labels if joint else None)  # fmt: skip
-    order = r.order
-    if r.status != Status.INFEASIBLE:
-        order = settle(problem, order)
-    lb = r.lower_bound
-    status = Status.INFEASIBLE if problem.violations(order) else r.status
-    interrupted = r.interrupted
-    bound_s = r.bound_s
-
-    def searched() -> np.ndarray:
-        """The background search's order (waiting for it), settled; the cheaper of it and
-        ``order``."""
-        found = settle(problem, search.finish())
-        if problem.violations(found) or not exact[found[:-1], found[1:]].all():
-            return order
-        return found if problem.order_cost(found) < problem.order_cost(order) - 1e-9 else order
-
-    if search is not None and (not own_bound or not bound or status == Status.INFEASIBLE):
-        order = searched()
-        status = Status.INFEASIBLE if problem.violations(order) else status
-        search = None
-    if own_bound and bound and not interrupted and status != Status.INFEASIBLE:
-        if free_start:  # the holes alone, from any of them (the start is node n - 1)
-            m = n - 1
-            sub = None if oc is None else OrderedClusters(oc.labels[:m], oc.penalty)
-            Bs = B[:m, :m].copy() if oc is None else sub.apply(B[:m, :m].copy())
-            pb = Problem(C=Bs, end=end, forbidden=None if F is None else F[:m, :m],
-                         clusters=sub)  # fmt: skip
-            seed_order = order[order != start]
+    search = background = None
+    try:
+        if alongside:
+            search = background = BackgroundBest(problem, time_limit * ALONGSIDE_SHARE)
+            r = GroupSearch(search.order, np.nan, Status.TIME_LIMIT, 0.0, False)
         else:
-            pb = Problem(C=B if oc is None else oc.apply(B.copy()), start=start, end=end,
-                         forbidden=F, clusters=oc)  # fmt: skip
-            seed_order = order
-        left = max(0.005, time_limit - (time.perf_counter() - t0))
-        tb = time.perf_counter()
+            share = SEARCH_SHARE if own_bound and bound else 1.0
+            r = solve(E, method, time_limit=time_limit * share, seed=seed, start=start, end=end,
+                      bound=bound and not own_bound, poses=nodes, distance=distance,
+                      clusters=labels if joint else None)  # fmt: skip
+        order = r.order
+        if r.status != Status.INFEASIBLE:
+            order = settle(problem, order)
+        lb = r.lower_bound
+        status = Status.INFEASIBLE if problem.violations(order) else r.status
+        interrupted = r.interrupted
+        bound_s = r.bound_s
 
-        def better() -> np.ndarray | None:
-            """The background search's order once it has ended (then None again), in the
-            bound problem's holes."""
-            nonlocal order, search
-            if search is None or not search.done():
-                return None
+        def searched() -> np.ndarray:
+            """The background search's order (waiting for it), settled; the cheaper of it and
+            ``order``."""
+            found = settle(problem, search.finish())
+            if problem.violations(found) or not exact[found[:-1], found[1:]].all():
+                return order
+            return found if problem.order_cost(found) < problem.order_cost(order) - 1e-9 else order
+
+        if search is not None and (not own_bound or not bound or status == Status.INFEASIBLE):
             order = searched()
+            status = Status.INFEASIBLE if problem.violations(order) else status
             search = None
-            numba.set_num_threads(threads)
-            return order[order != start] if free_start else order
+        if own_bound and bound and not interrupted and status != Status.INFEASIBLE:
+            if free_start:  # the holes alone, from any of them (the start is node n - 1)
+                m = n - 1
+                sub = None if oc is None else OrderedClusters(oc.labels[:m], oc.penalty)
+                Bs = B[:m, :m].copy() if oc is None else sub.apply(B[:m, :m].copy())
+                pb = Problem(C=Bs, end=end, forbidden=None if F is None else F[:m, :m],
+                             clusters=sub)  # fmt: skip
+                seed_order = order[order != start]
+            else:
+                pb = Problem(C=B if oc is None else oc.apply(B.copy()), start=start, end=end,
+                             forbidden=F, clusters=oc)  # fmt: skip
+                seed_order = order
+            left = max(0.005, time_limit - (time.perf_counter() - t0))
+            tb = time.perf_counter()
 
-        threads = numba.get_num_threads()
-        if search is not None:  # the search's core is its own (numba's count is per thread)
-            numba.set_num_threads(max(1, threads - 1))
-        try:
-            res = bound_and_tour(pb, seed_order, left, refine=exact_pairs, stop_gap=STOP_GAP,
-                                 better=better)  # fmt: skip
-            if search is not None:  # the bound ended first
+            def better() -> np.ndarray | None:
+                """The background search's order once it has ended (then None again), in the
+                bound problem's holes."""
+                nonlocal order, search
+                if search is None or not search.done():
+                    return None
                 order = searched()
                 search = None
-            if res.tour is not None:  # branch and bound finished: its tour may be cheaper
-                found = pb.tour_to_order(res.tour)
-                found = np.r_[start, found] if free_start else found
-                order = _cheaper(search_problem(), order, found, settle, exact)
-            a, b = order[:-1], order[1:]  # its cost on the bound's matrix, penalties on
-            cost = float(B[a, b].sum()) + (0.0 if oc is None else float(oc.extra(a, b).sum()))
-            lb = min(res.lower_bound, cost)
-        except INTERRUPTS as exc:  # the order stands, without a bound
-            if not is_interrupt(exc):
-                raise
-            lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
-        else:
-            status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
-            # a bound of the penalised problem far below its penalties (a subgradient bound
-            # in little time) is a valid but negative one: travel times never are
-            lb = max(lb - pb.offset, 0.0)
-        finally:
-            numba.set_num_threads(threads)
-        bound_s += time.perf_counter() - tb
-    return GroupSearch(order, lb, status, bound_s, interrupted)
+                return order[order != start] if free_start else order
+
+            try:
+                res = bound_and_tour(pb, seed_order, left, refine=exact_pairs, stop_gap=STOP_GAP,
+                                     better=better)  # fmt: skip
+                if search is not None:  # the bound ended first
+                    order = searched()
+                    search = None
+                if res.tour is not None:  # branch and bound finished: its tour may be cheaper
+                    found = pb.tour_to_order(res.tour)
+                    found = np.r_[start, found] if free_start else found
+                    order = _cheaper(search_problem(), order, found, settle, exact)
+                a, b = order[:-1], order[1:]  # its cost on the bound's matrix, penalties on
+                cost = float(B[a, b].sum()) + (0.0 if oc is None else float(oc.extra(a, b).sum()))
+                lb = min(res.lower_bound, cost)
+            except INTERRUPTS as exc:  # the order stands, without a bound
+                if not is_interrupt(exc):
+                    raise
+                lb, status, interrupted = np.nan, Status.TIME_LIMIT, True
+            else:
+                status = Status.OPTIMAL if cost <= lb * (1 + 2e-9) else status
+                # a bound of the penalised problem far below its penalties (a subgradient bound
+                # in little time) is a valid but negative one: travel times never are
+                lb = max(lb - pb.offset, 0.0)
+            bound_s += time.perf_counter() - tb
+        return GroupSearch(order, lb, status, bound_s, interrupted)
+    finally:  # the caller's numba threads back, whatever happened
+        if background is not None:
+            background.close()
 
 
 def _cheaper(problem: Problem, order: np.ndarray, other: np.ndarray, settle,

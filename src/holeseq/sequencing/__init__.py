@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import inspect
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,7 +32,17 @@ from holeseq.sequencing.clusters import OrderedClusters
 from holeseq.sequencing.configurations import ConfigurationChoice, best_configurations
 from holeseq.sequencing.core import CostRefiner, Problem, symmetric
 from holeseq.sequencing.exact import exact
-from holeseq.sequencing.heuristics import Incumbent, best, chained_two_opt, nn, polish, two_opt
+from holeseq.sequencing.heuristics import (
+    ALONGSIDE_HOLES,
+    ALONGSIDE_SHARE,
+    BackgroundBest,
+    Incumbent,
+    best,
+    chained_two_opt,
+    nn,
+    polish,
+    two_opt,
+)
 from holeseq.sequencing.industry import nn_distance, zigzag, zigzag_order
 from holeseq.sequencing.lpbound import MAX_NODES as LP_MAX_NODES
 from holeseq.sequencing.lpbound import lp_bound, solve_lp
@@ -367,32 +378,58 @@ def solve(
     share = {"best": 0.4, "chained-2opt": 0.25, "exact": 0.0}.get(method, 0.5)
     if n > 2000:  # the bound converges slowly there anyway; leave the time to the search
         share *= 0.5
+    # the bound alongside the search (fast-tsp in its thread) where a second core is there
+    search = None
+    alongside = (method == "best" and bound and ALONGSIDE_HOLES <= n <= 2000
+                 and METHODS["best"] is best and (os.cpu_count() or 1) >= 2)  # fmt: skip
     try:
-        budget = time_limit * (1.0 - share) if bound else time_limit
-        status = Status(METHODS[method](problem, budget, seed, inc, **options))
-    except INTERRUPTS as exc:
-        if not is_interrupt(exc):
-            raise
-        interrupted = True
-        status = Status.TIME_LIMIT
-        if inc.order is None:
-            raise
-    lb = inc.bound
-    if bound and not interrupted and status != Status.OPTIMAL and lb == -np.inf:
-        # after the search: its order seeds the LP, its cost is the target of branch and
-        # bound (and of the subgradient steps); not again where the method proved one
-        left = max(0.005, time_limit - (time.perf_counter() - t0))
-        tb = time.perf_counter()
         try:
-            lb = lower_bound(problem, inc.order, left)
-        except INTERRUPTS as exc:  # the order stands; the bound is what was proved before
+            if alongside:
+                search = BackgroundBest(problem, time_limit * ALONGSIDE_SHARE, inc=inc)
+                status = Status.TIME_LIMIT
+            else:
+                budget = time_limit * (1.0 - share) if bound else time_limit
+                status = Status(METHODS[method](problem, budget, seed, inc, **options))
+        except INTERRUPTS as exc:
             if not is_interrupt(exc):
                 raise
             interrupted = True
             status = Status.TIME_LIMIT
-        bound_s = time.perf_counter() - tb
-    else:
-        bound_s = 0.0
+            if inc.order is None:
+                raise
+        lb = inc.bound
+        if bound and not interrupted and status != Status.OPTIMAL and lb == -np.inf:
+            # after the search: its order seeds the LP, its cost is the target of branch and
+            # bound (and of the subgradient steps); not again where the method proved one
+            left = max(0.005, time_limit - (time.perf_counter() - t0))
+            tb = time.perf_counter()
+
+            def better() -> np.ndarray | None:
+                """The background search's order once it has ended (then None again)."""
+                nonlocal search
+                if search is None or not search.done():
+                    return None
+                order, search = search.finish(), None
+                return order
+
+            try:
+                if search is None:
+                    lb = lower_bound(problem, inc.order, left)
+                else:
+                    lb = bound_and_tour(problem, inc.order, left, better=better).lower_bound
+            except INTERRUPTS as exc:  # the order stands; the bound is what was proved before
+                if not is_interrupt(exc):
+                    raise
+                interrupted = True
+                status = Status.TIME_LIMIT
+            bound_s = time.perf_counter() - tb
+        else:
+            bound_s = 0.0
+        if search is not None and not interrupted:  # the bound ended first: its order
+            search.finish()
+    finally:  # the caller's numba threads back, whatever happened
+        if search is not None:
+            search.close()
     order = inc.order
     if problem.violations(order):
         # a construction can walk into a forbidden pair; 2-opt/Or-opt on the penalised

@@ -6,6 +6,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -275,6 +276,19 @@ def polish(problem: Problem, order: np.ndarray, neighbours: int = 12, nb=None) -
     return problem.tour_to_order(tour)
 
 
+# Problems of `ALONGSIDE_HOLES` holes and more are bounded alongside their `best` search, on 2
+# cores and more (`holeseq.sequencing.solve`, `pipeline.groups._search_group`): fast-tsp in a
+# thread of its own (`BackgroundBest`) for `ALONGSIDE_SHARE` of the budget, the bound all of
+# it. One thread of fast-tsp needs about twice the time of two (the panel's joint group, 10
+# runs each: the best order 8 times in 3 s on 2 threads, 4 times in 3 s and 8 in 6 s on one),
+# and the bound has one core either way (the second one's parallel kernels gain it little):
+# 0.9 instead of 0.6 found the best known orders in 6 of 6 runs at 10 s (panel and ring),
+# against 5 of 7, with the same bounds. Below, the search comes first: branch and bound (up to
+# `lpbound.BRANCH_NODES` nodes) needs its order from the start
+ALONGSIDE_SHARE = 0.9
+ALONGSIDE_HOLES = 500
+
+
 class BackgroundBest:
     """`best` with its Lin–Kernighan search (fast-tsp) in a thread of its own, so that the
     caller's thread can compute a bound meanwhile. fast-tsp's C++ runs without the GIL and is
@@ -290,8 +304,9 @@ class BackgroundBest:
     time_limit : float
         [s] for the whole search, polish included.
     threads : int
-        fast-tsp's threads: 1 where the caller computes meanwhile (on 2 cores one thread finds
-        the bundled panel's orders as often as two: 3 of 3 runs at 3 s against 3 of 5).
+        fast-tsp's threads; with 1 (the caller computes meanwhile) the caller's thread runs
+        numba's parallel kernels on one thread fewer until `finish` or `close` (numba's count
+        is per thread): the search's core is its own.
     inc : Incumbent, optional
         Where the orders go (a new one if not given).
     """
@@ -304,6 +319,7 @@ class BackgroundBest:
         self._tour: np.ndarray | None = None
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
+        self._numba_threads = 0  # the caller's count to restore, 0: none lowered
         n = problem.n
         # a quick incumbent first: what Ctrl-C returns if it comes early
         nn(problem, time_limit, 0, self.inc)
@@ -322,6 +338,9 @@ class BackgroundBest:
         self._thread = threading.Thread(target=self._search, args=(M, budget, threads),
                                         name="holeseq-fast-tsp", daemon=True)  # fmt: skip
         self._thread.start()
+        if threads == 1 and numba.get_num_threads() > 1:
+            self._numba_threads = numba.get_num_threads()
+            numba.set_num_threads(self._numba_threads - 1)
 
     def _search(self, M: np.ndarray, budget: float, threads: int) -> None:
         import fast_tsp
@@ -341,11 +360,19 @@ class BackgroundBest:
         """Whether the search has ended (`finish` then returns without waiting)."""
         return self._thread is None or not self._thread.is_alive()
 
+    def close(self) -> None:
+        """Give the caller's thread its numba threads back without waiting for the search
+        (after Ctrl-C: the search runs out its time in the background)."""
+        if self._numba_threads:
+            numba.set_num_threads(self._numba_threads)
+            self._numba_threads = 0
+
     def finish(self) -> np.ndarray:
         """Wait for the search, polish its tour on the costs as they are now; the best order."""
         if self._thread is not None:
             self._thread.join()
             self._thread = None
+            self.close()
             if self._error is not None:
                 raise self._error
             order = _repair(self.problem, self._tour)
