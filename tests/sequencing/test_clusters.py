@@ -185,3 +185,40 @@ def test_lp_pays_the_groups_penalties_from_its_first_solve(start):
     lb = solve_lp(problem, problem.order_to_tour(r.order), time_limit=np.inf, branch=False,
                   max_rounds=1)[0] - problem.offset  # fmt: skip
     assert 0.8 * r.cost <= lb <= r.cost
+
+
+def test_priced_edges_refined_give_what_pricing_again_gives():
+    """`_refine_priced`: after the priced-in edges' costs are raised, its bound and its edges
+    still negative are what a second pass of pricing over every edge gives (the limit on
+    priced edges not reached), round after round of a refining LP."""
+    from holeseq.sequencing.lpbound import bound as lpbound
+    from holeseq.sequencing.lpbound.model import _Model
+
+    rng = np.random.default_rng(11)
+    P = rng.uniform(0, 100, (90, 2))
+    T = np.sqrt(((P[:, None] - P[None]) ** 2).sum(-1))
+    n = T.shape[0]
+    exact = np.zeros((n, n), dtype=bool)
+    near = np.argsort(T, axis=1)[:, :4]
+    exact[np.repeat(np.arange(n), 4), near.ravel()] = True
+    exact |= exact.T
+    lp = _Model(Problem(C=np.where(exact, T, 0.6 * T), start=0))
+    lp.add_edges(np.column_stack([np.repeat(np.arange(n), 4), near.ravel()]))
+    lp.add_edges(np.column_stack([np.arange(n), np.full(n, n)]))
+    lp.add_edges(np.column_stack([np.arange(n), np.roll(np.arange(n), -1)]))
+    r = Refiner(T, exact.copy())
+    compared = 0
+    for _ in range(6):
+        assert lp.solve()
+        lp.refine(r)
+        L, add, rc = lp.price(4 * lp.N)
+        if not add.shape[0]:
+            break
+        L1, add1, count = lpbound._refine_priced(lp, r, L, add, rc)
+        L2, add2, _rc2 = lp.price(4 * lp.N)
+        assert L1 == pytest.approx(L2, rel=1e-12, abs=1e-9)
+        key = lambda e: sorted(map(tuple, e.tolist()))  # noqa: E731
+        assert key(add1) == key(add2)
+        compared += count > 0
+        lp.add_edges(add1)
+    assert compared >= 2  # rounds where edges were refined

@@ -85,6 +85,26 @@ def _cluster_cuts(problem: Problem) -> list:
     return cuts
 
 
+def _refine_priced(lp: _Model, refine: CostRefiner, L: float, add: np.ndarray,
+                   rc: np.ndarray) -> tuple[float, np.ndarray, int]:  # fmt: skip
+    """The priced edges ``add`` (m, 2) with reduced costs ``rc`` refined: the bound ``L``
+    with their new reduced costs (only their costs changed; each edge adds min(rc, 0) to it,
+    `_price`), those still negative, and how many were refined. What pricing again gives,
+    but for the edges beyond the ``limit`` most negative that the raised ones would have let
+    in (the next round's pricing sees them), without another pass over every edge."""
+    real = add[:, 1] < lp.n  # the dummy's edges cost 0 and stay so
+    a, b = add[real, 0], add[real, 1]
+    cost = np.zeros(rc.size)
+    cost[real] = lp.C[a, b]
+    count = lp.refine(refine, add)
+    new_rc = rc.copy()
+    new_rc[real] += lp.C[a, b] - cost[real]
+    cost[real] = lp.C[a, b]
+    L += float(np.minimum(new_rc, 0.0).sum() - rc.sum())
+    keep = new_rc < -1e-9 * np.maximum(1.0, np.abs(cost))
+    return L, add[keep], count
+
+
 def _within(lb: float, upper: float | None, offset: float, gap: float | None) -> bool:
     """Whether ``upper`` is proven within ``gap`` (a fraction) of the optimum by ``lb``."""
     if gap is None or upper is None or not np.isfinite(lb) or lb - offset <= 0:
@@ -224,8 +244,8 @@ def solve_lp(
         # every dual solution gives a valid bound: the LP need not be optimal over all edges
         L, add, _rc = lp.price(4 * N)
         if refine is not None and add.shape[0]:  # priced in at their refined costs
-            refined += lp.refine(refine, add)
-            L, add, _rc = lp.price(4 * N)
+            L, add, refined_add = _refine_priced(lp, refine, L, add, _rc)
+            refined += refined_add
         best = max(best, L)
         if better is not None and (order := better()) is not None:
             if not problem.violations(order):
