@@ -122,3 +122,48 @@ def test_the_bound_runs_alongside_the_search_on_large_groups(monkeypatch):
     t = pair_times(res.machine, poses, order[:-1], order[1:], res.strategy, res.path)
     assert np.allclose(res.optimized_move_s[-t.size :], t, rtol=1e-12, atol=1e-12)
     nc.render(job, res.order)  # the same job (verified)
+
+
+def test_the_search_alongside_starts_on_the_costs_the_lps_first_rounds_refined(monkeypatch):
+    """Alongside its bound, a group's search waits for the LP's first `SEARCH_AFTER_ROUNDS`
+    rounds and searches the costs as they then are: the pairs those rounds timed exactly are
+    exact in what it searches (not the estimates they were when the group was set up)."""
+    from holeseq.pipeline import optimize
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
+    seen = {"refined": []}
+    init, begin = heuristics.BackgroundBest.__init__, heuristics.BackgroundBest.begin
+    refine = groups._ExactPairs.__call__
+
+    def spy_init(self, problem, *a, **kw):
+        seen["deferred"] = kw.get("deferred")
+        seen["C0"] = problem.C.copy()
+        init(self, problem, *a, **kw)
+
+    def spy_begin(self, problem=None):
+        if not self.started:
+            seen["C1"] = None if problem is None else problem.C.copy()
+            seen["pairs"] = list(seen["refined"])
+        begin(self, problem)
+
+    def spy_refine(self, a, b):
+        t = refine(self, a, b)
+        if "C0" in seen and "pairs" not in seen:  # from the set-up until the search begins
+            seen["refined"].append((a.copy(), b.copy(), t.copy()))
+        return t
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "__init__", spy_init)
+    monkeypatch.setattr(heuristics.BackgroundBest, "begin", spy_begin)
+    monkeypatch.setattr(groups._ExactPairs, "__call__", spy_refine)
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=300, seed=5)), "p.mpf")
+    res = optimize(job, m, time_limit=3, quiet=True)
+    assert seen["deferred"] is True and seen["C1"] is not None
+    a = np.concatenate([p[0] for p in seen["pairs"]])
+    b = np.concatenate([p[1] for p in seen["pairs"]])
+    t = np.concatenate([p[2] for p in seen["pairs"]])
+    assert (np.abs(seen["C0"][a, b] - t) > 1e-9).sum() >= 10  # estimates the LP corrected
+    assert np.allclose(seen["C1"][a, b], t, rtol=0, atol=1e-12)  # and the search has them
+    s = res.summary()
+    assert s["lower_bound_s"] <= s["optimized_travel_s"]

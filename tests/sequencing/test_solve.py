@@ -221,6 +221,40 @@ def test_background_search_runs_beside_the_caller_and_reports_its_errors(monkeyp
         BackgroundBest(problem, 2.0).finish()
 
 
+def test_a_deferred_background_search_starts_at_begin_on_the_costs_of_then(monkeypatch):
+    """`BackgroundBest(deferred=True)`: the nearest-neighbour order at once, no search until
+    `begin` (`done` False meanwhile), which searches the costs it is given; `finish` starts a
+    search never begun."""
+    import fast_tsp
+
+    from holeseq.sequencing.heuristics import BackgroundBest
+
+    C, _ = random_costs(40, 5)
+    calls = []
+    real = fast_tsp.find_tour
+
+    def spy(M, duration, **kw):
+        calls.append(np.asarray(M).copy())
+        return real(M, 0.05, **kw)
+
+    monkeypatch.setattr(fast_tsp, "find_tour", spy)
+    search = BackgroundBest(Problem(C=C, start=0), 2.0, deferred=True)
+    assert sorted(search.order.tolist()) == list(range(40))
+    assert not search.started and not search.done() and calls == []
+    # new costs: a path 0, 1, ..., 39 far cheaper than any other order
+    D = C + 10.0
+    k = np.arange(39)
+    D[k, k + 1] = D[k + 1, k] = 0.01
+    search.begin(Problem(C=D, start=0))
+    search.begin(Problem(C=C, start=0))  # once only
+    order = search.finish()
+    assert search.done() and len(calls) == 1
+    assert order.tolist() == list(range(40))  # found on the costs given to begin
+    later = BackgroundBest(Problem(C=C, start=0), 2.0, deferred=True)
+    assert sorted(later.finish().tolist()) == list(range(40)) and later.done()
+    assert len(calls) == 2
+
+
 def test_best_is_bounded_alongside_its_search_on_large_problems(monkeypatch):
     """From `ALONGSIDE_HOLES` holes, `solve(..., "best")` bounds while fast-tsp runs in its
     thread: the bound sees the search's order when it has ended, the result is that order

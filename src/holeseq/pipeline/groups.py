@@ -22,7 +22,7 @@ from holeseq.costs.matrix import (
 from holeseq.errors import INTERRUPTS, InputError, is_interrupt
 from holeseq.machine.model import Machine
 from holeseq.pipeline.timing import order_times
-from holeseq.sequencing import OrderedClusters, Status, bound_and_tour, solve
+from holeseq.sequencing import OrderedClusters, Status, bound_and_tour, solve, uses_lp
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import DP_LIMIT
 from holeseq.sequencing.heuristics import (
@@ -40,6 +40,8 @@ __all__ = [
     "GROUP_OVERHEAD_S",
     "JOINT_LIMIT",
     "LARGE_K",
+    "SEARCH_AFTER_ROUNDS",
+    "SEARCH_DELAY_MAX",
     "SEARCH_SHARE",
     "STOP_GAP",
     "GroupOrder",
@@ -75,6 +77,14 @@ EXACT_MATRIX_LIMIT = 120  # holes in a group: below it, the full exact matrix is
 # fewer than finding the 24 nearest by s3 took (45 a hole, and their bounds); the panel's
 # bound at 3 s 532.1 s instead of 531.7 s with 24, the same orders (2 cores)
 EXACT_NEIGHBOURS = 32
+# where a group's bound runs alongside its search (`ALONGSIDE_HOLES`), the search starts
+# after the LP's first rounds, or at this share of the budget if they take longer: their
+# pricing times the pairs the LP's duals point at exactly (on the bundled panel ~1950 pairs
+# in round 2, among them moves s2 puts 38 % above their s3 time, which the best orders use).
+# On those costs one fast-tsp thread found the panel's best known order (534.69 s) in 5 of
+# 6 runs of 8 s, on the estimates alone none in 10 (534.79 s)
+SEARCH_AFTER_ROUNDS = 2
+SEARCH_DELAY_MAX = 0.15
 # holes of groups sequenced jointly: their search and bound matrices and penalised copies,
 # 4 x 72 MB at 3000
 JOINT_LIMIT = 3000
@@ -341,9 +351,14 @@ def _search_group(
     alongside = (method == "best" and own_bound and bound and n >= ALONGSIDE_HOLES
                  and (os.cpu_count() or 1) >= 2)  # fmt: skip
     search = background = None
+    # the search waits for the LP's first rounds where the LP is the bound (it then asks
+    # `better` after every round): their refined costs are the search's too
+    deferred = alongside and uses_lp(n + 1, time_limit)
+    rounds = 0
     try:
         if alongside:
-            search = background = BackgroundBest(problem, time_limit * ALONGSIDE_SHARE)
+            search = background = BackgroundBest(problem, time_limit * ALONGSIDE_SHARE,
+                                                 deferred=deferred)  # fmt: skip
             r = GroupSearch(search.order, np.nan, Status.TIME_LIMIT, 0.0, False)
         else:
             share = SEARCH_SHARE if own_bound and bound else 1.0
@@ -359,8 +374,10 @@ def _search_group(
         bound_s = r.bound_s
 
         def searched() -> np.ndarray:
-            """The background search's order (waiting for it), settled; the cheaper of it and
-            ``order``."""
+            """The background search's order (started now if it has not been, and waited
+            for), settled; the cheaper of it and ``order``, on the costs as they are now."""
+            nonlocal problem
+            problem = search_problem()  # what the bound refined meanwhile too
             found = settle(problem, search.finish())
             if problem.violations(found) or not exact[found[:-1], found[1:]].all():
                 return order
@@ -387,8 +404,16 @@ def _search_group(
 
             def better() -> np.ndarray | None:
                 """The background search's order once it has ended (then None again), in the
-                bound problem's holes."""
-                nonlocal order, search
+                bound problem's holes; a deferred search started after the LP's first
+                `SEARCH_AFTER_ROUNDS` rounds (or `SEARCH_DELAY_MAX` of the budget)."""
+                nonlocal order, search, rounds, problem
+                if search is not None and not search.started:
+                    rounds += 1
+                    late = time.perf_counter() - t0 >= SEARCH_DELAY_MAX * time_limit
+                    if rounds >= SEARCH_AFTER_ROUNDS or late:
+                        problem = search_problem()
+                        search.begin(problem)
+                    return None
                 if search is None or not search.done():
                     return None
                 order = searched()

@@ -14,7 +14,8 @@ both, and the order polished again, until every move it uses is exact. The lower
 second (`sequencing.lower_bound`) is a valid lower bound of the true problem (no entry exceeds
 the true time), and the reported travel time is the exact time of the written order. On large
 groups the bound runs alongside the search (fast-tsp in a thread of its own,
-`sequencing.heuristics.ALONGSIDE_HOLES`), not after it.
+`sequencing.heuristics.ALONGSIDE_HOLES`), not after it; the search starts after the LP's
+first rounds (`groups.SEARCH_AFTER_ROUNDS`), on the costs they timed exactly.
 """
 
 from __future__ import annotations

@@ -64,6 +64,7 @@ __all__ = [
     "lower_bound",
     "lp_bound",
     "solve",
+    "uses_lp",
     "zigzag_order",
 ]
 
@@ -194,6 +195,15 @@ def lower_bound(
     return bound_and_tour(problem, order, time_limit, refine, stop_gap).lower_bound
 
 
+def uses_lp(N: int, time_limit: float) -> bool:
+    """Whether `bound_and_tour` bounds a problem of ``N`` nodes (its closed form) by the LP in
+    ``time_limit`` [s] (and so asks its ``better`` after every solve), not by the subgradient
+    bound."""
+    # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
+    # 0.8 s); in less time the LP has no bound yet
+    return N <= LP_MAX_NODES and time_limit >= 3e-8 * N**2
+
+
 def bound_and_tour(
     problem: Problem,
     order: np.ndarray,
@@ -205,9 +215,7 @@ def bound_and_tour(
     """`lower_bound`, with the tour branch and bound found where it finished. ``better``:
     asked after each of the LP's solves for a better order found meanwhile (or None): its
     cost is then the one ``stop_gap`` is proven for (`lpbound.solve_lp`)."""
-    # the LP's first round (its setup and first solve) takes up to 3e-8 N^2 s (rl5915:
-    # 0.8 s); in less time the LP has no bound yet
-    use_lp = problem.N <= LP_MAX_NODES and time_limit >= 3e-8 * problem.N**2
+    use_lp = uses_lp(problem.N, time_limit)
     if use_lp:
         lp_warm_up()  # a cold numba cache would spend the time limit compiling
     t0 = time.perf_counter()

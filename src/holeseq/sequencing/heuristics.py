@@ -309,36 +309,60 @@ class BackgroundBest:
         is per thread): the search's core is its own.
     inc : Incumbent, optional
         Where the orders go (a new one if not given).
+    deferred : bool
+        Make the nearest-neighbour order at once but start the search only at `begin` (or
+        `finish`), on the costs of then: a bound that refines costs first gives the search
+        better ones (`holeseq.pipeline.groups`). ``time_limit`` still counts from here.
     """
 
     def __init__(self, problem: Problem, time_limit: float, threads: int = 1,
-                 inc: Incumbent | None = None) -> None:  # fmt: skip
-        t0 = time.perf_counter()
+                 inc: Incumbent | None = None, deferred: bool = False) -> None:  # fmt: skip
+        self._t0 = time.perf_counter()
+        self._time_limit = time_limit
+        self._threads = threads
         self.problem = problem
         self.inc = Incumbent() if inc is None else inc
         self._tour: np.ndarray | None = None
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
         self._numba_threads = 0  # the caller's count to restore, 0: none lowered
-        n = problem.n
+        self.started = False
         # a quick incumbent first: what Ctrl-C returns if it comes early
         nn(problem, time_limit, 0, self.inc)
-        C, dcost, F, has_f, big = problem.arrays()
-        self._nb = neighbour_lists(C, n, dcost, F, has_f, big, problem.N, 12)
+        self._nb = self._neighbours(problem)
         tp = time.perf_counter()
-        if n <= 2000:  # on large parts the time is better spent in fast-tsp
+        if problem.n <= 2000:  # on large parts the time is better spent in fast-tsp
             self.inc.offer(problem, polish(problem, self.inc.order, nb=self._nb))
-        t_polish = time.perf_counter() - tp
-        if n <= 3:
+        self._polish_s = time.perf_counter() - tp
+        if not deferred:
+            self.begin()
+
+    @staticmethod
+    def _neighbours(problem: Problem) -> np.ndarray:
+        C, dcost, F, has_f, big = problem.arrays()
+        return neighbour_lists(C, problem.n, dcost, F, has_f, big, problem.N, 12)
+
+    def begin(self, problem: Problem | None = None) -> None:
+        """Start the search (once; later calls do nothing), on ``problem``'s costs if given
+        (the same holes and rules as the first, its costs raised or lowered meanwhile: the
+        best order so far is costed on it again), for what is left of the time limit."""
+        if self.started:
             return
-        M = _uint16_matrix(problem)
-        remaining = time_limit - (time.perf_counter() - t0)
+        self.started = True
+        if problem is not None:
+            self.problem = problem
+            self._nb = self._neighbours(problem)
+            self.inc.cost = _aug_cost(problem, self.inc.order)
+        if self.problem.n <= 3:
+            return
+        M = _uint16_matrix(self.problem)
+        remaining = self._time_limit - (time.perf_counter() - self._t0)
         # keep time for the final polish (from a good tour it is quicker than from NN's)
-        budget = max(0.05, remaining - min(0.5, 0.05 * time_limit) - 0.5 * t_polish)
-        self._thread = threading.Thread(target=self._search, args=(M, budget, threads),
+        budget = max(0.05, remaining - min(0.5, 0.05 * self._time_limit) - 0.5 * self._polish_s)
+        self._thread = threading.Thread(target=self._search, args=(M, budget, self._threads),
                                         name="holeseq-fast-tsp", daemon=True)  # fmt: skip
         self._thread.start()
-        if threads == 1 and numba.get_num_threads() > 1:
+        if self._threads == 1 and numba.get_num_threads() > 1:
             self._numba_threads = numba.get_num_threads()
             numba.set_num_threads(self._numba_threads - 1)
 
@@ -357,8 +381,9 @@ class BackgroundBest:
         return self.inc.order
 
     def done(self) -> bool:
-        """Whether the search has ended (`finish` then returns without waiting)."""
-        return self._thread is None or not self._thread.is_alive()
+        """Whether the search has ended (`finish` then returns without waiting); False
+        before `begin`."""
+        return self.started and (self._thread is None or not self._thread.is_alive())
 
     def close(self) -> None:
         """Give the caller's thread its numba threads back without waiting for the search
@@ -368,7 +393,9 @@ class BackgroundBest:
             self._numba_threads = 0
 
     def finish(self) -> np.ndarray:
-        """Wait for the search, polish its tour on the costs as they are now; the best order."""
+        """Wait for the search (started now if it was deferred), polish its tour on the costs
+        as they are now; the best order."""
+        self.begin()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
