@@ -167,3 +167,30 @@ def test_the_search_alongside_starts_on_the_costs_the_lps_first_rounds_refined(m
     assert np.allclose(seen["C1"][a, b], t, rtol=0, atol=1e-12)  # and the search has them
     s = res.summary()
     assert s["lower_bound_s"] <= s["optimized_travel_s"]
+
+
+def test_a_search_still_deferred_when_the_bound_ends_searches_the_costs_of_then(monkeypatch):
+    """Where the LP ends before its first `SEARCH_AFTER_ROUNDS` rounds (here: never reached),
+    the deferred search starts when the bound has ended, on the costs as they are then."""
+    from holeseq.pipeline import optimize
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
+    monkeypatch.setattr(groups, "SEARCH_AFTER_ROUNDS", 10**9)
+    monkeypatch.setattr(groups, "SEARCH_DELAY_MAX", 1e9)
+    begun = []
+    begin = heuristics.BackgroundBest.begin
+
+    def spy_begin(self, problem=None):
+        if not self.started:
+            begun.append(problem)
+        begin(self, problem)
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "begin", spy_begin)
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=300, seed=5)), "p.mpf")
+    res = optimize(job, m, time_limit=2, quiet=True)
+    assert len(begun) == 1 and begun[0] is not None  # the costs of then, not the first ones
+    s = res.summary()
+    assert s["lower_bound_s"] <= s["optimized_travel_s"]
+    nc.render(job, res.order)

@@ -378,6 +378,7 @@ def _search_group(
             for), settled; the cheaper of it and ``order``, on the costs as they are now."""
             nonlocal problem
             problem = search_problem()  # what the bound refined meanwhile too
+            search.begin(problem)  # (a search deferred until now searches those costs)
             found = settle(problem, search.finish())
             if problem.violations(found) or not exact[found[:-1], found[1:]].all():
                 return order
