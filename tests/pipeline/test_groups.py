@@ -194,3 +194,29 @@ def test_a_search_still_deferred_when_the_bound_ends_searches_the_costs_of_then(
     s = res.summary()
     assert s["lower_bound_s"] <= s["optimized_travel_s"]
     nc.render(job, res.order)
+
+
+def test_the_search_starts_at_once_where_the_lps_first_round_would_not_fit_the_delay(
+    monkeypatch,
+):
+    """No deferral where `uses_lp` says the LP's first round takes longer than
+    `SEARCH_DELAY_MAX` of the budget (large groups at short budgets): the search would wait
+    for that round."""
+    from holeseq.pipeline import optimize
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
+    monkeypatch.setattr(groups, "SEARCH_DELAY_MAX", 1e-6)  # 2 us: no LP round fits
+    seen = []
+    init = heuristics.BackgroundBest.__init__
+
+    def spy_init(self, problem, *a, **kw):
+        init(self, problem, *a, **kw)
+        seen.append((kw.get("deferred"), self.started))
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "__init__", spy_init)
+    m = Machine.default()
+    job = nc.parse(panel_program(PanelSpec(holes=300, seed=5)), "p.mpf")
+    res = optimize(job, m, time_limit=2, quiet=True)
+    assert seen == [(False, True)]  # started in the constructor
+    assert res.summary()["lower_bound_s"] <= res.summary()["optimized_travel_s"]

@@ -82,7 +82,8 @@ EXACT_NEIGHBOURS = 32
 # pricing times the pairs the LP's duals point at exactly (on the bundled panel ~1950 pairs
 # in round 2, among them moves s2 puts 38 % above their s3 time, which the best orders use).
 # On those costs one fast-tsp thread found the panel's best known order (534.69 s) in 5 of
-# 6 runs of 8 s, on the estimates alone none in 10 (534.79 s)
+# 6 runs of 8 s, on the estimates alone none in 10 (534.79 s); the pipeline at 10 s: 534.69 s
+# in 3 runs of 3 (2026-12-23). Deferred only where the LP's first round fits in the delay
 SEARCH_AFTER_ROUNDS = 2
 SEARCH_DELAY_MAX = 0.15
 # holes of groups sequenced jointly: their search and bound matrices and penalised copies,
@@ -352,8 +353,10 @@ def _search_group(
                  and (os.cpu_count() or 1) >= 2)  # fmt: skip
     search = background = None
     # the search waits for the LP's first rounds where the LP is the bound (it then asks
-    # `better` after every round): their refined costs are the search's too
-    deferred = alongside and uses_lp(n + 1, time_limit)
+    # `better` after every round) and its first round fits in the delay (`uses_lp`'s
+    # estimate; else the search would wait for the round, on large groups at short budgets):
+    # their refined costs are the search's too
+    deferred = alongside and uses_lp(n + 1, SEARCH_DELAY_MAX * time_limit)
     rounds = 0
     try:
         if alongside:
