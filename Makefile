@@ -60,6 +60,7 @@ bench: $(STAMP) numba-cache
 	$(BIN)/python bench/bound.py --budgets 3
 	$(BIN)/python bench/timelimit.py
 	$(BIN)/python bench/quality.py
+	$(BIN)/python bench/clustered.py
 	$(BIN)/python bench/configurations.py
 	$(BIN)/python bench/linuxcnc_program.py
 
