@@ -187,3 +187,18 @@ def vector_dome(n: int, seed: int, approach: str = "A3=0 B3=0 C3=1") -> str:
         lines += [f"G0 X{x:.3f} Y{y:.3f} Z{z:.3f} A3={d[0]:.6f} B3={d[1]:.6f} C3={d[2]:.6f}",
                   "M64", "G4 F0.1", "M65"]  # fmt: skip
     return "\n".join([*lines, "G0 Z60", "M30", ""])
+
+
+def spy_background_finish(monkeypatch) -> list[np.ndarray]:
+    """Record every order `BackgroundBest.finish` returns (the list filled as they come)."""
+    from holeseq.sequencing import heuristics
+
+    finished: list[np.ndarray] = []
+    finish = heuristics.BackgroundBest.finish
+
+    def spy(self):
+        finished.append(finish(self).copy())
+        return finished[-1]
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "finish", spy)
+    return finished

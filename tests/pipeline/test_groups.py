@@ -9,6 +9,8 @@ from holeseq.fixtures.sample import PanelSpec, panel_program
 from holeseq.machine import hole_poses
 from holeseq.pipeline import groups
 
+from ..helpers import spy_background_finish
+
 
 @pytest.fixture(scope="module")
 def poses():
@@ -98,17 +100,9 @@ def test_the_bound_runs_alongside_the_search_on_large_groups(monkeypatch):
     import numba
 
     from holeseq.pipeline import optimize
-    from holeseq.sequencing import heuristics
 
     monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
-    finished = []
-    finish = heuristics.BackgroundBest.finish
-
-    def spy(self):
-        finished.append(finish(self).copy())
-        return finished[-1]
-
-    monkeypatch.setattr(heuristics.BackgroundBest, "finish", spy)
+    finished = spy_background_finish(monkeypatch)
     m = Machine.default()
     job = nc.parse(panel_program(PanelSpec(holes=160, seed=3)), "p.mpf")
     threads = numba.get_num_threads()

@@ -6,7 +6,7 @@ import pytest
 from holeseq.sequencing import METHODS, Status, lp_bound, solve, zigzag_order
 from holeseq.sequencing.core import Problem
 
-from ..helpers import OPTIMA, tsplib_matrix
+from ..helpers import OPTIMA, spy_background_finish, tsplib_matrix
 
 HEURISTICS = ["nn", "two-opt", "chained-2opt", "best", "exact"]
 
@@ -263,17 +263,9 @@ def test_best_is_bounded_alongside_its_search_on_large_problems(monkeypatch):
     import numba
 
     import holeseq.sequencing as seq
-    from holeseq.sequencing import heuristics
 
     monkeypatch.setattr(seq, "ALONGSIDE_HOLES", 120)
-    finished = []
-    finish = heuristics.BackgroundBest.finish
-
-    def spy(self):
-        finished.append(finish(self).copy())
-        return finished[-1]
-
-    monkeypatch.setattr(heuristics.BackgroundBest, "finish", spy)
+    finished = spy_background_finish(monkeypatch)
     pts = np.random.default_rng(3).uniform(0, 100, (150, 2))
     C = np.linalg.norm(pts[:, None] - pts[None], axis=2)
     threads = numba.get_num_threads()
