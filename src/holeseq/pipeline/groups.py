@@ -410,13 +410,12 @@ def _search_group(
                 """The background search's order once it has ended (then None again), in the
                 bound problem's holes; a deferred search started after the LP's first
                 `SEARCH_AFTER_ROUNDS` rounds (or `SEARCH_DELAY_MAX` of the budget)."""
-                nonlocal order, search, rounds, problem
+                nonlocal order, search, rounds
                 if search is not None and not search.started:
                     rounds += 1
                     late = time.perf_counter() - t0 >= SEARCH_DELAY_MAX * time_limit
                     if rounds >= SEARCH_AFTER_ROUNDS or late:
-                        problem = search_problem()
-                        search.begin(problem)
+                        search.begin(search_problem())  # (`searched` costs its order anew)
                     return None
                 if search is None or not search.done():
                     return None
