@@ -100,3 +100,37 @@ def test_s3_check_finds_narrow_peaks():
         f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, k.fp_iters, k.step0,
                                     k.shape_tol, k.g_min, k.verify_samples)  # fmt: skip
         assert kernels.exact_ratio(P, M.limits, f, g, lam, 2048) < 1.002
+
+
+def test_batched_stretches_and_grid_are_the_scalar_ones():
+    """The check's stretches (`_stretches`: profile states, batched path derivatives, axis
+    ratios) and the s3 grid (`path_grid`), over more points than one batch holds, equal the
+    pointwise `path_eval` arithmetic to the last bit."""
+    from holeseq.motion.paths import BATCH, path_eval
+    from holeseq.motion.plan import canonical
+
+    rng = np.random.default_rng(5)
+    ilim = 1.0 / M.limits
+    q = np.empty((4, 5))
+    work = np.empty(kernels.CHECK_ROWS * BATCH)
+    for p0, p1 in random_moves(6, 21):
+        P = canonical(M, make_path(M, p0, p1)).params
+        f, g = rng.uniform(0.2, 1.0), 10 ** rng.uniform(-3, 0)
+        tj, ta, _, J = kernels._shape(f, g)
+        bd = kernels._boundaries(tj, ta, J)
+        s = np.sort(rng.random(2 * BATCH + 9))
+        got = np.empty(s.size)
+        kernels._stretches(P, ilim, tj, ta, J, bd, s, s.size, work, got)
+        for k, sk in enumerate(s):
+            u, ud, udd, _ = kernels._profile_t1(tj, ta, J, bd, sk)
+            jl = kernels._jerk_at(tj, ta, J, max(sk - 1e-12, 1e-300))
+            jr = kernels._jerk_at(tj, ta, J, min(sk + 1e-12, 1.0 - 1e-16))
+            path_eval(P, u, q, False, True)
+            want = kernels._scale6(*kernels._axes_ratios(q[1], q[2], q[3], ilim, ud, udd, jl, jr))
+            assert got[k] == want
+        Mg = BATCH + 37
+        D = np.empty((3, Mg, 5))
+        kernels.path_grid(P, Mg, D)
+        for m in range(Mg):
+            path_eval(P, m / (Mg - 1.0), q, False, True)
+            assert np.array_equal(D[:, m], q[1:])

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from holeseq import make_path, tool_direction
 from holeseq.motion.paths import PATH_KINDS
 
-from ..helpers import M_OFF, machine
+from ..helpers import M_OFF, kind_machines, machine, machine_moves, random_chain_machines
 
 KINDS = list(PATH_KINDS)
 
@@ -182,3 +182,43 @@ def test_velocity_alone_is_the_full_evaluations_first_derivative(example):
                 assert np.array_equal(alone[:2], full[:2])
                 if kind != "joint":  # (whose higher rows are 0, written either way)
                     assert np.isnan(alone[2:]).all()  # not computed
+
+
+def _batched(P, us):
+    """`path_derivatives` at ``us`` (at most BATCH), as (3, n, 5)."""
+    from holeseq.motion.paths import BATCH, W_D, W_U, path_derivatives, workspace
+
+    w = workspace()
+    w[:] = np.nan  # nothing left from before counts
+    n = len(us)
+    w[W_U * BATCH : W_U * BATCH + n] = us
+    path_derivatives(P, w, n)
+    rows = w[W_D * BATCH : (W_D + 15) * BATCH].reshape(3, 5, BATCH)[:, :, :n]
+    return rows.transpose(0, 2, 1)
+
+
+def test_batched_derivatives_are_path_evals_to_the_last_bit():
+    """`path_derivatives` (the vectorised loops s2/s3 evaluate paths with) gives the three
+    derivatives bit for bit as `path_eval`: every kind of machine, random chains, every path
+    kind, the awkward cases (the pole, the other solution, the same vector), partial batches."""
+    from holeseq.motion.paths import BATCH, path_eval
+
+    machines = list(kind_machines().values()) + random_chain_machines(6, seed=11)
+    q = np.empty((4, 5))
+    awkward = [([0, 0, 0, 20, 0], [5, 0, 0, -20, 0]), ([0, 0, 0, 0, 0], [5, 0, 0, 30, 90]),
+               ([0, 0, 0, 30, 0], [5, 0, 0, -40, 90]), ([0, 0, 0, 20, 30], [10, 0, 0, 20, 30])]  # fmt: skip
+    checked = 0
+    for i, m in enumerate(machines):
+        moves = list(machine_moves(m, 12, seed=i)) + (awkward if i == 0 else [])
+        for p0, p1 in moves:
+            for kind in KINDS:
+                P = make_path(m, np.asarray(p0, float), np.asarray(p1, float), kind).params
+                for n in (BATCH, 7):
+                    us = np.sort(np.random.default_rng(n + i).random(n))
+                    us[0] = 0.0
+                    got = _batched(P, us)
+                    for k, u in enumerate(us):
+                        path_eval(P, u, q, False, True)
+                        assert np.array_equal(got[:, k], q[1:], equal_nan=True), (m.name, kind, u)
+                checked += 1
+    assert checked > 500

@@ -34,6 +34,10 @@ s3
     * the result is checked against the exact path at ``K`` instants of the final
       trajectory and, if a limit is exceeded there, stretched by the exact ratio.
 
+    The grid and the check evaluate the path in batches of instants, in loops LLVM
+    vectorises (`holeseq.motion.paths.path_derivatives`: to the last bit what `path_eval`
+    gives at each), the check's golden-section refinements in lockstep.
+
     Measured on the sample panel's moves (``bench/move.py``, 200 moves): within 3e-4 (mean)
     and 2.8 % (worst) of a dense search's optimum on the same model.
 """
@@ -46,7 +50,20 @@ import numpy as np
 from numba import njit
 
 from holeseq.machine.kinematics import K_MODULO
-from holeseq.motion.paths import D2R, KIND_JOINT, NPARAM, R2D, _wrap, build_path, path_eval
+from holeseq.motion.paths import (
+    BATCH,
+    D2R,
+    KIND_JOINT,
+    NPARAM,
+    R2D,
+    W_D,
+    W_ROWS,
+    W_U,
+    _wrap,
+    build_path,
+    path_derivatives,
+    path_eval,
+)
 from holeseq.motion.scurve import scurve_segments, scurve_time
 
 # the joint path's kind as a numpy integer: numba compiles a function once for each Python
@@ -72,16 +89,23 @@ def s1_time(dq, lim):
 
 
 @njit(cache=True)
-def path_grid(P, M, D, higher=True):
-    """q', q'', q''' on the uniform grid of M points in u: ``D`` (3, M, 5); without
-    ``higher``, q' alone into ``D[0]`` (s2 needs no more; q' is the same to the last bit
-    either way, `path_eval`)."""
-    tmp = np.empty((4, 5))
-    for m in range(M):
-        path_eval(P, m / (M - 1.0), tmp, False, higher)
-        for k in range(3 if higher else 1):
+def path_grid(P, M, D, higher=True, w=None):
+    """q', q'', q''' on the uniform grid of M points in u, by `path_derivatives` (``w`` its
+    workspace, or None): ``D`` (3, M, 5); without ``higher``, q' alone into ``D[0]`` (s2
+    needs no more; q' is the same to the last bit as `path_eval` gives, with or without the
+    higher derivatives)."""
+    if w is None:
+        w = np.empty(W_ROWS * BATCH)
+    for c0 in range(0, M, BATCH):
+        nb = min(BATCH, M - c0)
+        for k in range(nb):
+            w[W_U * BATCH + k] = (c0 + k) / (M - 1.0)
+        path_derivatives(P, w, nb)
+        for r in range(3 if higher else 1):
             for i in range(5):
-                D[k, m, i] = tmp[k + 1, i]
+                row = (W_D + 5 * r + i) * BATCH
+                for k in range(nb):
+                    D[r, c0 + k, i] = w[row + k]
 
 
 @njit(cache=True)
@@ -496,35 +520,119 @@ def _jerk_at(tj, ta, J, s):
 
 
 @njit(cache=True)
-def _stretch_at(P, ilim, tj, ta, J, bd, s, q):
-    """Time scale [s] the exact path needs at the T = 1 profile's instant ``s`` (the
-    stretch of a move of duration lam is this over lam); where the jerk jumps (the segment
-    boundaries), the larger of its one-sided values."""
-    u, ud, udd, _ = _profile_t1(tj, ta, J, bd, s)
-    jl = _jerk_at(tj, ta, J, max(s - 1e-12, 1e-300))
-    jr = _jerk_at(tj, ta, J, min(s + 1e-12, 1.0 - 1e-16))
-    path_eval(P, u, q, False, True)
-    return _scale(*_axes_ratios(q[1], q[2], q[3], ilim, ud, udd, jl, jr))
+def _scale6(rv, ra, rj):
+    """`_scale` to the sixth power, ``max(v^6, a^3, j^2)``: as monotone in the ratios, so
+    the check compares and maximises it alone and takes one root at the end (no square or
+    cube root an instant)."""
+    v2 = rv * rv
+    return max(v2 * v2 * v2, ra * ra * ra, rj * rj)
+
+
+# the check's rows after `path_derivatives`' in its workspace: the profile's u_dot, u_ddot
+# and the jerk before and after each instant, and the stretches
+W_UD = W_ROWS
+W_UDD = W_ROWS + 1
+W_JL = W_ROWS + 2
+W_JR = W_ROWS + 3
+CHECK_ROWS = W_ROWS + 4
 
 
 @njit(cache=True)
-def _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, iters):
-    """Largest stretch in [lo, hi] by golden-section search (one peak assumed)."""
-    gr = 0.6180339887498949
-    x1 = hi - gr * (hi - lo)
-    x2 = lo + gr * (hi - lo)
-    f1 = _stretch_at(P, ilim, tj, ta, J, bd, x1, q)
-    f2 = _stretch_at(P, ilim, tj, ta, J, bd, x2, q)
-    for _ in range(iters):
-        if f1 > f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - gr * (hi - lo)
-            f1 = _stretch_at(P, ilim, tj, ta, J, bd, x1, q)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + gr * (hi - lo)
-            f2 = _stretch_at(P, ilim, tj, ta, J, bd, x2, q)
-    return max(f1, f2)
+def _stretches(P, ilim, tj, ta, J, bd, s, m, w, out):
+    """Time scales [s] the exact path needs at the T = 1 profile's instants ``s[:m]`` (the
+    stretch of a move of duration lam is this over lam), to the sixth power (`_scale6`),
+    into ``out[:m]``; where the jerk jumps (the segment boundaries), the larger of its
+    one-sided values. In batches of `BATCH` instants, the path's derivatives and the axes'
+    ratios in vectorised loops (`path_derivatives`)."""
+    B = BATCH
+    for c0 in range(0, m, B):
+        nb = min(B, m - c0)
+        for k in range(nb):
+            sk = s[c0 + k]
+            u, ud, udd, _ = _profile_t1(tj, ta, J, bd, sk)
+            w[W_U * B + k] = u
+            w[W_UD * B + k] = ud
+            w[W_UDD * B + k] = udd
+            w[W_JL * B + k] = _jerk_at(tj, ta, J, max(sk - 1e-12, 1e-300))
+            w[W_JR * B + k] = _jerk_at(tj, ta, J, min(sk + 1e-12, 1.0 - 1e-16))
+        path_derivatives(P, w, nb)
+        _ratio_rows(ilim, w, nb, out[c0:])
+
+
+@njit(cache=True, error_model="numpy")
+def _ratio_rows(ilim, w, n, out):
+    """`_scale6` of `_axes_ratios` at the workspace's n instants (the same operations)."""
+    B = BATCH
+    for k in range(n):
+        ud, udd = w[W_UD * B + k], w[W_UDD * B + k]
+        j0, j1 = w[W_JL * B + k], w[W_JR * B + k]
+        rv, ra, rj = 0.0, 0.0, 0.0
+        ud2 = ud * ud
+        udu3 = 3.0 * ud * udd
+        ud3 = ud2 * ud
+        for i in range(5):
+            d1 = w[(W_D + i) * B + k]
+            d2 = w[(W_D + 5 + i) * B + k]
+            d3 = w[(W_D + 10 + i) * B + k]
+            rv = max(rv, abs(d1) * ud * ilim[0, i])
+            ra = max(ra, abs(d1 * udd + d2 * ud2) * ilim[1, i])
+            jb = d2 * udu3 + d3 * ud3
+            rj = max(rj, max(abs(d1 * j0 + jb), abs(d1 * j1 + jb)) * ilim[2, i])
+        out[k] = _scale6(rv, ra, rj)
+
+
+GOLDEN = 0.6180339887498949
+
+
+@njit(cache=True)
+def _golden_peaks(P, ilim, tj, ta, J, bd, lo, hi, iters, w):
+    """Largest stretch (to the sixth power) in any of the brackets ``[lo, hi]`` (S,) by
+    golden-section search (one peak a bracket assumed), ``iters`` steps each: the searches
+    in lockstep, the instants of a step in one `_stretches` batch (each search takes the
+    steps it would alone)."""
+    S = lo.shape[0]
+    if S == 0:
+        return 0.0
+    lo, hi = lo.copy(), hi.copy()
+    x1 = hi - GOLDEN * (hi - lo)
+    x2 = lo + GOLDEN * (hi - lo)
+    xs = np.empty(2 * S)
+    fs = np.empty(2 * S)
+    xs[:S] = x1
+    xs[S:] = x2
+    _stretches(P, ilim, tj, ta, J, bd, xs, 2 * S, w, fs)
+    f1 = fs[:S].copy()
+    f2 = fs[S:].copy()
+    left = np.empty(S, dtype=np.bool_)  # this step moves x1 (else x2)
+    for it in range(iters.max()):
+        m = 0
+        for j in range(S):
+            if it >= iters[j]:
+                continue
+            left[j] = f1[j] > f2[j]
+            if left[j]:
+                hi[j], x2[j], f2[j] = x2[j], x1[j], f1[j]
+                x1[j] = hi[j] - GOLDEN * (hi[j] - lo[j])
+                xs[m] = x1[j]
+            else:
+                lo[j], x1[j], f1[j] = x1[j], x2[j], f2[j]
+                x2[j] = lo[j] + GOLDEN * (hi[j] - lo[j])
+                xs[m] = x2[j]
+            m += 1
+        _stretches(P, ilim, tj, ta, J, bd, xs, m, w, fs)
+        m = 0
+        for j in range(S):
+            if it >= iters[j]:
+                continue
+            if left[j]:
+                f1[j] = fs[m]
+            else:
+                f2[j] = fs[m]
+            m += 1
+    best = 0.0
+    for j in range(S):
+        best = max(best, max(f1[j], f2[j]))
+    return best
 
 
 # golden-section steps refining a local maximum of the sampled stretch, and the stretch
@@ -542,15 +650,17 @@ PEAK_COUNT = 6
 
 
 @njit(cache=True)
-def exact_ratio(P, lim, f, g, lam, K):
+def exact_ratio(P, lim, f, g, lam, K, w=None):
     """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
 
     Evaluated at K instants and at the segment boundaries (both one-sided jerks); each of
-    the `PEAK_COUNT` highest local maxima of those is then refined by golden-section search between
-    its neighbours (narrow peaks: the pass by the pole), and so is the stretch around the
-    ends of the acceleration phases."""
+    the `PEAK_COUNT` highest local maxima of those is then refined by golden-section search
+    between its neighbours (narrow peaks: the pass by the pole), and so is the stretch around
+    the ends of the acceleration phases. ``w``: a workspace of `CHECK_ROWS` rows (`BATCH`
+    wide), or None."""
+    if w is None:
+        w = np.empty(CHECK_ROWS * BATCH)
     ilim = 1.0 / lim
-    q = np.empty((4, 5))
     tj, ta, _, J = _shape(f, g)
     bd = _boundaries(tj, ta, J)
     bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
@@ -564,10 +674,17 @@ def exact_ratio(P, lim, f, g, lam, K):
         ts[K + k] = bnds[k]
     ts.sort()
     vals = np.empty(n)
+    _stretches(P, ilim, tj, ta, J, bd, ts, n, w, vals)
     worst = 0.0
     for k in range(n):
-        vals[k] = _stretch_at(P, ilim, tj, ta, J, bd, ts[k], q)
         worst = max(worst, vals[k])
+    # the brackets to refine: the highest local maxima in turn (each marked done, so its
+    # neighbours may become local maxima), then both sides of the ends of the acceleration
+    # phases, where |q'| may still grow while u_dot stops growing (narrow velocity peaks)
+    lo = np.empty(PEAK_COUNT + 4)
+    hi = np.empty(PEAK_COUNT + 4)
+    iters = np.empty(PEAK_COUNT + 4, dtype=np.int64)
+    S = 0
     for _ in range(PEAK_COUNT):
         kb = -1
         vb = -1.0
@@ -578,19 +695,19 @@ def exact_ratio(P, lim, f, g, lam, K):
                 kb, vb = k, vals[k]
         if kb < 0:
             break
-        lo = ts[kb - 1] if kb > 0 else 0.0
-        hi = ts[kb + 1] if kb + 1 < n else 1.0
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lo, hi, q, PEAK_STEPS))
+        lo[S] = ts[kb - 1] if kb > 0 else 0.0
+        hi[S] = ts[kb + 1] if kb + 1 < n else 1.0
+        iters[S] = PEAK_STEPS
+        S += 1
         vals[kb] = -2.0  # done; the next highest local maximum next
-    # velocity peaks just before the end of an acceleration phase (and after the start of a
-    # deceleration), where |q'| still grows while u_dot stops growing: narrow, so refined
     h = 1.0 / K
     for kk in (3, 4):
         tb = bnds[kk]
-        lo, hi = max(0.0, tb - 2 * h), min(1.0, tb + 2 * h)
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, lo, tb, q, EDGE_STEPS))
-        worst = max(worst, _golden_peak(P, ilim, tj, ta, J, bd, tb, hi, q, EDGE_STEPS))
-    return worst / lam
+        lo[S], hi[S], iters[S] = max(0.0, tb - 2 * h), tb, EDGE_STEPS
+        lo[S + 1], hi[S + 1], iters[S + 1] = tb, min(1.0, tb + 2 * h), EDGE_STEPS
+        S += 2
+    worst = max(worst, _golden_peaks(P, ilim, tj, ta, J, bd, lo[:S], hi[:S], iters[:S], w))
+    return worst ** (1.0 / 6.0) / lam
 
 
 @njit(cache=True)
@@ -616,12 +733,13 @@ def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
     """Shape (f, g) and duration [s] of the s3 move along path ``P``: the search on the grid
     model, then the exact check at K instants (stretching the move if a limit is exceeded)."""
     D = np.empty((3, M, 5))
-    path_grid(P, M, D, True)
+    w = np.empty(CHECK_ROWS * BATCH)
+    path_grid(P, M, D, True, w)
     f, g, lam = s3_shape(D, lim, fp_iters, step0, tol, gmin)
     if lam == 0.0:
         return f, g, 0.0
     if K > 0:
-        rho = exact_ratio(P, lim, f, g, lam, K)
+        rho = exact_ratio(P, lim, f, g, lam, K, w)
         if rho > 1.0:
             lam *= rho
     return f, g, lam

@@ -29,6 +29,9 @@ passes within ``pole_limit`` of either is replaced by axis interpolation (the to
 stays within about ``pole_limit`` of the circle). Axis interpolation is also used where the
 great circle cannot end at the programmed axis positions (the other rotary solution, or a
 whole turn away on a limited axis). `Path.fallback` says why.
+
+The timing laws evaluate many points of one path at a time: `path_derivatives` does the same
+operations as `path_eval` (the same bits) in loops over the points that LLVM vectorises.
 """
 
 from __future__ import annotations
@@ -48,10 +51,13 @@ from holeseq.machine.kinematics import (
     K_G,
     K_HEAD,
     K_MODULO,
+    K_N,
     K_ORIGIN,
     K_POINT,
+    K_QI,
     K_SWAP,
     K_TAU,
+    K_TPERP,
     KVEC,
     chain_direction,
     chain_to_machine,
@@ -247,7 +253,7 @@ def _great_circle(K, a0, b0, da, db, v0, v1, t, theta, P):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined, as the vector helpers (`cross3`)
 def _solve2(d1, d2, m00, m01, m11, det, r):
     """Least squares ``[d1 d2] x = r`` by the normal equations (``m = J^T J``)."""
     b0, b1 = dot3(d1, r), dot3(d2, r)
@@ -332,7 +338,7 @@ def _linear_angles(a, da, b, db):
     return a, da, 0.0, 0.0, b, db, 0.0, 0.0, ca, sa, cb, sb
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rotmat(w, c, s):
     """The rotation matrix (row-major 9-tuple) about the unit ``w`` by the angle of cosine
     ``c`` and sine ``s``: ``c I + s W + (1 - c) w w^T``."""
@@ -344,7 +350,7 @@ def _rotmat(w, c, s):
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _apply(R, v):
     return (
         R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
@@ -353,7 +359,7 @@ def _apply(R, v):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _w2(w, m):
     """``W^2 m = w (w·m) - m`` (``W`` the cross-product matrix of the unit ``w``; ``W^3 = -W``)."""
     d = dot3(w, m)
@@ -476,6 +482,268 @@ def path_eval(P, u, out, positions=True, higher=True):
     out[0, 3], out[1, 3], out[0, 4], out[1, 4] = r1 * R2D, a1 * R2D, r2 * R2D, b1 * R2D
     if higher:
         out[2, 3], out[3, 3], out[2, 4], out[3, 4] = a2 * R2D, a3 * R2D, b2 * R2D, b3 * R2D
+
+
+# -- batched derivatives ---------------------------------------------------------------------
+# `path_derivatives` evaluates q', q'', q''' at up to BATCH points in one go, in loops over the
+# points that LLVM vectorises (AVX2: 4 points a step): the same operations as `path_eval`
+# (the same values, to the last bit), branch-free (an axis not on the carrier at hand is the
+# identity rotation, its W^2 terms masked), on a flat workspace whose rows have the constant
+# stride BATCH (the rows of a 2-D array have a run-time stride, and the run-time alias
+# checks of that many rows exceed LLVM's limit: the loops would stay scalar)
+BATCH = 64
+W_U = 0  # row: the points u
+W_TRIG = 1  # rows: cos, sin of theta u (great circle)
+W_ANG = 3  # rows: cos r1, sin r1, r1', r1'', r1''', cos r2, sin r2, r2', r2'', r2''' [rad]
+W_POS = 13  # rows: the rotated positions z0, m0 of `_add_part` (3 + 3)
+W_D = 19  # rows W_D + 5 (k - 1) + i: the k-th u-derivative of axis i (k = 1, 2, 3)
+W_ROWS = 34
+
+
+def workspace() -> np.ndarray:
+    """A flat workspace for `path_derivatives`."""
+    return np.empty(W_ROWS * BATCH)
+
+
+@njit(cache=True, inline="always")
+def _scaled3(m, a):
+    return (a[0] * m, a[1] * m, a[2] * m)
+
+
+@njit(cache=True, inline="always")
+def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2, b3):
+    """`_add_part`'s rows 1-3 from its rotated positions ``z0``, ``m0``, its terms in the
+    same order (the same values); an axis not used has ``w = 0``, ``c = 1``, ``s = 0`` and
+    the mask ``m*u = 0``."""
+    z1 = cross3(w2, z0)
+    z2 = _scaled3(m2u, _w2(w2, z0))
+    R1 = _rotmat(w1, c1, s1)
+    g10 = cross3(w1, m0)
+    m1 = _apply(R1, z1)
+    zz0 = rotate3(w2, c2, s2, dx)
+    h00 = _apply(R1, zz0)
+    g20 = _scaled3(m1u, _w2(w1, m0))
+    m2 = _apply(R1, z2)
+    g11 = cross3(w1, m1)
+    g21 = _scaled3(m1u, _w2(w1, m1))
+    g12 = cross3(w1, m2)
+    h01 = _apply(R1, cross3(w2, zz0))
+    h02 = _apply(R1, _scaled3(m2u, _w2(w2, zz0)))
+    h10 = cross3(w1, h00)
+    h20 = _scaled3(m1u, _w2(w1, h00))
+    h11 = cross3(w1, h01)
+    e11, e12, e22 = a1 * a1, 2.0 * a1 * b1, b1 * b1
+    f30, f21, f12, f03 = -(a1**3), 3.0 * a1 * a1 * b1, 3.0 * a1 * b1 * b1, -(b1**3)
+    f20, f11, f02 = 3.0 * a1 * a2, 3.0 * (a1 * b2 + a2 * b1), 3.0 * b1 * b2
+    r1 = (g10[0] * a1 + m1[0] * b1 + h00[0], g10[1] * a1 + m1[1] * b1 + h00[1],
+          g10[2] * a1 + m1[2] * b1 + h00[2])  # fmt: skip
+    r2 = (
+        g20[0] * e11 + g11[0] * e12 + m2[0] * e22 + g10[0] * a2 + m1[0] * b2
+        + 2.0 * (h10[0] * a1 + h01[0] * b1),
+        g20[1] * e11 + g11[1] * e12 + m2[1] * e22 + g10[1] * a2 + m1[1] * b2
+        + 2.0 * (h10[1] * a1 + h01[1] * b1),
+        g20[2] * e11 + g11[2] * e12 + m2[2] * e22 + g10[2] * a2 + m1[2] * b2
+        + 2.0 * (h10[2] * a1 + h01[2] * b1),
+    )  # fmt: skip
+    r3 = (
+        g10[0] * (f30 + a3) + g21[0] * f21 + g12[0] * f12 + m1[0] * (f03 + b3)
+        + g20[0] * f20 + g11[0] * f11 + m2[0] * f02
+        + 3.0 * (h20[0] * e11 + h11[0] * e12 + h02[0] * e22 + h10[0] * a2 + h01[0] * b2),
+        g10[1] * (f30 + a3) + g21[1] * f21 + g12[1] * f12 + m1[1] * (f03 + b3)
+        + g20[1] * f20 + g11[1] * f11 + m2[1] * f02
+        + 3.0 * (h20[1] * e11 + h11[1] * e12 + h02[1] * e22 + h10[1] * a2 + h01[1] * b2),
+        g10[2] * (f30 + a3) + g21[2] * f21 + g12[2] * f12 + m1[2] * (f03 + b3)
+        + g20[2] * f20 + g11[2] * f11 + m2[2] * f02
+        + 3.0 * (h20[2] * e11 + h11[2] * e12 + h02[2] * e22 + h10[2] * a2 + h01[2] * b2),
+    )  # fmt: skip
+    return r1, r2, r3
+
+
+@njit(cache=True, error_model="numpy")
+def _great_batch(P, K, n, w):
+    """`_great_angles` (no positions; the higher derivatives) at the points whose cos, sin
+    of theta u are in rows W_TRIG: the outer angle's rows (c, s, first to third derivative)
+    into ``W_ANG``, the inner's into ``W_ANG + 5`` (constant rows: the loop vectorises only
+    where its rows' distances are known when compiling)."""
+    B = BATCH
+    theta, sign = P[18], P[19]
+    ao, ai, nn, tp = vec3(K, K_AO), vec3(K, K_AI), vec3(K, K_N), vec3(K, K_TPERP)
+    g, tau, den, qi = K[K_G], K[K_TAU], K[K_DEN], K[K_QI]
+    v0, t0 = (P[12], P[13], P[14]), (P[15], P[16], P[17])
+    th2 = theta * theta
+    for k in range(n):
+        ct, st = w[W_TRIG * B + k], w[(W_TRIG + 1) * B + k]
+        v = (v0[0] * ct + t0[0] * st, v0[1] * ct + t0[1] * st, v0[2] * ct + t0[2] * st)
+        d1 = (theta * (-v0[0] * st + t0[0] * ct), theta * (-v0[1] * st + t0[1] * ct),
+              theta * (-v0[2] * st + t0[2] * ct))  # fmt: skip
+        d2 = (-th2 * v[0], -th2 * v[1], -th2 * v[2])
+        d3 = (-th2 * d1[0], -th2 * d1[1], -th2 * d1[2])
+        # solve_z, inner_cs, outer_cs inline; the pole (the outer angle undetermined) as
+        # selects, as a branch would keep the loop scalar
+        s = dot3(ao, v)
+        alpha = (tau - g * s) / den
+        beta = (s - g * tau) / den
+        g2 = (1.0 - (tau * tau - 2.0 * g * tau * s + s * s) / den) / den
+        gam = sign * math.sqrt(max(0.0, g2))
+        z = (alpha * ai[0] + beta * ao[0] + gam * nn[0], alpha * ai[1] + beta * ao[1] + gam * nn[1],
+             alpha * ai[2] + beta * ao[2] + gam * nn[2])  # fmt: skip
+        zi = (z[0] - tau * ai[0], z[1] - tau * ai[1], z[2] - tau * ai[2])
+        ci, si = dot3(tp, zi) / qi, dot3(ai, cross3(tp, zi)) / qi
+        zo = (z[0] - s * ao[0], z[1] - s * ao[1], z[2] - s * ao[2])
+        vp = (v[0] - s * ao[0], v[1] - s * ao[1], v[2] - s * ao[2])
+        q = dot3(vp, vp)
+        pole = q < 1e-30
+        qq = 1.0 if pole else q
+        co, so = dot3(zo, vp) / qq, dot3(ao, cross3(zo, vp)) / qq
+        co = 1.0 if pole else co
+        so = 0.0 if pole else so
+        D01 = rotate3(ao, co, so, cross3(ai, z))
+        rai = rotate3(ao, co, so, ai)
+        D02 = (tau * rai[0] - v[0], tau * rai[1] - v[1], tau * rai[2] - v[2])
+        D10 = cross3(ao, v)
+        D20 = _w2(ao, v)
+        D11 = cross3(ao, D01)
+        D21 = _w2(ao, D01)
+        D12 = cross3(ao, D02)
+        m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
+        det = m00 * m11 - m01 * m01
+        o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
+        r2 = (
+            d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
+            d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
+            d2[2] - (D20[2] * o1 * o1 + 2.0 * D11[2] * o1 * i1 + D02[2] * i1 * i1),
+        )
+        o2, i2 = _solve2(D10, D01, m00, m01, m11, det, r2)
+        c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
+        c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
+        r3 = (
+            d3[0] - (-D10[0] * c30 + D21[0] * c21 + D12[0] * c12 - D01[0] * c03
+                     + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
+            d3[1] - (-D10[1] * c30 + D21[1] * c21 + D12[1] * c12 - D01[1] * c03
+                     + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
+            d3[2] - (-D10[2] * c30 + D21[2] * c21 + D12[2] * c12 - D01[2] * c03
+                     + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
+        )  # fmt: skip
+        o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
+        ro, ri = W_ANG * B + k, (W_ANG + 5) * B + k
+        w[ro], w[ro + B], w[ro + 2 * B], w[ro + 3 * B], w[ro + 4 * B] = co, so, o1, o2, o3
+        w[ri], w[ri + B], w[ri + 2 * B], w[ri + 3 * B], w[ri + 4 * B] = ci, si, i1, i2, i3
+
+
+@njit(cache=True, error_model="numpy")
+def _linear_batch(P, K, n, w, table):
+    """The linear axes' derivative rows from the angle rows: the table's rotations of the
+    moving tool tip (``table``: rows set), or the head's of the origin (subtracted)."""
+    B = BATCH
+    zero = (0.0, 0.0, 0.0)
+    head1, head2 = K[K_HEAD] > 0.5, K[K_HEAD + 1] > 0.5
+    use1 = (not head1) if table else head1
+    use2 = (not head2) if table else head2
+    w1 = vec3(K, K_DIR[0]) if use1 else zero
+    q1 = vec3(K, K_POINT[0]) if use1 else zero
+    w2 = vec3(K, K_DIR[1]) if use2 else zero
+    q2 = vec3(K, K_POINT[1]) if use2 else zero
+    m1u = 1.0 if use1 else 0.0
+    m2u = 1.0 if use2 else 0.0
+    x0 = (P[1], P[2], P[3])
+    dx = (P[4], P[5], P[6]) if table else zero
+    org = vec3(K, K_ORIGIN)
+    # the rotated positions in a loop of their own: with the rows in the same loop, its
+    # run-time alias checks would again exceed LLVM's limit
+    for k in range(n):
+        u = w[W_U * B + k]
+        c1 = w[W_ANG * B + k] * m1u + (1.0 - m1u)
+        s1 = w[(W_ANG + 1) * B + k] * m1u
+        c2 = w[(W_ANG + 5) * B + k] * m2u + (1.0 - m2u)
+        s2 = w[(W_ANG + 6) * B + k] * m2u
+        x = (x0[0] + dx[0] * u + org[0], x0[1] + dx[1] * u + org[1], x0[2] + dx[2] * u + org[2])
+        if not table:
+            x = zero
+        z0 = rotate3(w2, c2, s2, (x[0] - q2[0], x[1] - q2[1], x[2] - q2[2]))
+        base = (z0[0] + q2[0], z0[1] + q2[1], z0[2] + q2[2])
+        m0 = _apply(_rotmat(w1, c1, s1), (base[0] - q1[0], base[1] - q1[1], base[2] - q1[2]))
+        p = W_POS * B + k
+        w[p], w[p + B], w[p + 2 * B] = z0
+        w[p + 3 * B], w[p + 4 * B], w[p + 5 * B] = m0
+    for k in range(n):
+        a = W_ANG * B + k
+        c1 = w[a] * m1u + (1.0 - m1u)
+        s1 = w[a + B] * m1u
+        c2 = w[a + 5 * B] * m2u + (1.0 - m2u)
+        s2 = w[a + 6 * B] * m2u
+        p = W_POS * B + k
+        z0 = (w[p], w[p + B], w[p + 2 * B])
+        m0 = (w[p + 3 * B], w[p + 4 * B], w[p + 5 * B])
+        r1, r2, r3 = _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx,
+                                w[a + 2 * B], w[a + 3 * B], w[a + 4 * B],
+                                w[a + 7 * B], w[a + 8 * B], w[a + 9 * B])  # fmt: skip
+        d = W_D * B + k
+        if table:
+            w[d], w[d + B], w[d + 2 * B] = r1
+            w[d + 5 * B], w[d + 6 * B], w[d + 7 * B] = r2
+            w[d + 10 * B], w[d + 11 * B], w[d + 12 * B] = r3
+        else:
+            w[d] -= r1[0]
+            w[d + B] -= r1[1]
+            w[d + 2 * B] -= r1[2]
+            w[d + 5 * B] -= r2[0]
+            w[d + 6 * B] -= r2[1]
+            w[d + 7 * B] -= r2[2]
+            w[d + 10 * B] -= r3[0]
+            w[d + 11 * B] -= r3[1]
+            w[d + 12 * B] -= r3[2]
+
+
+@njit(cache=True, error_model="numpy")
+def path_derivatives(P, w, n):
+    """q', q'', q''' of path ``P`` at the ``n <= BATCH`` points ``u`` in row W_U of the
+    workspace ``w`` (`workspace`) into its rows W_D: what `path_eval` gives there (the same
+    operations), in vectorised loops over the points."""
+    B = BATCH
+    kind = int(P[0])
+    if kind == KIND_JOINT:
+        for i in range(5):
+            for k in range(n):
+                w[(W_D + i) * B + k] = P[6 + i]
+                w[(W_D + 5 + i) * B + k] = 0.0
+                w[(W_D + 10 + i) * B + k] = 0.0
+        return
+    K = P[KOFF:]
+    theta = P[18]
+    a = W_ANG * B
+    if kind == KIND_AXES or theta == 0.0:
+        lin = kind == KIND_AXES
+        a0, da = (P[12], P[13]) if lin else (P[20], 0.0)
+        b0, db = (P[14], P[15]) if lin else (P[22], 0.0)
+        for k in range(n):
+            u = w[W_U * B + k]
+            ra = a0 + da * u if lin else a0
+            rb = b0 + db * u if lin else b0
+            w[a + k], w[a + B + k] = math.cos(ra), math.sin(ra)
+            w[a + 5 * B + k], w[a + 6 * B + k] = math.cos(rb), math.sin(rb)
+            w[a + 2 * B + k], w[a + 3 * B + k], w[a + 4 * B + k] = da, 0.0, 0.0
+            w[a + 7 * B + k], w[a + 8 * B + k], w[a + 9 * B + k] = db, 0.0, 0.0
+    else:
+        for k in range(n):
+            tu = theta * w[W_U * B + k]
+            w[W_TRIG * B + k], w[(W_TRIG + 1) * B + k] = math.cos(tu), math.sin(tu)
+        _great_batch(P, K, n, w)
+        if K[K_SWAP] > 0.5:  # the inner rotation is axis 1
+            for r in range(5):
+                for k in range(n):
+                    o, i = a + r * B + k, a + (5 + r) * B + k
+                    w[o], w[i] = w[i], w[o]
+    _linear_batch(P, K, n, w, True)
+    if K[K_HEAD] > 0.5 or K[K_HEAD + 1] > 0.5:
+        _linear_batch(P, K, n, w, False)
+    d = W_D * B
+    for k in range(n):
+        w[d + 3 * B + k] = w[a + 2 * B + k] * R2D
+        w[d + 8 * B + k] = w[a + 3 * B + k] * R2D
+        w[d + 13 * B + k] = w[a + 4 * B + k] * R2D
+        w[d + 4 * B + k] = w[a + 7 * B + k] * R2D
+        w[d + 9 * B + k] = w[a + 8 * B + k] * R2D
+        w[d + 14 * B + k] = w[a + 9 * B + k] * R2D
 
 
 @njit(cache=True)
