@@ -273,19 +273,17 @@ def vec3(K, i):
     return (K[i], K[i + 1], K[i + 2])
 
 
-# the small vector helpers inlined in numba's IR: the batched path loops that use them
-# (`holeseq.motion.paths.path_derivatives`) vectorise only so (as calls, half as fast)
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def cross3(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rotate3(w, c, s, v):
     """``v`` turned about the unit ``w`` by the angle whose cosine and sine are ``c``, ``s``
     (Rodrigues)."""

@@ -253,7 +253,7 @@ def _great_circle(K, a0, b0, da, db, v0, v1, t, theta, P):
     return 0
 
 
-@njit(cache=True, inline="always")  # inlined, as the vector helpers (`cross3`)
+@njit(cache=True, inline="always")  # inlined: the batched loop vectorises only so
 def _solve2(d1, d2, m00, m01, m11, det, r):
     """Least squares ``[d1 d2] x = r`` by the normal equations (``m = J^T J``)."""
     b0, b1 = dot3(d1, r), dot3(d2, r)
@@ -338,7 +338,7 @@ def _linear_angles(a, da, b, db):
     return a, da, 0.0, 0.0, b, db, 0.0, 0.0, ca, sa, cb, sb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rotmat(w, c, s):
     """The rotation matrix (row-major 9-tuple) about the unit ``w`` by the angle of cosine
     ``c`` and sine ``s``: ``c I + s W + (1 - c) w w^T``."""
@@ -350,7 +350,7 @@ def _rotmat(w, c, s):
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _apply(R, v):
     return (
         R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
@@ -359,7 +359,7 @@ def _apply(R, v):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _w2(w, m):
     """``W^2 m = w (w·m) - m`` (``W`` the cross-product matrix of the unit ``w``; ``W^3 = -W``)."""
     d = dot3(w, m)
@@ -490,7 +490,10 @@ def path_eval(P, u, out, positions=True, higher=True):
 # (the same values, to the last bit), branch-free (an axis not on the carrier at hand is the
 # identity rotation, its W^2 terms masked), on a flat workspace whose rows have the constant
 # stride BATCH (the rows of a 2-D array have a run-time stride, and the run-time alias
-# checks of that many rows exceed LLVM's limit: the loops would stay scalar)
+# checks of that many rows exceed LLVM's limit: the loops would stay scalar). `_solve2` and
+# `_part_rows` are inlined in numba's IR (as calls the loops stay scalar); the small vector
+# helpers are not (LLVM inlines them anyway, and with them inlined too numba 0.58 takes
+# ~10 minutes to compile `path_derivatives`, 56 s without)
 BATCH = 64
 W_U = 0  # row: the points u
 W_TRIG = 1  # rows: cos, sin of theta u (great circle)
