@@ -260,6 +260,31 @@ def _solve2(d1, d2, m00, m01, m11, det, r):
     return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det
 
 
+@njit(cache=True, inline="always")  # inlined: the batched loop vectorises only so
+def _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det, o1, i1, d2, d3):
+    """The angles' second and third u-derivatives (outer, inner) on the great circle: the
+    direction equation differentiated twice and three times, solved for them (`_solve2`),
+    from the direction's partials ``Dmn`` and the first derivatives ``o1``, ``i1``."""
+    r2 = (
+        d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
+        d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
+        d2[2] - (D20[2] * o1 * o1 + 2.0 * D11[2] * o1 * i1 + D02[2] * i1 * i1),
+    )
+    o2, i2 = _solve2(D10, D01, m00, m01, m11, det, r2)
+    c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
+    c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
+    r3 = (
+        d3[0] - (-D10[0] * c30 + D21[0] * c21 + D12[0] * c12 - D01[0] * c03
+                 + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
+        d3[1] - (-D10[1] * c30 + D21[1] * c21 + D12[1] * c12 - D01[1] * c03
+                 + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
+        d3[2] - (-D10[2] * c30 + D21[2] * c21 + D12[2] * c12 - D01[2] * c03
+                 + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
+    )  # fmt: skip
+    o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
+    return o2, i2, o3, i3
+
+
 @njit(cache=True, inline="always")
 def _great_angles(P, u, positions, higher=True):
     """Rotary angles [rad] and their u-derivatives on the great circle (as `_angles`);
@@ -300,23 +325,8 @@ def _great_angles(P, u, positions, higher=True):
         if K[K_SWAP] > 0.5:
             return ri, i1, 0.0, 0.0, ro, o1, 0.0, 0.0, ci, si, co, so
         return ro, o1, 0.0, 0.0, ri, i1, 0.0, 0.0, co, so, ci, si
-    r2 = (
-        d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
-        d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
-        d2[2] - (D20[2] * o1 * o1 + 2.0 * D11[2] * o1 * i1 + D02[2] * i1 * i1),
-    )
-    o2, i2 = _solve2(D10, D01, m00, m01, m11, det, r2)
-    c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
-    c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
-    r3 = (
-        d3[0] - (-D10[0] * c30 + D21[0] * c21 + D12[0] * c12 - D01[0] * c03
-                 + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
-        d3[1] - (-D10[1] * c30 + D21[1] * c21 + D12[1] * c12 - D01[1] * c03
-                 + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
-        d3[2] - (-D10[2] * c30 + D21[2] * c21 + D12[2] * c12 - D01[2] * c03
-                 + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
-    )  # fmt: skip
-    o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
+    o2, i2, o3, i3 = _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det,
+                                   o1, i1, d2, d3)  # fmt: skip
     if K[K_SWAP] > 0.5:
         return ri, i1, i2, i3, ro, o1, o2, o3, ci, si, co, so
     return ro, o1, o2, o3, ri, i1, i2, i3, co, so, ci, si
@@ -611,23 +621,8 @@ def _great_batch(P, K, n, w):
         m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
         det = m00 * m11 - m01 * m01
         o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
-        r2 = (
-            d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
-            d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
-            d2[2] - (D20[2] * o1 * o1 + 2.0 * D11[2] * o1 * i1 + D02[2] * i1 * i1),
-        )
-        o2, i2 = _solve2(D10, D01, m00, m01, m11, det, r2)
-        c30, c21, c12, c03 = o1**3, 3.0 * o1 * o1 * i1, 3.0 * o1 * i1 * i1, i1**3
-        c20, c11, c02 = 3.0 * o1 * o2, 3.0 * (o1 * i2 + o2 * i1), 3.0 * i1 * i2
-        r3 = (
-            d3[0] - (-D10[0] * c30 + D21[0] * c21 + D12[0] * c12 - D01[0] * c03
-                     + D20[0] * c20 + D11[0] * c11 + D02[0] * c02),
-            d3[1] - (-D10[1] * c30 + D21[1] * c21 + D12[1] * c12 - D01[1] * c03
-                     + D20[1] * c20 + D11[1] * c11 + D02[1] * c02),
-            d3[2] - (-D10[2] * c30 + D21[2] * c21 + D12[2] * c12 - D01[2] * c03
-                     + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
-        )  # fmt: skip
-        o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
+        o2, i2, o3, i3 = _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det,
+                                       o1, i1, d2, d3)  # fmt: skip
         ro, ri = W_ANG * B + k, (W_ANG + 5) * B + k
         w[ro], w[ro + B], w[ro + 2 * B], w[ro + 3 * B], w[ro + 4 * B] = co, so, o1, o2, o3
         w[ri], w[ri + B], w[ri + 2 * B], w[ri + 3 * B], w[ri + 4 * B] = ci, si, i1, i2, i3
