@@ -261,10 +261,27 @@ def _solve2(d1, d2, m00, m01, m11, det, r):
 
 
 @njit(cache=True, inline="always")  # inlined: the batched loop vectorises only so
-def _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det, o1, i1, d2, d3):
-    """The angles' second and third u-derivatives (outer, inner) on the great circle: the
-    direction equation differentiated twice and three times, solved for them (`_solve2`),
-    from the direction's partials ``Dmn`` and the first derivatives ``o1``, ``i1``."""
+def _angle_rates(ao, ai, tau, co, so, z, v, d1, d2, d3, higher):
+    """The outer and inner angles' first to third u-derivatives on the great circle (0 for
+    the second and third without ``higher``): the direction equation ``D(r(u)) = v(u)``
+    differentiated once to three times, each a 3x2 system (`_solve2`); ``z``, ``co``, ``so``
+    from `_angles_at`, ``v`` and its derivatives ``d1``-``d3``. Shared by `_great_angles` and
+    `_great_batch` (the same operations: the same bits)."""
+    # D_mn = A_o^m R_o A_i^n z: the partials of the direction in (outer, inner), with
+    # R_o z = v, a_i·z = tau and A^3 = -A (so D30 = -D10, D03 = -D01)
+    D01 = rotate3(ao, co, so, cross3(ai, z))
+    rai = rotate3(ao, co, so, ai)
+    D02 = (tau * rai[0] - v[0], tau * rai[1] - v[1], tau * rai[2] - v[2])
+    D10 = cross3(ao, v)
+    D20 = _w2(ao, v)
+    D11 = cross3(ao, D01)
+    D21 = _w2(ao, D01)
+    D12 = cross3(ao, D02)
+    m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
+    det = m00 * m11 - m01 * m01
+    o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
+    if not higher:
+        return o1, i1, 0.0, 0.0, 0.0, 0.0
     r2 = (
         d2[0] - (D20[0] * o1 * o1 + 2.0 * D11[0] * o1 * i1 + D02[0] * i1 * i1),
         d2[1] - (D20[1] * o1 * o1 + 2.0 * D11[1] * o1 * i1 + D02[1] * i1 * i1),
@@ -282,7 +299,7 @@ def _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det, o1, i1,
                  + D20[2] * c20 + D11[2] * c11 + D02[2] * c02),
     )  # fmt: skip
     o3, i3 = _solve2(D10, D01, m00, m01, m11, det, r3)
-    return o2, i2, o3, i3
+    return o1, i1, o2, i2, o3, i3
 
 
 @njit(cache=True, inline="always")
@@ -303,30 +320,11 @@ def _great_angles(P, u, positions, higher=True):
     d3 = (-th2 * d1[0], -th2 * d1[1], -th2 * d1[2])
     co, so, ci, si, z = _angles_at(K, v, P[19])
     ao, ai = vec3(K, K_AO), vec3(K, K_AI)
-    # D_mn = A_o^m R_o A_i^n z: the partials of the direction in (outer, inner), with
-    # R_o z = v, a_i·z = tau and A^3 = -A (so D30 = -D10, D03 = -D01)
-    D01 = rotate3(ao, co, so, cross3(ai, z))
-    rai = rotate3(ao, co, so, ai)
-    tau = K[K_TAU]
-    D02 = (tau * rai[0] - v[0], tau * rai[1] - v[1], tau * rai[2] - v[2])
-    D10 = cross3(ao, v)
-    D20 = _w2(ao, v)
-    D11 = cross3(ao, D01)
-    D21 = _w2(ao, D01)
-    D12 = cross3(ao, D02)
-    m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
-    det = m00 * m11 - m01 * m01
-    o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
+    o1, i1, o2, i2, o3, i3 = _angle_rates(ao, ai, K[K_TAU], co, so, z, v, d1, d2, d3, higher)
     ro = ri = 0.0
     if positions:
         ro = P[20] + _wrap(math.atan2(so, co) - P[21])
         ri = P[22] + _wrap(math.atan2(si, ci) - P[23])
-    if not higher:
-        if K[K_SWAP] > 0.5:
-            return ri, i1, 0.0, 0.0, ro, o1, 0.0, 0.0, ci, si, co, so
-        return ro, o1, 0.0, 0.0, ri, i1, 0.0, 0.0, co, so, ci, si
-    o2, i2, o3, i3 = _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det,
-                                   o1, i1, d2, d3)  # fmt: skip
     if K[K_SWAP] > 0.5:
         return ri, i1, i2, i3, ro, o1, o2, o3, ci, si, co, so
     return ro, o1, o2, o3, ri, i1, i2, i3, co, so, ci, si
@@ -610,19 +608,7 @@ def _great_batch(P, K, n, w):
         co, so = dot3(zo, vp) / qq, dot3(ao, cross3(zo, vp)) / qq
         co = 1.0 if pole else co
         so = 0.0 if pole else so
-        D01 = rotate3(ao, co, so, cross3(ai, z))
-        rai = rotate3(ao, co, so, ai)
-        D02 = (tau * rai[0] - v[0], tau * rai[1] - v[1], tau * rai[2] - v[2])
-        D10 = cross3(ao, v)
-        D20 = _w2(ao, v)
-        D11 = cross3(ao, D01)
-        D21 = _w2(ao, D01)
-        D12 = cross3(ao, D02)
-        m00, m01, m11 = dot3(D10, D10), dot3(D10, D01), dot3(D01, D01)
-        det = m00 * m11 - m01 * m01
-        o1, i1 = _solve2(D10, D01, m00, m01, m11, det, d1)
-        o2, i2, o3, i3 = _higher_rates(D10, D01, D02, D20, D11, D21, D12, m00, m01, m11, det,
-                                       o1, i1, d2, d3)  # fmt: skip
+        o1, i1, o2, i2, o3, i3 = _angle_rates(ao, ai, tau, co, so, z, v, d1, d2, d3, True)
         ro, ri = W_ANG * B + k, (W_ANG + 5) * B + k
         w[ro], w[ro + B], w[ro + 2 * B], w[ro + 3 * B], w[ro + 4 * B] = co, so, o1, o2, o3
         w[ri], w[ri + B], w[ri + 2 * B], w[ri + 3 * B], w[ri + 4 * B] = ci, si, i1, i2, i3
