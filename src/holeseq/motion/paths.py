@@ -682,8 +682,16 @@ def _linear_batch(P, K, n, w, table):
 def path_derivatives(P, w, n):
     """q', q'', q''' of path ``P`` at the ``n <= BATCH`` points ``u`` in row W_U of the
     workspace ``w`` (`workspace`) into its rows W_D: what `path_eval` gives there (the same
-    operations), in vectorised loops over the points."""
+    operations), in vectorised loops over the points.
+
+    The loops run 4 points a step; a point left over runs alone at ~3 times the cost of one
+    in a step, so 2 or 3 left over are padded to a full step (copies of the last point; rows
+    beyond ``n`` are then overwritten, up to the next multiple of 4)."""
     B = BATCH
+    if n % 4 >= 2:
+        for k in range(n, n + 4 - n % 4):
+            w[W_U * B + k] = w[W_U * B + n - 1]
+        n += 4 - n % 4
     kind = int(P[0])
     if kind == KIND_JOINT:
         for i in range(5):
