@@ -54,8 +54,9 @@ def test_exact_check_stretches_when_grid_is_coarse():
     f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, *knobs, 0)  # 5 grid points
     f2, g2, lam = kernels.s3_plan(path.params, M.limits, 5, *knobs, 256)  # 256 exact checks
     assert (f, g) == (f2, g2)
-    # (a limit reached to 1e-5: the peaks are refined by four golden-section steps)
-    assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1e-5
+    # (a limit reached to 1.5e-5: the peaks are refined by four rounds of `_zoom_peaks`, to
+    # 1/16 of the 256 instants' spacing; 1.02e-5 here, 7.3e-6 with the golden-section search)
+    assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1.5e-5
     assert lam >= lam_model
 
 

@@ -36,7 +36,8 @@ s3
 
     The grid and the check evaluate the path in batches of instants, in loops LLVM
     vectorises (`holeseq.motion.paths.path_derivatives`: to the last bit what `path_eval`
-    gives at each), the check's golden-section refinements in lockstep.
+    gives at each), the check's refinements of its peaks in lockstep (`_zoom_peaks`), each
+    batch a multiple of the loops' 4 points.
 
     Measured on the sample panel's moves (``bench/move.py``, 200 moves): within 3e-4 (mean)
     and 2.8 % (worst) of a dense search's optimum on the same model.
@@ -581,71 +582,54 @@ def _ratio_rows(ilim, w, n, out):
         out[k] = _scale6(rv, ra, rj)
 
 
-GOLDEN = 0.6180339887498949
+# rounds of `_zoom_peaks`: against the check of 2048 samples (see PEAK_COUNT), 3 rounds left
+# 0.17 % of the moves over 0.1 % short, 4 rounds 0.025 %, 5 rounds 0.019 % (one batch more)
+ZOOM_ROUNDS = 4
 
 
 @njit(cache=True)
-def _golden_peaks(P, ilim, tj, ta, J, bd, lo, hi, iters, w):
-    """Largest stretch (to the sixth power) in any of the brackets ``[lo, hi]`` (S,) by
-    golden-section search (one peak a bracket assumed), ``iters`` steps each: the searches
-    in lockstep, the instants of a step in one `_stretches` batch (each search takes the
-    steps it would alone)."""
-    S = lo.shape[0]
-    if S == 0:
-        return 0.0
-    lo, hi = lo.copy(), hi.copy()
-    x1 = hi - GOLDEN * (hi - lo)
-    x2 = lo + GOLDEN * (hi - lo)
-    xs = np.empty(2 * S)
-    fs = np.empty(2 * S)
-    xs[:S] = x1
-    xs[S:] = x2
-    _stretches(P, ilim, tj, ta, J, bd, xs, 2 * S, w, fs)
-    f1 = fs[:S].copy()
-    f2 = fs[S:].copy()
-    left = np.empty(S, dtype=np.bool_)  # this step moves x1 (else x2)
-    for it in range(iters.max()):
-        m = 0
+def _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, hl, hr, S, rounds, w, xs, fs):
+    """Largest stretch (to the sixth power) found by refining the S brackets around their
+    best instants ``c`` (stretch ``v``, spacing to the left and right neighbour ``hl``, ``hr``):
+    each round evaluates ``c - hl / 2`` and ``c + hr / 2`` of every bracket in one
+    `_stretches` batch (2 S instants), moves ``c`` to the best of the three and halves the
+    spacings. One peak a bracket assumed, as by the golden-section search this replaces:
+    that took one instant a bracket a batch, 5 batches for 4 steps (the last 4 of 10
+    instants, which the vectorised loops run at 3 times the cost of a full step's); this
+    takes 4 batches of 20 for a final spacing of 1/16 of the neighbours'."""
+    for _ in range(rounds):
         for j in range(S):
-            if it >= iters[j]:
-                continue
-            left[j] = f1[j] > f2[j]
-            if left[j]:
-                hi[j], x2[j], f2[j] = x2[j], x1[j], f1[j]
-                x1[j] = hi[j] - GOLDEN * (hi[j] - lo[j])
-                xs[m] = x1[j]
-            else:
-                lo[j], x1[j], f1[j] = x1[j], x2[j], f2[j]
-                x2[j] = lo[j] + GOLDEN * (hi[j] - lo[j])
-                xs[m] = x2[j]
-            m += 1
-        _stretches(P, ilim, tj, ta, J, bd, xs, m, w, fs)
-        m = 0
+            xs[j] = c[j] - 0.5 * hl[j]
+            xs[S + j] = c[j] + 0.5 * hr[j]
+        _stretches(P, ilim, tj, ta, J, bd, xs, 2 * S, w, fs)
         for j in range(S):
-            if it >= iters[j]:
-                continue
-            if left[j]:
-                f1[j] = fs[m]
+            if fs[j] > v[j] and fs[j] >= fs[S + j]:
+                c[j], v[j] = xs[j], fs[j]
+                hr[j] = 0.5 * hl[j]
+                hl[j] = hr[j]
+            elif fs[S + j] > v[j]:
+                c[j], v[j] = xs[S + j], fs[S + j]
+                hl[j] = 0.5 * hr[j]
+                hr[j] = hl[j]
             else:
-                f2[j] = fs[m]
-            m += 1
+                hl[j] *= 0.5
+                hr[j] *= 0.5
     best = 0.0
     for j in range(S):
-        best = max(best, max(f1[j], f2[j]))
+        best = max(best, v[j])
     return best
 
 
-# golden-section steps refining a local maximum of the sampled stretch, and the stretch
-# around the ends of the acceleration phases (`exact_ratio`)
-PEAK_STEPS = 4
-EDGE_STEPS = 4
 # the highest local maxima of the samples refined: against a check of 2048 samples and 8
-# peaks of 30 steps (32 000 panel moves, random and nearest pairs), 6 leave 0.022 % of the
-# moves over 0.1 % short, the worst 0.38 %; 4 left 0.094 %, the worst 2.55 % (a narrow peak
-# below four higher ones), for 12 fewer path evaluations (100 -> 88). On two more sets (24 000
-# moves, random and among the 16 nearest) 6 leave 0.054 %, the worst 1.55 %. Nearly every
-# sampled local maximum is within 5 % of the move's binding stretch (the profile rides its
-# limits), so refining only the high ones would save nothing
+# peaks of 30 golden-section steps (32 000 panel moves, random and nearest pairs), 6 left
+# 0.022 % of the moves over 0.1 % short, the worst 0.38 %; 4 left 0.094 %, the worst 2.55 %
+# (a narrow peak below four higher ones). On two more sets (24 000 moves, random and among the
+# 16 nearest) 6 left 0.054 %, the worst 1.55 %. Nearly every sampled local maximum is within
+# 5 % of the move's binding stretch (the profile rides its limits), so refining only the high
+# ones would save nothing. (Those figures are for the golden-section refinement; with
+# `_zoom_peaks` on two sets of 16 000 and 24 000 moves, half random, half among the 8
+# nearest: 0.025 % and 0.029 % over 0.1 % short against 0.019 % and 0.021 %, the worst 0.98 %
+# and 0.51 % as before, the mean shortfall 11.2 and 10.8 ppm against 11.6 and 11.4 ppm.)
 PEAK_COUNT = 6
 
 
@@ -654,9 +638,9 @@ def exact_ratio(P, lim, f, g, lam, K, w=None):
     """Largest time stretch the exact path needs (> 1: the grid model let a limit slip).
 
     Evaluated at K instants and at the segment boundaries (both one-sided jerks); each of
-    the `PEAK_COUNT` highest local maxima of those is then refined by golden-section search
-    between its neighbours (narrow peaks: the pass by the pole), and so is the stretch around
-    the ends of the acceleration phases. ``w``: a workspace of `CHECK_ROWS` rows (`BATCH`
+    the `PEAK_COUNT` highest local maxima of those is then refined (`_zoom_peaks`) between
+    its neighbours (narrow peaks: the pass by the pole), and so is the stretch around the
+    ends of the acceleration phases. ``w``: a workspace of `CHECK_ROWS` rows (`BATCH`
     wide), or None."""
     if w is None:
         w = np.empty(CHECK_ROWS * BATCH)
@@ -664,27 +648,39 @@ def exact_ratio(P, lim, f, g, lam, K, w=None):
     tj, ta, _, J = _shape(f, g)
     bd = _boundaries(tj, ta, J)
     bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
-    # instants (on the T = 1 profile) in time order: uniform samples merged with the
-    # boundaries
     n = K + 8
-    ts = np.empty(n)
+    S = PEAK_COUNT + 4
+    buf = np.empty(2 * n + 8 + 8 * S)
+    ts, vals = buf[: n + 4], buf[n + 4 : 2 * n + 8]
+    c, v = buf[2 * n + 8 : 2 * n + 8 + S], buf[2 * n + 8 + S : 2 * n + 8 + 2 * S]
+    hl, hr = buf[2 * n + 8 + 2 * S : 2 * n + 8 + 3 * S], buf[2 * n + 8 + 3 * S : 2 * n + 8 + 4 * S]
+    xs, fs = buf[2 * n + 8 + 4 * S : 2 * n + 8 + 6 * S], buf[2 * n + 8 + 6 * S :]
+    # instants (on the T = 1 profile) in time order: uniform samples merged with the
+    # boundaries (both sorted: tv = 1 - f >= 0); then the middles of the brackets on both
+    # sides of the ends of the acceleration phases, where |q'| may still grow while u_dot
+    # stops growing (narrow velocity peaks), in the same batch
+    kb = 0
     for k in range(K):
-        ts[k] = (k + 0.5) / K
-    for k in range(8):
-        ts[K + k] = bnds[k]
-    ts.sort()
-    vals = np.empty(n)
-    _stretches(P, ilim, tj, ta, J, bd, ts, n, w, vals)
+        x = (k + 0.5) / K
+        while kb < 8 and bnds[kb] <= x:
+            ts[k + kb] = bnds[kb]
+            kb += 1
+        ts[k + kb] = x
+    while kb < 8:
+        ts[K + kb] = bnds[kb]
+        kb += 1
+    h = 1.0 / K
+    for e in range(2):
+        tb = bnds[3 + e]
+        ts[n + 2 * e] = 0.5 * (max(0.0, tb - 2 * h) + tb)
+        ts[n + 2 * e + 1] = 0.5 * (tb + min(1.0, tb + 2 * h))
+    _stretches(P, ilim, tj, ta, J, bd, ts, n + 4, w, vals)
     worst = 0.0
     for k in range(n):
         worst = max(worst, vals[k])
-    # the brackets to refine: the highest local maxima in turn (each marked done, so its
-    # neighbours may become local maxima), then both sides of the ends of the acceleration
-    # phases, where |q'| may still grow while u_dot stops growing (narrow velocity peaks)
-    lo = np.empty(PEAK_COUNT + 4)
-    hi = np.empty(PEAK_COUNT + 4)
-    iters = np.empty(PEAK_COUNT + 4, dtype=np.int64)
-    S = 0
+    # the highest local maxima in turn (each marked done, so its neighbours may become
+    # local maxima)
+    m = 0
     for _ in range(PEAK_COUNT):
         kb = -1
         vb = -1.0
@@ -695,18 +691,16 @@ def exact_ratio(P, lim, f, g, lam, K, w=None):
                 kb, vb = k, vals[k]
         if kb < 0:
             break
-        lo[S] = ts[kb - 1] if kb > 0 else 0.0
-        hi[S] = ts[kb + 1] if kb + 1 < n else 1.0
-        iters[S] = PEAK_STEPS
-        S += 1
+        c[m], v[m] = ts[kb], vb
+        hl[m] = ts[kb] - ts[kb - 1] if kb > 0 else 0.0
+        hr[m] = ts[kb + 1] - ts[kb] if kb + 1 < n else 0.0
+        m += 1
         vals[kb] = -2.0  # done; the next highest local maximum next
-    h = 1.0 / K
-    for kk in (3, 4):
-        tb = bnds[kk]
-        lo[S], hi[S], iters[S] = max(0.0, tb - 2 * h), tb, EDGE_STEPS
-        lo[S + 1], hi[S + 1], iters[S + 1] = tb, min(1.0, tb + 2 * h), EDGE_STEPS
-        S += 2
-    worst = max(worst, _golden_peaks(P, ilim, tj, ta, J, bd, lo[:S], hi[:S], iters[:S], w))
+    for e in range(4):  # the middle of each side, a half-width from its end
+        c[m], v[m] = ts[n + e], vals[n + e]
+        hl[m] = hr[m] = abs(ts[n + e] - bnds[3 + e // 2])
+        m += 1
+    worst = max(worst, _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, hl, hr, m, ZOOM_ROUNDS, w, xs, fs))
     return worst ** (1.0 / 6.0) / lam
 
 
