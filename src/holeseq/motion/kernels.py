@@ -740,10 +740,11 @@ def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
 
 
 @njit(cache=True)
-def s2_plan(P, lim, M):
-    """u-limits and duration [s] of the s2 move along path ``P``."""
+def s2_plan(P, lim, M, w=None):
+    """u-limits and duration [s] of the s2 move along path ``P`` (``w``: a `path_grid`
+    workspace, or None)."""
     D = np.empty((1, M, 5))  # eq. (4.16), (4.19) need q' alone
-    path_grid(P, M, D, False)
+    path_grid(P, M, D, False, w)
     vu, au, ju = s2_limits(D, lim)
     if not np.isfinite(vu):
         return 1.0, 1.0, 1.0, 0.0
@@ -841,7 +842,7 @@ def move_time(strategy, kind, p0, p1, K, pole_limit, lim, opts):
 # The velocity-only bound uses the midpoint rule on BOUND_INTERVALS intervals, with a margin
 # for the quadrature error; a move along the path cannot be faster (no timing law can beat
 # every axis' velocity limit everywhere).
-BOUND_INTERVALS = 16
+BOUND_INTERVALS = 16  # at most BATCH: one `path_derivatives` batch
 BOUND_MARGIN = 0.95
 
 
@@ -868,15 +869,19 @@ def _canonical_s1(p0, p1, K, pole_limit, lim, P):
 
 
 @njit(cache=True)
-def _velocity_bound(P, lim, t1):
-    """`path_time_bound` on the built path ``P``, ``t1`` its joint-space time [s]."""
-    q = np.empty((4, 5))
+def _velocity_bound(P, lim, t1, w=None):
+    """`path_time_bound` on the built path ``P``, ``t1`` its joint-space time [s]; the
+    interval midpoints in one `path_derivatives` batch (``w`` its workspace, or None)."""
+    if w is None:
+        w = np.empty(W_ROWS * BATCH)
+    for m in range(BOUND_INTERVALS):
+        w[W_U * BATCH + m] = (m + 0.5) / BOUND_INTERVALS
+    path_derivatives(P, w, BOUND_INTERVALS)
     total = 0.0
     for m in range(BOUND_INTERVALS):
-        path_eval(P, (m + 0.5) / BOUND_INTERVALS, q, False, False)
         g = 0.0
         for i in range(5):
-            v = abs(q[1, i]) / lim[0, i]
+            v = abs(w[(W_D + i) * BATCH + m]) / lim[0, i]
             if v > g:
                 g = v
         total += g
@@ -893,7 +898,8 @@ def estimate_and_bound(kind, p0, p1, K, pole_limit, lim, M):
     if kind == KIND_JOINT:
         return s2_plan(P, lim, M)[3], t1
     build_path(kind, p0, p1, K, pole_limit, P)
-    return s2_plan(P, lim, M)[3], _velocity_bound(P, lim, t1)
+    w = np.empty(W_ROWS * BATCH)
+    return s2_plan(P, lim, M, w)[3], _velocity_bound(P, lim, t1, w)
 
 
 @njit(cache=True)
