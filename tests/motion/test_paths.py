@@ -184,7 +184,7 @@ def test_velocity_alone_is_the_full_evaluations_first_derivative(example):
                     assert np.isnan(alone[2:]).all()  # not computed
 
 
-def _batched(P, us):
+def _batched(P, us, higher=True):
     """`path_derivatives` at ``us`` (at most BATCH), as (3, n, 5)."""
     from holeseq.motion.paths import BATCH, W_D, W_U, path_derivatives, workspace
 
@@ -192,15 +192,16 @@ def _batched(P, us):
     w[:] = np.nan  # nothing left from before counts
     n = len(us)
     w[W_U * BATCH : W_U * BATCH + n] = us
-    path_derivatives(P, w, n)
+    path_derivatives(P, w, n, higher)
     rows = w[W_D * BATCH : (W_D + 15) * BATCH].reshape(3, 5, BATCH)[:, :, :n]
     return rows.transpose(0, 2, 1)
 
 
 def test_batched_derivatives_are_path_evals_to_the_last_bit():
     """`path_derivatives` (the vectorised loops s2/s3 evaluate paths with) gives the three
-    derivatives bit for bit as `path_eval`: every kind of machine, random chains, every path
-    kind, the awkward cases (the pole, the other solution, the same vector), partial batches."""
+    derivatives bit for bit as `path_eval`, and q' alone (s2, the path bound) as well: every
+    kind of machine, random chains, every path kind, the awkward cases (the pole, the other
+    solution, the same vector), partial batches."""
     from holeseq.motion.paths import BATCH, path_eval
 
     machines = list(kind_machines().values()) + random_chain_machines(6, seed=11)
@@ -217,8 +218,11 @@ def test_batched_derivatives_are_path_evals_to_the_last_bit():
                     us = np.sort(np.random.default_rng(n + i).random(n))
                     us[0] = 0.0
                     got = _batched(P, us)
+                    first = _batched(P, us, higher=False)[0]
                     for k, u in enumerate(us):
                         path_eval(P, u, q, False, True)
                         assert np.array_equal(got[:, k], q[1:], equal_nan=True), (m.name, kind, u)
+                        path_eval(P, u, q, False, False)
+                        assert np.array_equal(first[k], q[1], equal_nan=True), (m.name, kind, u)
                 checked += 1
     assert checked > 500

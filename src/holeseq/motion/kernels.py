@@ -101,7 +101,7 @@ def path_grid(P, M, D, higher=True, w=None):
         nb = min(BATCH, M - c0)
         for k in range(nb):
             w[W_U * BATCH + k] = (c0 + k) / (M - 1.0)
-        path_derivatives(P, w, nb)
+        path_derivatives(P, w, nb, higher)
         for r in range(3 if higher else 1):
             for i in range(5):
                 row = (W_D + 5 * r + i) * BATCH
@@ -876,7 +876,7 @@ def _velocity_bound(P, lim, t1, w=None):
         w = np.empty(W_ROWS * BATCH)
     for m in range(BOUND_INTERVALS):
         w[W_U * BATCH + m] = (m + 0.5) / BOUND_INTERVALS
-    path_derivatives(P, w, BOUND_INTERVALS)
+    path_derivatives(P, w, BOUND_INTERVALS, False)
     total = 0.0
     for m in range(BOUND_INTERVALS):
         g = 0.0

@@ -522,17 +522,26 @@ def _scaled3(m, a):
 
 
 @njit(cache=True, inline="always")
-def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2, b3):
-    """`_add_part`'s rows 1-3 from its rotated positions ``z0``, ``m0``, its terms in the
-    same order (the same values); an axis not used has ``w = 0``, ``c = 1``, ``s = 0`` and
-    the mask ``m*u = 0``."""
+def _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1):
+    """`_part_rows`' row 1 and the partials it takes: ``z1, R1, g10, m1, zz0, h00, r1``."""
     z1 = cross3(w2, z0)
-    z2 = _scaled3(m2u, _w2(w2, z0))
     R1 = _rotmat(w1, c1, s1)
     g10 = cross3(w1, m0)
     m1 = _apply(R1, z1)
     zz0 = rotate3(w2, c2, s2, dx)
     h00 = _apply(R1, zz0)
+    r1 = (g10[0] * a1 + m1[0] * b1 + h00[0], g10[1] * a1 + m1[1] * b1 + h00[1],
+          g10[2] * a1 + m1[2] * b1 + h00[2])  # fmt: skip
+    return z1, R1, g10, m1, zz0, h00, r1
+
+
+@njit(cache=True, inline="always")
+def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2, b3):
+    """`_add_part`'s rows 1-3 from its rotated positions ``z0``, ``m0``, its terms in the
+    same order (the same values); an axis not used has ``w = 0``, ``c = 1``, ``s = 0`` and
+    the mask ``m*u = 0``."""
+    _z1, R1, g10, m1, zz0, h00, r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1)
+    z2 = _scaled3(m2u, _w2(w2, z0))
     g20 = _scaled3(m1u, _w2(w1, m0))
     m2 = _apply(R1, z2)
     g11 = cross3(w1, m1)
@@ -546,8 +555,6 @@ def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2,
     e11, e12, e22 = a1 * a1, 2.0 * a1 * b1, b1 * b1
     f30, f21, f12, f03 = -(a1**3), 3.0 * a1 * a1 * b1, 3.0 * a1 * b1 * b1, -(b1**3)
     f20, f11, f02 = 3.0 * a1 * a2, 3.0 * (a1 * b2 + a2 * b1), 3.0 * b1 * b2
-    r1 = (g10[0] * a1 + m1[0] * b1 + h00[0], g10[1] * a1 + m1[1] * b1 + h00[1],
-          g10[2] * a1 + m1[2] * b1 + h00[2])  # fmt: skip
     r2 = (
         g20[0] * e11 + g11[0] * e12 + m2[0] * e22 + g10[0] * a2 + m1[0] * b2
         + 2.0 * (h10[0] * a1 + h01[0] * b1),
@@ -571,11 +578,11 @@ def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2,
 
 
 @njit(cache=True, error_model="numpy")
-def _great_batch(P, K, n, w):
-    """`_great_angles` (no positions; the higher derivatives) at the points whose cos, sin
-    of theta u are in rows W_TRIG: the outer angle's rows (c, s, first to third derivative)
-    into ``W_ANG``, the inner's into ``W_ANG + 5`` (constant rows: the loop vectorises only
-    where its rows' distances are known when compiling)."""
+def _great_batch(P, K, n, w, higher):
+    """`_great_angles` (no positions) at the points whose cos, sin of theta u are in rows
+    W_TRIG: the outer angle's rows (c, s, first to third derivative; without ``higher`` the
+    second and third 0) into ``W_ANG``, the inner's into ``W_ANG + 5`` (constant rows: the
+    loop vectorises only where its rows' distances are known when compiling)."""
     B = BATCH
     theta, sign = P[18], P[19]
     ao, ai, nn, tp = vec3(K, K_AO), vec3(K, K_AI), vec3(K, K_N), vec3(K, K_TPERP)
@@ -608,16 +615,17 @@ def _great_batch(P, K, n, w):
         co, so = dot3(zo, vp) / qq, dot3(ao, cross3(zo, vp)) / qq
         co = 1.0 if pole else co
         so = 0.0 if pole else so
-        o1, i1, o2, i2, o3, i3 = _angle_rates(ao, ai, tau, co, so, z, v, d1, d2, d3, True)
+        o1, i1, o2, i2, o3, i3 = _angle_rates(ao, ai, tau, co, so, z, v, d1, d2, d3, higher)
         ro, ri = W_ANG * B + k, (W_ANG + 5) * B + k
         w[ro], w[ro + B], w[ro + 2 * B], w[ro + 3 * B], w[ro + 4 * B] = co, so, o1, o2, o3
         w[ri], w[ri + B], w[ri + 2 * B], w[ri + 3 * B], w[ri + 4 * B] = ci, si, i1, i2, i3
 
 
 @njit(cache=True, error_model="numpy")
-def _linear_batch(P, K, n, w, table):
+def _linear_batch(P, K, n, w, table, higher):
     """The linear axes' derivative rows from the angle rows: the table's rotations of the
-    moving tool tip (``table``: rows set), or the head's of the origin (subtracted)."""
+    moving tool tip (``table``: rows set), or the head's of the origin (subtracted); without
+    ``higher`` the first derivative's alone."""
     B = BATCH
     zero = (0.0, 0.0, 0.0)
     head1, head2 = K[K_HEAD] > 0.5, K[K_HEAD + 1] > 0.5
@@ -658,31 +666,38 @@ def _linear_batch(P, K, n, w, table):
         p = W_POS * B + k
         z0 = (w[p], w[p + B], w[p + 2 * B])
         m0 = (w[p + 3 * B], w[p + 4 * B], w[p + 5 * B])
-        r1, r2, r3 = _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx,
-                                w[a + 2 * B], w[a + 3 * B], w[a + 4 * B],
-                                w[a + 7 * B], w[a + 8 * B], w[a + 9 * B])  # fmt: skip
+        if higher:
+            r1, r2, r3 = _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx,
+                                    w[a + 2 * B], w[a + 3 * B], w[a + 4 * B],
+                                    w[a + 7 * B], w[a + 8 * B], w[a + 9 * B])  # fmt: skip
+        else:
+            r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, w[a + 2 * B], w[a + 7 * B])[6]
+            r2 = r3 = zero
         d = W_D * B + k
         if table:
             w[d], w[d + B], w[d + 2 * B] = r1
-            w[d + 5 * B], w[d + 6 * B], w[d + 7 * B] = r2
-            w[d + 10 * B], w[d + 11 * B], w[d + 12 * B] = r3
+            if higher:
+                w[d + 5 * B], w[d + 6 * B], w[d + 7 * B] = r2
+                w[d + 10 * B], w[d + 11 * B], w[d + 12 * B] = r3
         else:
             w[d] -= r1[0]
             w[d + B] -= r1[1]
             w[d + 2 * B] -= r1[2]
-            w[d + 5 * B] -= r2[0]
-            w[d + 6 * B] -= r2[1]
-            w[d + 7 * B] -= r2[2]
-            w[d + 10 * B] -= r3[0]
-            w[d + 11 * B] -= r3[1]
-            w[d + 12 * B] -= r3[2]
+            if higher:
+                w[d + 5 * B] -= r2[0]
+                w[d + 6 * B] -= r2[1]
+                w[d + 7 * B] -= r2[2]
+                w[d + 10 * B] -= r3[0]
+                w[d + 11 * B] -= r3[1]
+                w[d + 12 * B] -= r3[2]
 
 
 @njit(cache=True, error_model="numpy")
-def path_derivatives(P, w, n):
+def path_derivatives(P, w, n, higher=True):
     """q', q'', q''' of path ``P`` at the ``n <= BATCH`` points ``u`` in row W_U of the
     workspace ``w`` (`workspace`) into its rows W_D: what `path_eval` gives there (the same
-    operations), in vectorised loops over the points.
+    operations), in vectorised loops over the points. Without ``higher``, q' alone (the same
+    bits; the rows of q'' and q''' are then left undefined).
 
     The loops run 4 points a step; a point left over runs alone at ~3 times the cost of one
     in a step, so 2 or 3 left over are padded to a full step (copies of the last point; rows
@@ -719,15 +734,15 @@ def path_derivatives(P, w, n):
         for k in range(n):
             tu = theta * w[W_U * B + k]
             w[W_TRIG * B + k], w[(W_TRIG + 1) * B + k] = math.cos(tu), math.sin(tu)
-        _great_batch(P, K, n, w)
+        _great_batch(P, K, n, w, higher)
         if K[K_SWAP] > 0.5:  # the inner rotation is axis 1
             for r in range(5):
                 for k in range(n):
                     o, i = a + r * B + k, a + (5 + r) * B + k
                     w[o], w[i] = w[i], w[o]
-    _linear_batch(P, K, n, w, True)
+    _linear_batch(P, K, n, w, True, higher)
     if K[K_HEAD] > 0.5 or K[K_HEAD + 1] > 0.5:
-        _linear_batch(P, K, n, w, False)
+        _linear_batch(P, K, n, w, False, higher)
     d = W_D * B
     for k in range(n):
         w[d + 3 * B + k] = w[a + 2 * B + k] * R2D
