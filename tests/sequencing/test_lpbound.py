@@ -393,3 +393,39 @@ def test_exact_blossoms_find_the_most_violated():
         assert found == pytest.approx(best, abs=1e-9)
         checked += best > 1e-6
     assert checked > 30  # about half of them off the polytope
+
+
+def test_segment_cuts_are_each_starts_most_violated_interval():
+    """Against every interval of random supports (each start's most violated tour interval
+    up to N / 2 long, its cut value from its nodes' edges): the same starts, the same
+    values, the worst first; ties of half-integral values and wrapping intervals included."""
+    from holeseq.sequencing.lpbound.graph import _adjacency, _segment_cuts
+
+    rng = np.random.default_rng(11)
+    violated = 0
+    for _ in range(150):
+        N = int(rng.integers(4, 50))
+        tour = rng.permutation(N)
+        chords = [rng.choice(N, 2, replace=False) for _ in range(N // 2)]
+        E = np.array([(tour[k], tour[(k + 1) % N]) for k in range(N)] + chords)
+        E = np.unique(np.sort(E, axis=1), axis=0)
+        x = rng.choice([0.0, 0.5, 1.0, float(rng.uniform())], size=len(E))
+        start, nbr, w, _rev = _adjacency(N, E[:, 0], E[:, 1], x)
+
+        def cut(i: int, L: int, N=N, tour=tour, E=E, x=x) -> float:
+            S = np.zeros(N, dtype=np.bool_)
+            S[tour[(i + np.arange(L)) % N]] = True
+            return 2.0 * L - 2.0 * x[S[E[:, 0]] & S[E[:, 1]]].sum()
+
+        best = np.array([min(cut(i, L) for L in range(2, N // 2 + 1)) for i in range(N)])
+        want = np.flatnonzero(best < 2.0 - 1e-6)
+        got = _segment_cuts(N, start, nbr, w, tour, N)
+        assert sorted(got[:, 0]) == sorted(want)
+        vals = np.array([cut(i, L) for i, L in got])
+        assert vals == pytest.approx(best[got[:, 0]], abs=1e-9)
+        assert np.all(np.diff(vals) >= -1e-9)
+        assert np.all((got[:, 1] >= 2) & (got[:, 1] <= N // 2))
+        cap = _segment_cuts(N, start, nbr, w, tour, 3)
+        assert cap.shape[0] == min(3, want.size)
+        violated += want.size > 0
+    assert violated > 30

@@ -4,7 +4,7 @@ on the shrunk graph, segment cuts along a tour, max flow), single-linkage trees.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from holeseq.sequencing.lpbound.knobs import EPS
 
@@ -73,32 +73,50 @@ def _adjacency(N, eu, ev, x):
     return start, nbr, w, rev
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _segment_cuts(N, start, nbr, w, tour, max_cuts):
     """Tour intervals whose cut value is below 2: (first position, length) of the most
-    violated interval starting at each position, the worst ``max_cuts`` of them. The
-    positions in parallel (each O(N deg / 2); 22 ms a round at N = 1500 on one core)."""
+    violated interval starting at each position (up to N / 2 long), the worst ``max_cuts``
+    of them.
+
+    The inner weights x(E(S)) of all intervals by a recurrence over their first position,
+    from the last down: the interval of length L at position i holds the one of length
+    L - 1 at i + 1 and the edges from i's node into it, a prefix sum over their offsets
+    along the tour. O(N^2 / 2) additions in all, where growing each interval node by node
+    and testing every neighbour took O(N^2 deg / 2) (1501 nodes: 2.5 against 18 ms a round
+    on one core)."""
+    half = N // 2
+    pos = np.empty(N, dtype=np.int64)
+    for p in range(N):
+        pos[tour[p]] = p
+    row = np.zeros(half + 1)  # row[L]: x(E) of the interval of length L at position i
+    delta = np.zeros(half + 1)  # x from i's node to the node d positions on
     best_len = np.zeros(N, dtype=np.int64)
     best_val = np.full(N, np.inf)
-    half = N // 2
-    for i in prange(N):
-        inS = np.zeros(N, dtype=np.bool_)
-        cut = 0.0
+    # positions past N - 1 (the intervals that wrap) first; row[L] at i needs rows i .. i + L - 1
+    for i in range(N + half - 2, -1, -1):
+        v = tour[i % N]
+        for a in range(start[v], start[v + 1]):
+            d = (pos[nbr[a]] - i) % N
+            if d < half:
+                delta[d] += w[a]
+        c = 0.0
+        prev = 0.0  # row[L - 1] at i + 1
         bv = np.inf
         bl = 0
         for L in range(1, half + 1):
-            v = tour[(i + L - 1) % N]
-            inner = 0.0
-            for a in range(start[v], start[v + 1]):
-                if inS[nbr[a]]:
-                    inner += w[a]
-            cut += 2.0 - 2.0 * inner
-            inS[v] = True
+            c += delta[L - 1]  # x from i's node to positions i + 1 .. i + L - 1
+            delta[L - 1] = 0.0
+            cur = row[L]
+            row[L] = prev + c
+            prev = cur
+            cut = 2.0 * L - 2.0 * row[L]
             if L >= 2 and cut < bv:
                 bv = cut
                 bl = L
-        best_val[i] = bv
-        best_len[i] = bl
+        if i < N:
+            best_val[i] = bv
+            best_len[i] = bl
     order = np.argsort(best_val)
     k = 0
     out = np.empty((max_cuts, 2), dtype=np.int64)
