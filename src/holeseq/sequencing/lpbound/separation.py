@@ -223,9 +223,16 @@ def _blossom_search(N: int, eu, ev, x) -> tuple:
     """The violated blossoms of the graph (N nodes, edges (eu, ev) at x) from `_blossoms` at
     each of `THRESHOLDS` and from `_exact_blossoms`, stacked: handles (k, N), teeth (k,
     MAX_TEETH), right-hand sides (k,)."""
+    # on the edges with x above 1e-12 alone (no search looks at the others: `_blossoms` and
+    # `_best_teeth` skip x <= EPS, `_exact_blossoms` takes x > 1e-12), the same edges in the
+    # same order, so the same cuts: a fifth of the LP's columns late in a run, 3.6 -> 1.9 ms
+    # at 1502 nodes; the teeth mapped back to the columns' indices
+    sup = np.flatnonzero(x > 1e-12)
+    eu, ev, x = eu[sup], ev[sup], x[sup]
     found = [_blossoms(N, eu, ev, x, max(10, N // 10), thr) for thr in THRESHOLDS]
     found.append(_exact_blossoms(N, eu, ev, x, max(10, N // 10)))
-    return tuple(np.concatenate([f[i] for f in found]) for i in range(3))
+    H, teeth, rhs = (np.concatenate([f[i] for f in found]) for i in range(3))
+    return H, np.where(teeth >= 0, sup[np.maximum(teeth, 0)], -1), rhs
 
 
 def _blossom_cuts(lp: _Model) -> list:
@@ -329,7 +336,7 @@ def _comb_cuts(lp: _Model, tree: tuple, wide: bool = False) -> list:
     found.sort(key=lambda f: -f[0])
     cuts = []
     for _viol, lab, H, tu, tv in found[: max(10, N // 10)]:
-        sets = [H] + [(lab == u) | (lab == v) for u, v in zip(tu, tv, strict=True)]
+        T = (lab == tu[:, None]) | (lab == tv[:, None])  # the teeth (k, N) in one pass
         k = tu.size
-        cuts.append((sets, sum(float(S.sum()) for S in sets) - k - (k + 1) / 2))
+        cuts.append(([H, *T], float(H.sum()) + float(T.sum()) - k - (k + 1) / 2))
     return cuts
