@@ -429,3 +429,20 @@ def test_segment_cuts_are_each_starts_most_violated_interval():
         assert cap.shape[0] == min(3, want.size)
         violated += want.size > 0
     assert violated > 30
+
+
+@pytest.mark.parametrize("shape", [(0, 7), (1, 1), (3, 5), (7, 13), (5, 8), (40, 1502)])
+def test_node_sets_of_any_shape(shape):
+    """The sets holding each node (`_node_sets`, eight entries a step) against a plain scan,
+    for sizes that are and are not multiples of eight (the tail), dense and sparse rows."""
+    from holeseq.sequencing.lpbound.model import _node_sets
+
+    rng = np.random.default_rng(sum(shape))
+    for density in (0.02, 0.5, 1.0):
+        sets = rng.random(shape) < density
+        start, node_sets = _node_sets(sets)
+        assert start.tolist() == [0, *np.cumsum(sets.sum(axis=0)).tolist()]
+        for v in range(shape[1]):
+            assert (
+                node_sets[start[v] : start[v + 1]].tolist() == np.flatnonzero(sets[:, v]).tolist()
+            )

@@ -13,23 +13,58 @@ from holeseq.sequencing.lpbound.knobs import EPS, LEAN_NODES, PURGE_ROUNDS
 
 
 @njit(cache=True)
+def _members(sets):
+    """The true entries of the sets (M, N) (C order): their set and node indices (k,), in
+    row-major order. Eight entries a step (a set's few members among N falses: a row-by-row
+    scan took 4.0 ms for 2390 sets of 1502 nodes, this 0.5 ms)."""
+    M, V = sets.shape
+    flat = sets.reshape(M * V)
+    nw = M * V // 8
+    words = flat[: nw * 8].view(np.uint64)
+    ones = np.uint64(0x0101010101010101)
+    count = 0
+    for q in range(nw):
+        if words[q]:
+            count += int((words[q] * ones) >> np.uint64(56))  # the word's byte sum
+    for k in range(nw * 8, M * V):
+        count += flat[k]
+    ms = np.empty(count, dtype=np.int64)
+    vs = np.empty(count, dtype=np.int64)
+    c = 0
+    for q in range(nw):
+        if words[q]:
+            for k in range(8 * q, 8 * q + 8):
+                if flat[k]:
+                    ms[c], vs[c] = k // V, k % V
+                    c += 1
+    for k in range(nw * 8, M * V):
+        if flat[k]:
+            ms[c], vs[c] = k // V, k % V
+            c += 1
+    return ms, vs
+
+
+@njit(cache=True)
 def _node_sets(sets):
     """The sets (M, N) holding each node, in increasing order: CSR (node_start (N+1,),
     node_sets)."""
-    M, V = sets.shape
+    ms, vs = _members(sets)
+    return _by_node(ms, vs, sets.shape[1])
+
+
+@njit(cache=True)
+def _by_node(ms, vs, V):
+    """The entries (set ``ms``, node ``vs``) (k,) in row-major order grouped by node, each
+    node's sets in increasing order: CSR (node_start (V+1,), node_sets)."""
     cnt = np.zeros(V + 1, dtype=np.int64)
-    for m in range(M):
-        for v in range(V):
-            if sets[m, v]:
-                cnt[v + 1] += 1
+    for q in range(vs.size):
+        cnt[vs[q] + 1] += 1
     node_start = np.cumsum(cnt)
-    node_sets = np.empty(node_start[-1], dtype=np.int64)
+    node_sets = np.empty(vs.size, dtype=np.int64)
     fill = node_start[:-1].copy()
-    for m in range(M):
-        for v in range(V):
-            if sets[m, v]:
-                node_sets[fill[v]] = m
-                fill[v] += 1
+    for q in range(vs.size):
+        node_sets[fill[vs[q]]] = ms[q]
+        fill[vs[q]] += 1
     return node_start, node_sets
 
 
@@ -186,28 +221,17 @@ def _price(C, n, N, F, has_f, s, e, y, sets, set_z, zr, inlp, limit, rc_out):
     # the cut duals' share of each edge, one row at a time (O(N) memory, not N x N):
     # members of every set with a nonzero dual (increasing), and the sets of every node
     M = sets.shape[0]
-    cnt = np.zeros(N + 1, dtype=np.int64)
+    ms, vs = _members(sets)
+    dual = np.empty(ms.size, dtype=np.bool_)
+    for q in range(ms.size):
+        dual[q] = set_z[ms[q]] != 0.0
+    ms, vs = ms[dual], vs[dual]
+    node_start, node_sets = _by_node(ms, vs, N)
     msize = np.zeros(M + 1, dtype=np.int64)
-    for k in range(M):
-        if set_z[k] != 0.0:
-            for v in range(N):
-                if sets[k, v]:
-                    cnt[v + 1] += 1
-                    msize[k + 1] += 1
-    node_start = np.cumsum(cnt)
+    for q in range(ms.size):
+        msize[ms[q] + 1] += 1
     mstart = np.cumsum(msize)
-    node_sets = np.empty(node_start[-1], dtype=np.int64)
-    members = np.empty(mstart[-1], dtype=np.int64)
-    fill = node_start[:-1].copy()
-    mfill = mstart[:-1].copy()
-    for k in range(M):
-        if set_z[k] != 0.0:
-            for v in range(N):
-                if sets[k, v]:
-                    node_sets[fill[v]] = k
-                    fill[v] += 1
-                    members[mfill[k]] = v
-                    mfill[k] += 1
+    members = vs  # row-major: each set's members in increasing order, the sets in turn
     Zrow = np.zeros(N)
     L = 2.0 * y.sum() + zr
     full = rc_out.shape[0] == N
