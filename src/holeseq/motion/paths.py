@@ -523,7 +523,7 @@ def _scaled3(m, a):
 
 @njit(cache=True, inline="always")
 def _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1):
-    """`_part_rows`' row 1 and the partials it takes: ``z1, R1, g10, m1, zz0, h00, r1``."""
+    """`_part_rows`' row 1 and the partials it takes: ``R1, g10, m1, zz0, h00, r1``."""
     z1 = cross3(w2, z0)
     R1 = _rotmat(w1, c1, s1)
     g10 = cross3(w1, m0)
@@ -532,7 +532,7 @@ def _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1):
     h00 = _apply(R1, zz0)
     r1 = (g10[0] * a1 + m1[0] * b1 + h00[0], g10[1] * a1 + m1[1] * b1 + h00[1],
           g10[2] * a1 + m1[2] * b1 + h00[2])  # fmt: skip
-    return z1, R1, g10, m1, zz0, h00, r1
+    return R1, g10, m1, zz0, h00, r1
 
 
 @njit(cache=True, inline="always")
@@ -540,7 +540,7 @@ def _part_rows(w1, w2, m1u, m2u, c1, s1, c2, s2, z0, m0, dx, a1, a2, a3, b1, b2,
     """`_add_part`'s rows 1-3 from its rotated positions ``z0``, ``m0``, its terms in the
     same order (the same values); an axis not used has ``w = 0``, ``c = 1``, ``s = 0`` and
     the mask ``m*u = 0``."""
-    _z1, R1, g10, m1, zz0, h00, r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1)
+    R1, g10, m1, zz0, h00, r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, a1, b1)
     z2 = _scaled3(m2u, _w2(w2, z0))
     g20 = _scaled3(m1u, _w2(w1, m0))
     m2 = _apply(R1, z2)
@@ -671,7 +671,7 @@ def _linear_batch(P, K, n, w, table, higher):
                                     w[a + 2 * B], w[a + 3 * B], w[a + 4 * B],
                                     w[a + 7 * B], w[a + 8 * B], w[a + 9 * B])  # fmt: skip
         else:
-            r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, w[a + 2 * B], w[a + 7 * B])[6]
+            r1 = _part_row1(w1, w2, c1, s1, c2, s2, z0, m0, dx, w[a + 2 * B], w[a + 7 * B])[5]
             r2 = r3 = zero
         d = W_D * B + k
         if table:

@@ -83,8 +83,8 @@ def _segment_cuts(N, start, nbr, w, tour, max_cuts):
     from the last down: the interval of length L at position i holds the one of length
     L - 1 at i + 1 and the edges from i's node into it, a prefix sum over their offsets
     along the tour. O(N^2 / 2) additions in all, where growing each interval node by node
-    and testing every neighbour took O(N^2 deg / 2) (1501 nodes: 2.5 against 18 ms a round
-    on one core)."""
+    and testing every neighbour took O(N^2 deg / 2) (1501 nodes: 3-4 against 13-25 ms a
+    round)."""
     half = N // 2
     pos = np.empty(N, dtype=np.int64)
     for p in range(N):

@@ -16,7 +16,7 @@ from holeseq.sequencing.lpbound.knobs import EPS, LEAN_NODES, PURGE_ROUNDS
 def _members(sets):
     """The true entries of the sets (M, N) (C order): their set and node indices (k,), in
     row-major order. Eight entries a step (a set's few members among N falses: a row-by-row
-    scan took 4.0 ms for 2390 sets of 1502 nodes, this 0.5 ms)."""
+    scan took 3.6 ms for 2390 sets of 1502 nodes, this and `_by_node` 0.4 ms)."""
     M, V = sets.shape
     flat = sets.reshape(M * V)
     nw = M * V // 8
