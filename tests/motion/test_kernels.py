@@ -47,13 +47,19 @@ def test_time_scaling_is_exact():
     assert max(r[0] / lam, r[1] / lam**2, r[2] / lam**3) >= 0.98
 
 
+def _single_pass(P, grid_points, knobs, samples):
+    """`s3_plan`'s first pass alone (no search again on a finer grid)."""
+    w = np.empty(kernels.CHECK_ROWS * kernels.BATCH)
+    return kernels._search_checked(P, M.limits, grid_points, *knobs, samples, w)
+
+
 def test_exact_check_stretches_when_grid_is_coarse():
     """With a 5-point grid the model misses peaks; the exact check restores the limits."""
     path = make_path(M, [0, 0, 0, 5, -80], [10, 0, 0, 40, 80])
     knobs = (FINE.fp_iters, FINE.step0, FINE.shape_tol, FINE.g_min)
     f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, *knobs, 0)  # 5 grid points
-    f2, g2, lam = kernels.s3_plan(path.params, M.limits, 5, *knobs, 256)  # 256 exact checks
-    assert (f, g) == (f2, g2)
+    f2, g2, lam, rho = _single_pass(path.params, 5, knobs, 256)  # 256 exact checks
+    assert (f, g) == (f2, g2) and rho > kernels.RETRY_STRETCH
     # (a limit reached to 1.5e-5: the peaks are refined by four rounds of `_zoom_peaks`, to
     # 1/16 of the 256 instants' spacing; 1.02e-5 here, 7.3e-6 with the golden-section search)
     assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1.5e-5
@@ -90,6 +96,60 @@ NARROW_PEAK_MOVES = [
     ([98.824, 84.376, -10.323, -13.95, -90.0], [91.765, -147.904, -32.787, -55.178, 119.607]),
     ([-112.941, 138.205, -28.442, 59.334, 44.607], [-21.176, -24.829, -0.882, -37.972, 131.238]),
 ]
+
+
+# panel moves (as above) from near the pole (b ~ 1.2 deg), where the C axis swings at the
+# start: its |q'| peaks at u < 1/64, between the 17-point grid's first two points, so one pass
+# chose its shape for a model without the peak and the check stretched it 3.2, 3.3 and 9.1
+# times: 27.50, 22.43 and 67.97 s. Searched again on 65 points: 15.52, 12.60 and 41.19 s, what
+# 129 and 257 points give too.
+POLE_MOVES = [
+    ([112.941, 138.177, -28.43, 59.33, 44.605], [42.353, -7.12, -0.072, 1.166, -90.0]),
+    ([84.706, 77.496, -8.687, -52.318, -140.693], [-42.353, -7.078, -0.072, -1.159, 90.0]),
+    ([63.529, -147.899, -32.784, 55.177, -60.393], [70.588, 7.09, -0.072, 1.161, 90.0]),
+]
+
+
+def test_s3_searches_again_where_the_check_stretched():
+    from holeseq.motion.plan import canonical
+
+    k = Knobs()
+    knobs = (k.fp_iters, k.step0, k.shape_tol, k.g_min)
+    for p0, p1 in POLE_MOVES:
+        P = canonical(M, make_path(M, np.array(p0), np.array(p1))).params
+        _, _, one, rho = _single_pass(P, k.grid_points, knobs, k.verify_samples)
+        f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, *knobs, k.verify_samples)
+        fine = _single_pass(P, 4 * (k.grid_points - 1) + 1, knobs, k.verify_samples)[2]
+        assert rho > 3.0 and lam < 0.65 * one
+        assert lam == fine
+        assert kernels.exact_ratio(P, M.limits, f, g, lam, 2048) < 1.002
+
+
+def test_s3_search_again_never_lengthens():
+    """A second pass replaces the first only when shorter; a move the check stretched by at
+    most `RETRY_STRETCH` keeps its first pass to the last bit."""
+    from holeseq.motion.plan import canonical
+
+    k = Knobs()
+    knobs = (k.fp_iters, k.step0, k.shape_tol, k.g_min)
+    # one of the 495 retried moves among 20 000 panel moves whose second pass is longer
+    # (4.618 s against 4.520 s, stretched 1.055 times)
+    longer = ([14.118, 35.445, -1.799, 5.812, 90.0], [-63.529, -80.927, -9.485, 32.589, -21.825])
+    P = canonical(M, make_path(M, *(np.array(p) for p in longer))).params
+    first = _single_pass(P, k.grid_points, knobs, k.verify_samples)
+    fine = _single_pass(P, 4 * (k.grid_points - 1) + 1, knobs, k.verify_samples)
+    assert first[3] > kernels.RETRY_STRETCH and fine[2] > first[2]
+    assert kernels.s3_plan(P, M.limits, k.grid_points, *knobs, k.verify_samples) == first[:3]
+    retried = 0
+    for p0, p1 in random_moves(150, seed=23, spread=20.0) + POLE_MOVES:
+        P = canonical(M, make_path(M, np.asarray(p0, float), np.asarray(p1, float))).params
+        f1, g1, one, rho = _single_pass(P, k.grid_points, knobs, k.verify_samples)
+        f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, *knobs, k.verify_samples)
+        assert lam <= one
+        if rho <= kernels.RETRY_STRETCH:
+            assert (f, g, lam) == (f1, g1, one)
+        retried += rho > kernels.RETRY_STRETCH
+    assert retried >= 3
 
 
 def test_s3_check_finds_narrow_peaks():

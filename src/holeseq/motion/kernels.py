@@ -32,7 +32,10 @@ s3
       search takes the same steps as one evaluating every shape in full, at a fraction of
       the cost;
     * the result is checked against the exact path at ``K`` instants of the final
-      trajectory and, if a limit is exceeded there, stretched by the exact ratio.
+      trajectory and, if a limit is exceeded there, stretched by the exact ratio; a move
+      stretched by more than `RETRY_STRETCH` (the model missed a peak between its points,
+      as the rotary axis' swing past the pole near an end) is searched again on a grid of
+      four times the intervals, and the shorter checked move kept.
 
     The grid and the check evaluate the path in batches of instants, in loops LLVM
     vectorises (`holeseq.motion.paths.path_derivatives`: to the last bit what `path_eval`
@@ -722,20 +725,45 @@ def s3_dense(D, lim, n):
     return (f2, g2, lam2) if lam2 < best else (bf, bg, best)
 
 
+# The check stretched a move by more than RETRY_STRETCH: the grid model missed a peak of the
+# path between its points, most often the rotary axis' swing past the pole near an end of
+# the move (the C axis' |q'| peaking at u < 1 / 64 in one, 44 against 28 at u = 0 and 2.2 at
+# u = 1/16), and a shape chosen for the model is then stretched as a whole. The search is
+# done again on a grid of RETRY_FACTOR times as many intervals (65 points), and the shorter
+# of the two checked moves kept (both keep every limit at the check's instants). On 20 000
+# panel moves (half random pairs, half among each hole's 8 nearest) 2.5 % were retried,
+# 0.95 % became more than 1 % shorter, the most 44 % (random pairs; 9.7 % among the nearest);
+# a threshold of 1.2 retried 1.2 % and shortened 0.63 %.
+RETRY_STRETCH = 1.05
+RETRY_FACTOR = 4
+
+
+@njit(cache=True)
+def _search_checked(P, lim, M, fp_iters, step0, tol, gmin, K, w):
+    """`s3_plan`'s one pass on a grid of M points: shape, duration [s] and the check's
+    stretch (1 when not checked)."""
+    D = np.empty((3, M, 5))
+    path_grid(P, M, D, True, w)
+    f, g, lam = s3_shape(D, lim, fp_iters, step0, tol, gmin)
+    if lam == 0.0 or K <= 0:
+        return f, g, lam, 1.0
+    rho = exact_ratio(P, lim, f, g, lam, K, w)
+    return f, g, lam * rho if rho > 1.0 else lam, rho
+
+
 @njit(cache=True)
 def s3_plan(P, lim, M, fp_iters, step0, tol, gmin, K):
     """Shape (f, g) and duration [s] of the s3 move along path ``P``: the search on the grid
-    model, then the exact check at K instants (stretching the move if a limit is exceeded)."""
-    D = np.empty((3, M, 5))
+    model, then the exact check at K instants (stretching the move if a limit is exceeded);
+    a move the check stretched by more than `RETRY_STRETCH` is searched again on a finer
+    grid, the shorter kept."""
     w = np.empty(CHECK_ROWS * BATCH)
-    path_grid(P, M, D, True, w)
-    f, g, lam = s3_shape(D, lim, fp_iters, step0, tol, gmin)
-    if lam == 0.0:
-        return f, g, 0.0
-    if K > 0:
-        rho = exact_ratio(P, lim, f, g, lam, K, w)
-        if rho > 1.0:
-            lam *= rho
+    f, g, lam, rho = _search_checked(P, lim, M, fp_iters, step0, tol, gmin, K, w)
+    if rho > RETRY_STRETCH:
+        M2 = RETRY_FACTOR * (M - 1) + 1
+        f2, g2, lam2, _ = _search_checked(P, lim, M2, fp_iters, step0, tol, gmin, K, w)
+        if lam2 < lam:
+            return f2, g2, lam2
     return f, g, lam
 
 
