@@ -115,11 +115,12 @@ def test_s3_searches_again_where_the_check_stretched():
 
     k = Knobs()
     knobs = (k.fp_iters, k.step0, k.shape_tol, k.g_min)
+    fine_points = kernels.RETRY_FACTOR * (k.grid_points - 1) + 1  # the second pass' grid
     for p0, p1 in POLE_MOVES:
         P = canonical(M, make_path(M, np.array(p0), np.array(p1))).params
         _, _, one, rho = _single_pass(P, k.grid_points, knobs, k.verify_samples)
         f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, *knobs, k.verify_samples)
-        fine = _single_pass(P, 4 * (k.grid_points - 1) + 1, knobs, k.verify_samples)[2]
+        fine = _single_pass(P, fine_points, knobs, k.verify_samples)[2]
         assert rho > 3.0 and lam < 0.65 * one
         assert lam == fine
         assert kernels.exact_ratio(P, M.limits, f, g, lam, 2048) < 1.002
@@ -132,12 +133,13 @@ def test_s3_search_again_never_lengthens():
 
     k = Knobs()
     knobs = (k.fp_iters, k.step0, k.shape_tol, k.g_min)
+    fine_points = kernels.RETRY_FACTOR * (k.grid_points - 1) + 1
     # one of the 495 retried moves among 20 000 panel moves whose second pass is longer
     # (4.618 s against 4.520 s, stretched 1.055 times)
     longer = ([14.118, 35.445, -1.799, 5.812, 90.0], [-63.529, -80.927, -9.485, 32.589, -21.825])
     P = canonical(M, make_path(M, *(np.array(p) for p in longer))).params
     first = _single_pass(P, k.grid_points, knobs, k.verify_samples)
-    fine = _single_pass(P, 4 * (k.grid_points - 1) + 1, knobs, k.verify_samples)
+    fine = _single_pass(P, fine_points, knobs, k.verify_samples)
     assert first[3] > kernels.RETRY_STRETCH and fine[2] > first[2]
     assert kernels.s3_plan(P, M.limits, k.grid_points, *knobs, k.verify_samples) == first[:3]
     retried = 0
