@@ -395,6 +395,52 @@ def test_exact_blossoms_find_the_most_violated():
     assert checked > 30  # about half of them off the polytope
 
 
+def test_max_flow_gives_the_minimum_cut_and_its_smallest_source_side():
+    """Against every cut of small random graphs (capacities min(x, 1 - x), as the blossom
+    search uses): `_max_flow_cut` returns the minimum s-t cut's value and, as side, the
+    source side contained in every minimum cut's (what Gusfield's tree is built from), for
+    every pair of a component; stopping each phase's search at t must not change either."""
+    import itertools
+
+    from holeseq.sequencing.lpbound.graph import _adjacency, _components, _max_flow_cut
+
+    rng = np.random.default_rng(12)
+    pairs = 0
+    for _ in range(60):
+        n = int(rng.integers(4, 10))
+        E = np.unique(np.sort(rng.integers(0, n, (3 * n, 2)), axis=1), axis=0)
+        E = E[E[:, 0] != E[:, 1]]
+        x = rng.choice([0.25, 0.5, 0.75, 1.0, float(rng.uniform())], size=len(E))
+        eu, ev = E[:, 0].astype(np.int64), E[:, 1].astype(np.int64)
+        start, nbr, w, rev = _adjacency(n, eu, ev, x)
+        cap = np.minimum(w, 1.0 - w)
+        lab, _c = _components(n, eu, ev, x, 1e-12, 1.0 - 1e-12)
+        weight = np.minimum(x, 1.0 - x)
+        flow = np.zeros(nbr.size)
+        level = np.empty(n, dtype=np.int64)
+        it = np.empty(n, dtype=np.int64)
+        queue = np.empty(max(n, nbr.size) + 1, dtype=np.int64)
+        side = np.zeros(n, dtype=np.bool_)
+        for s, t in itertools.permutations(range(n), 2):
+            if lab[s] != lab[t]:
+                continue
+            nodes = np.flatnonzero(lab == lab[s])
+            val = _max_flow_cut(start, nbr, cap, rev, s, t, nodes, flow, level, it, queue, side)
+            cuts = []
+            rest = [v for v in nodes if v not in (s, t)]
+            for r in range(len(rest) + 1):
+                for extra in itertools.combinations(rest, r):
+                    S = np.zeros(n, dtype=np.bool_)
+                    S[[s, *extra]] = True
+                    cuts.append((float(weight[S[eu] != S[ev]].sum()), S))
+            best = min(c for c, _S in cuts)
+            smallest = np.logical_and.reduce([S for c, S in cuts if c <= best + 1e-9])
+            assert val == pytest.approx(best, abs=1e-9)
+            assert np.array_equal(side[nodes], smallest[nodes])
+            pairs += 1
+    assert pairs > 300
+
+
 def test_segment_cuts_are_each_starts_most_violated_interval():
     """Against every interval of random supports (each start's most violated tour interval
     up to N / 2 long, its cut value from its nodes' edges): the same starts, the same
