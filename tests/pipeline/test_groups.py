@@ -118,6 +118,42 @@ def test_the_bound_runs_alongside_the_search_on_large_groups(monkeypatch):
     nc.render(job, res.order)  # the same job (verified)
 
 
+def test_a_cold_lp_compiles_before_the_groups_clock(monkeypatch):
+    """On a cold numba cache the LP's kernels compile for ~40 s at their first use (here a
+    stand-in that sleeps 1.5 s on its first call, as `lpbound.warm_up` compiles once): that
+    happens before the group's clock starts, so the search deferred for the LP's first
+    rounds still gets most of its budget (inside the bound it was left 0.05 s)."""
+    import time
+
+    from holeseq import sequencing
+    from holeseq.pipeline import optimize
+    from holeseq.sequencing import heuristics
+
+    monkeypatch.setattr(groups, "ALONGSIDE_HOLES", 100)
+    cold = {"left": True}
+
+    def compile_once():
+        if cold["left"]:
+            cold["left"] = False
+            time.sleep(1.5)
+
+    monkeypatch.setattr(groups, "lp_warm_up", compile_once)
+    monkeypatch.setattr(sequencing, "lp_warm_up", compile_once)
+    budgets = []
+    search = heuristics.BackgroundBest._search
+
+    def spy(self, M, budget, threads):
+        budgets.append(budget)
+        search(self, M, budget, threads)
+
+    monkeypatch.setattr(heuristics.BackgroundBest, "_search", spy)
+    job = nc.parse(panel_program(PanelSpec(holes=160, seed=3)), "p.mpf")
+    limit = 2.0
+    optimize(job, Machine.default(), time_limit=limit, quiet=True)
+    assert not cold["left"] and len(budgets) == 1
+    assert budgets[0] > 0.6 * heuristics.ALONGSIDE_SHARE * limit
+
+
 def test_the_search_alongside_starts_on_the_costs_the_lps_first_rounds_refined(monkeypatch):
     """Alongside its bound, a group's search waits for the LP's first `SEARCH_AFTER_ROUNDS`
     rounds and searches the costs as they then are: the pairs those rounds timed exactly are

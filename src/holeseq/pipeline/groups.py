@@ -22,7 +22,14 @@ from holeseq.costs.matrix import (
 from holeseq.errors import INTERRUPTS, InputError, is_interrupt
 from holeseq.machine.model import Machine
 from holeseq.pipeline.timing import order_times
-from holeseq.sequencing import OrderedClusters, Status, bound_and_tour, solve, uses_lp
+from holeseq.sequencing import (
+    OrderedClusters,
+    Status,
+    bound_and_tour,
+    lp_warm_up,
+    solve,
+    uses_lp,
+)
 from holeseq.sequencing.core import Problem
 from holeseq.sequencing.exact import DP_LIMIT
 from holeseq.sequencing.heuristics import (
@@ -510,6 +517,12 @@ def sequence_group(machine, poses, parts, is_first, is_last, prev, first_hole, l
         lab = labels if len(parts) > 1 else None
         E, B, exact = _group_matrix(machine, sub, strategy, path, k, lab, quiet)
         m_s = time.perf_counter() - tm
+        if uses_lp(len(members) + 2, budget):
+            # outside the clocks: on a cold numba cache (a first run after an install) the
+            # LP's kernels compile for ~40 s at their first use, which inside the bound took
+            # the deferred search's budget (the bundled panel at 10 s wrote 538.78 s, against
+            # 534.69 s warm) and would take later groups' shares of the limit
+            lp_warm_up()
         ts = time.perf_counter()
         r = _search_group(machine, sub, s_local, e_local, method, budget, seed, strategy, path,
                           E, B, exact, labels=lab, free_start=free_start)  # fmt: skip
