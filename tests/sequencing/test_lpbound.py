@@ -492,3 +492,56 @@ def test_node_sets_of_any_shape(shape):
             assert (
                 node_sets[start[v] : start[v + 1]].tolist() == np.flatnonzero(sets[:, v]).tolist()
             )
+
+
+def test_the_last_round_that_fits_solves_the_priced_edges_without_new_rows(monkeypatch):
+    """Near its time limit the cutting-plane loop solves the edges it just priced in again,
+    without new rows, instead of a round the clock would cut short: kroA100 on a clock of
+    10 ms a simplex iteration (a solve past its time limit is cut short there, as by
+    HiGHS), at 40 time limits across its rounds. The bound is never lower than without that
+    end and never above the optimum; higher at 9 of the limits (measured), each time with a
+    solve of the same rows and more edges than the one before, which the loop without that
+    end does not make."""
+    import itertools
+    import types
+
+    from holeseq.sequencing.lpbound import bound, model
+
+    problem, opt = tsplib_problem("kroA100")
+    end_game = bound.END_GAME
+    clock = [0.0]
+    solves = []
+    solve = model._Model.solve
+
+    def timed_solve(self, time_limit=np.inf):
+        it0 = self.h.getInfo().simplex_iteration_count
+        ok = solve(self)
+        took = 1e-2 * (self.h.getInfo().simplex_iteration_count - it0)
+        if took > time_limit:
+            clock[0] += time_limit
+            return False
+        clock[0] += took
+        solves.append((self.rhs.size, self.eu.size))
+        return ok
+
+    monkeypatch.setattr(model._Model, "solve", timed_solve)
+    monkeypatch.setattr(bound, "time", types.SimpleNamespace(perf_counter=lambda: clock[0]))
+
+    def run(time_limit: float, factor: float) -> tuple[float, bool]:
+        """The bound, and whether a solve had the same rows and more edges than the last."""
+        clock[0] = 0.0
+        solves.clear()
+        monkeypatch.setattr(bound, "END_GAME", factor)
+        lb = lp_bound(problem, time_limit=time_limit, branch=False)
+        return lb, any(r == r0 and c > c0 for (r0, c0), (r, c) in itertools.pairwise(solves))
+
+    higher = 0
+    for limit in np.linspace(2.0, 3.7, 40):
+        lb, columns_only = run(limit, end_game)
+        lb0, columns_only0 = run(limit, 0.0)
+        assert lb0 <= lb <= opt
+        assert not columns_only0
+        if lb > lb0:
+            higher += 1
+            assert columns_only
+    assert higher >= 5

@@ -12,7 +12,13 @@ import numpy as np
 from holeseq.sequencing.core import CostRefiner, Problem
 from holeseq.sequencing.heuristics import Incumbent, nn
 from holeseq.sequencing.lpbound.graph import _components, _single_linkage
-from holeseq.sequencing.lpbound.knobs import BRANCH_NODES, LEAN_NODES, MAX_NODES, START_NEIGHBOURS
+from holeseq.sequencing.lpbound.knobs import (
+    BRANCH_NODES,
+    END_GAME,
+    LEAN_NODES,
+    MAX_NODES,
+    START_NEIGHBOURS,
+)
 from holeseq.sequencing.lpbound.model import _Model, _nearest_edges
 from holeseq.sequencing.lpbound.separation import _blossom_cuts, _comb_cuts, _set_of, _subtour_cuts
 
@@ -165,7 +171,8 @@ def lp_bound(
         The cost of a feasible order; with it and ``branch``, the time left after the LP
         goes to branch and bound on the edges a cheaper tour could use (small problems).
     time_limit : float
-        [s]; the bound of the last dual solution is returned when it runs out.
+        [s]; the best bound of the dual solutions is returned when it runs out (the last
+        solve, where a round would not fit, takes in the edges just priced, `END_GAME`).
     **options :
         Of `solve_lp`: ``blossoms`` (rows beyond the subtour LP, default True), ``branch``
         (default True), ``neighbours`` (each node's cheapest edges the LP starts from;
@@ -230,6 +237,10 @@ def solve_lp(
     # where branch and bound follows, the cutting planes stop at half the time at the latest
     lp_limit = lp_share * time_limit if bb else time_limit
     rounds = 0
+    priced_at = None  # when the last solve was priced [s, perf_counter]
+    full_round = 0.0  # the last round's seconds, its cuts included
+    separating = 0.0  # the last round's seconds from its pricing to its cuts' solve
+    columns_only = False
     while (left := lp_limit - (time.perf_counter() - t0)) > 0.0:
         if max_rounds is not None and rounds >= max_rounds:
             break
@@ -251,7 +262,21 @@ def solve_lp(
             if not problem.violations(order):
                 c = problem.order_cost(order)
                 upper = c if upper is None else min(upper, c)
-        if time.perf_counter() - t0 > lp_limit or _within(best, upper, problem.offset, stop_gap):
+        now = time.perf_counter()
+        if now - t0 > lp_limit or _within(best, upper, problem.offset, stop_gap):
+            break
+        if priced_at is not None and not columns_only:
+            full_round = now - priced_at
+        priced_at = now
+        # the end (`END_GAME`): instead of a round the clock would cut short (which proves
+        # nothing), the edges just priced in are solved again without new rows (a few primal
+        # iterations), which brings the bound up to this LP's value
+        columns_only = (bool(add.shape[0]) and lp.value > best
+                        and lp_limit - (now - t0) < END_GAME * full_round)  # fmt: skip
+        if columns_only:
+            lp.add_edges(add)
+            continue
+        if lp_limit - (now - t0) < separating:  # no time would be left to solve its cuts
             break
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
@@ -260,6 +285,7 @@ def solve_lp(
             if not cuts:  # before giving up: other levels, and tight sets up to sizes
                 cuts = _comb_cuts(lp, tree, wide=True)
         added = lp.add_edges(add) if add.shape[0] else 0
+        separating = time.perf_counter() - now
         if cuts:
             lp.add_cuts(cuts)
         elif added == 0 and refined == 0:  # optimal over every edge, no cut found

@@ -17,6 +17,20 @@ MAX_NODES = 6000  # N x N booleans (36 MB at 6000) mark the LP's edges
 LEAN_NODES = 1000
 START_NEIGHBOURS = (8, 5)  # below / from LEAN_NODES
 PURGE_ROUNDS = (2, 1)
+# The cutting planes' end: a solve's bound misses the reduced costs of the edges it prices
+# in (on the bundled panel, rounds 55-80: 0.001-0.05 s below the LP's value); solved again
+# with them and no new rows (4 edges, 45 ms at round 61), the bound reaches that value
+# (533.090 -> 533.112 s). That is done instead of a round once less time is left than
+# END_GAME times the last round took (the round would most likely be cut short, proving
+# nothing). Replayed on the panel's and the 1200-hole ring's first 100 rounds at LP time
+# limits of 8-12 s: 1.0 raises the bound by 0.019 and 0.014 s on average, never lowers
+# it; 1.25 by 0.024 and 0.016 s, but gives up rounds that would fit, which early in a
+# bound (rounds that raise it more than pricing falls short) loses more than it gains.
+# The panel at 10 s, 3 runs each alternated: 533.112-533.159 s against 533.115-533.138 s
+# Nor does a round start with less time left than the last one's separation took (its cuts
+# could not be solved): on vm1748 at 3 s the LP ended up to 0.17 s past its limit before,
+# at most 0.02 s after.
+END_GAME = 1.0
 BRANCH_NODES = 400  # branch and bound only below this
 THRESHOLDS = (EPS, 0.1, 0.3)  # blossom handles: components of the edges above these
 MIN_CUT_NODES = 600  # Stoer–Wagner only on shrunk support graphs up to this size

@@ -308,6 +308,7 @@ class _Model:
         self.h.addRows(N, np.full(N, 2.0), np.full(N, 2.0), 0, np.zeros(N, dtype=np.int32),
                        np.empty(0, dtype=np.int32), np.empty(0))  # fmt: skip
         self.y = np.zeros(N)
+        self.value = -np.inf  # the last solve's optimum (over the LP's own edges)
         self.z = np.empty(0)
 
     def add_edges(self, edges: np.ndarray) -> int:
@@ -394,6 +395,7 @@ class _Model:
         self.infeasible = status == highspy.HighsModelStatus.kInfeasible
         if status != highspy.HighsModelStatus.kOptimal:
             return False
+        self.value = float(self.h.getInfo().objective_function_value)
         sol = self.h.getSolution()
         self.x = np.asarray(sol.col_value)
         dual = np.asarray(sol.row_dual)
