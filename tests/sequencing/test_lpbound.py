@@ -494,46 +494,66 @@ def test_node_sets_of_any_shape(shape):
             )
 
 
+class IterationClock:
+    """A clock for the cutting-plane loop (`bound.time`) that HiGHS' simplex iterations move,
+    10 ms each, and separation ``separation_s`` a round: a solve past its time limit is cut
+    short, as by HiGHS. Records each finished solve's (rows, edges)."""
+
+    def __init__(self, monkeypatch, separation_s: float = 0.0):
+        import types
+
+        from holeseq.sequencing.lpbound import bound, model
+
+        self.now = 0.0
+        self.solves: list[tuple[int, int]] = []
+        solve, subtours = model._Model.solve, bound._subtour_cuts
+
+        def timed_solve(lp, time_limit=np.inf):
+            it0 = lp.h.getInfo().simplex_iteration_count
+            ok = solve(lp)
+            took = 1e-2 * (lp.h.getInfo().simplex_iteration_count - it0)
+            if took > time_limit:
+                self.now += time_limit
+                return False
+            self.now += took
+            self.solves.append((lp.rhs.size, lp.eu.size))
+            return ok
+
+        def timed_subtours(*args):
+            self.now += separation_s
+            return subtours(*args)
+
+        monkeypatch.setattr(model._Model, "solve", timed_solve)
+        monkeypatch.setattr(bound, "_subtour_cuts", timed_subtours)
+        monkeypatch.setattr(bound, "time", types.SimpleNamespace(perf_counter=lambda: self.now))
+
+    def reset(self) -> None:
+        self.now = 0.0
+        self.solves.clear()
+
+
 def test_the_last_round_that_fits_solves_the_priced_edges_without_new_rows(monkeypatch):
     """Near its time limit the cutting-plane loop solves the edges it just priced in again,
     without new rows, instead of a round the clock would cut short: kroA100 on a clock of
-    10 ms a simplex iteration (a solve past its time limit is cut short there, as by
-    HiGHS), at 40 time limits across its rounds. The bound is never lower than without that
-    end and never above the optimum; higher at 9 of the limits (measured), each time with a
-    solve of the same rows and more edges than the one before, which the loop without that
-    end does not make."""
+    10 ms a simplex iteration (`IterationClock`), at 40 time limits across its rounds. The
+    bound is never lower than without that end and never above the optimum; higher at 9 of
+    the limits (measured), each time with a solve of the same rows and more edges than the
+    one before, which the loop without that end does not make."""
     import itertools
-    import types
 
-    from holeseq.sequencing.lpbound import bound, model
+    from holeseq.sequencing.lpbound import bound
 
     problem, opt = tsplib_problem("kroA100")
     end_game = bound.END_GAME
-    clock = [0.0]
-    solves = []
-    solve = model._Model.solve
-
-    def timed_solve(self, time_limit=np.inf):
-        it0 = self.h.getInfo().simplex_iteration_count
-        ok = solve(self)
-        took = 1e-2 * (self.h.getInfo().simplex_iteration_count - it0)
-        if took > time_limit:
-            clock[0] += time_limit
-            return False
-        clock[0] += took
-        solves.append((self.rhs.size, self.eu.size))
-        return ok
-
-    monkeypatch.setattr(model._Model, "solve", timed_solve)
-    monkeypatch.setattr(bound, "time", types.SimpleNamespace(perf_counter=lambda: clock[0]))
+    clock = IterationClock(monkeypatch)
 
     def run(time_limit: float, factor: float) -> tuple[float, bool]:
         """The bound, and whether a solve had the same rows and more edges than the last."""
-        clock[0] = 0.0
-        solves.clear()
+        clock.reset()
         monkeypatch.setattr(bound, "END_GAME", factor)
         lb = lp_bound(problem, time_limit=time_limit, branch=False)
-        return lb, any(r == r0 and c > c0 for (r0, c0), (r, c) in itertools.pairwise(solves))
+        pairs = itertools.pairwise(clock.solves)
+        return lb, any(r == r0 and c > c0 for (r0, c0), (r, c) in pairs)
 
     higher = 0
     for limit in np.linspace(2.0, 3.7, 40):
@@ -545,3 +565,19 @@ def test_the_last_round_that_fits_solves_the_priced_edges_without_new_rows(monke
             higher += 1
             assert columns_only
     assert higher >= 5
+
+
+def test_no_round_starts_whose_cuts_could_not_be_solved(monkeypatch):
+    """Where less time is left than the last round's separation took, the loop stops rather
+    than separate past its time limit: kroA100 on `IterationClock` with 0.3 s of separation
+    a round ends within every one of 20 limits (0.004-0.29 s past 13 of them when a round
+    started whenever any time was left)."""
+    from holeseq.sequencing.lpbound import bound
+
+    problem, opt = tsplib_problem("kroA100")
+    clock = IterationClock(monkeypatch, separation_s=0.3)
+    monkeypatch.setattr(bound, "END_GAME", 0.0)
+    for limit in np.linspace(2.5, 5.0, 20):
+        clock.reset()
+        assert lp_bound(problem, time_limit=limit, branch=False) <= opt
+        assert clock.now <= limit
