@@ -26,7 +26,10 @@ PURGE_ROUNDS = (2, 1)
 # limits of 8-12 s: 1.0 raises the bound by 0.019 and 0.014 s on average, never lowers
 # it; 1.25 by 0.024 and 0.016 s, but gives up rounds that would fit, which early in a
 # bound (rounds that raise it more than pricing falls short) loses more than it gains.
-# The panel at 10 s, 3 runs each alternated: 533.112-533.159 s against 533.115-533.138 s.
+# The panel at 10 s, 7 runs each alternated: 533.085-533.159 s against 533.090-533.157 s
+# (below one run's spread). The small TSPLIB instances on a clock of their simplex
+# iterations (`IterationClock` in the tests), 50 limits each: 1.0 never lower, 1.25 lower
+# at 2 of ch150's.
 # Nor does a round start with less time left than the last one's separation took (its cuts
 # could not be solved): on vm1748 at 3 s the LP ended up to 0.17 s past its limit before,
 # at most 0.02 s after.
