@@ -271,12 +271,12 @@ def solve_lp(
         # the end (`END_GAME`): instead of a round the clock would cut short (which proves
         # nothing), the edges just priced in are solved again without new rows (a few primal
         # iterations), which brings the bound up to this LP's value
-        columns_only = (bool(add.shape[0]) and lp.value > best
-                        and lp_limit - (now - t0) < END_GAME * full_round)  # fmt: skip
+        left = lp_limit - (now - t0)
+        columns_only = bool(add.shape[0]) and lp.value > best and left < END_GAME * full_round
         if columns_only:
             lp.add_edges(add)
             continue
-        if lp_limit - (now - t0) < separating:  # no time would be left to solve its cuts
+        if left < separating:  # no time would be left to solve its cuts
             break
         lp.purge()
         cuts = _subtour_cuts(lp, tour)
