@@ -369,6 +369,13 @@ class BackgroundBest:
     def _search(self, M: np.ndarray, budget: float, threads: int) -> None:
         import fast_tsp
 
+        # fast-tsp's default candidates ('auto': alpha-nearness from a subgradient ascent
+        # fitted to a tenth of the budget, else the nearest) against 'alpha' (LKH's whole
+        # ascent, up to half the budget), 2026-12-24: on the panel's joint problem (1 thread,
+        # 534.69 s the best known) 29 of 44 runs against 34 of 44 at 2-6 s, 20 of 20 each at
+        # 9 s, 3 of 8 against 2 of 8 at 1 s; in the pipeline at 10 s 24 of 28 against 26 of
+        # 28; TSPLIB at 1 and 3 s mixed (fl1400, pr1002, u1432 better, nrw1379 worse in 4 of
+        # 4): no case for 'alpha'
         try:
             self._tour = np.asarray(fast_tsp.find_tour(M, budget, max_threads=threads),
                                     dtype=np.int64)  # fmt: skip
