@@ -581,3 +581,18 @@ def test_no_round_starts_whose_cuts_could_not_be_solved(monkeypatch):
         clock.reset()
         assert lp_bound(problem, time_limit=limit, branch=False) <= opt
         assert clock.now <= limit
+
+
+def test_weighted_members_is_the_weighted_sum_of_the_sets():
+    """`_weighted_members` (the cut-form rows' share of the node duals, without BLAS) is
+    ``w @ sets[which]``: random sets, zero weights among them, none chosen."""
+    from holeseq.sequencing.lpbound.model import _weighted_members
+
+    rng = np.random.default_rng(7)
+    sets = rng.random((40, 30)) < 0.3
+    which = np.flatnonzero(rng.random(40) < 0.6)
+    w = np.minimum(rng.normal(size=which.size), 0.0)
+    assert (w == 0.0).any()
+    assert np.allclose(_weighted_members(sets, which, w), w @ sets[which], rtol=0, atol=1e-12)
+    none = np.empty(0, dtype=np.int64)
+    assert (_weighted_members(sets, none, np.empty(0)) == 0.0).all()

@@ -69,6 +69,27 @@ def _by_node(ms, vs, V):
 
 
 @njit(cache=True)
+def _weighted_members(sets, which, w):
+    """``w @ sets[which]`` (N,) for the sets (M, N) bool: the weights ``w`` (k,) of the
+    sets summed over their members. Not numpy's: a float times a bool matrix converts the
+    sets to floats (12 MB at 1000 sets of 1502 nodes) for OpenBLAS, whose worker threads
+    then spin on the other core for a while after each call, where the background search
+    runs (the panel's LP at 10 s, 8 runs each alternated: bound 533.118-533.202 s, mean
+    533.166, with OPENBLAS_NUM_THREADS=1 against 533.112-533.150 s, mean 533.138)."""
+    N = sets.shape[1]
+    out = np.zeros(N)
+    for q in range(which.size):
+        wq = w[q]
+        if wq == 0.0:
+            continue
+        row = sets[which[q]]
+        for v in range(N):
+            if row[v]:
+                out[v] += wq
+    return out
+
+
+@njit(cache=True)
 def _entries(sets, cut_form, set_row, first_row, a, b, N):
     """Sparse coefficients of edges (a[q], b[q]) in the cut rows whose node sets are ``sets``
     (M, N), set m in row ``first_row + set_row[m]``: a set in its subtour form counts
@@ -404,8 +425,8 @@ class _Model:
         # is its subtour form less half the degree rows of its set's nodes
         self.y = dual[: self.N].copy()
         if self.cut_form.any():
-            cf = self.cut_form
-            self.y -= 0.5 * (self.z[self.set_row[cf]] @ self.sets[cf])
+            cf = np.flatnonzero(self.cut_form)
+            self.y -= 0.5 * _weighted_members(self.sets, cf, self.z[self.set_row[cf]])
         return True
 
     def refine(self, refiner, edges: np.ndarray | None = None) -> int:
