@@ -74,8 +74,8 @@ def _weighted_members(sets, which, w):
     sets summed over their members. Not numpy's: a float times a bool matrix converts the
     sets to floats (12 MB at 1000 sets of 1502 nodes) for OpenBLAS, whose worker threads
     then spin on the other core for a while after each call, where the background search
-    runs (the panel's LP at 10 s, 8 runs each alternated: bound 533.118-533.202 s, mean
-    533.166, with OPENBLAS_NUM_THREADS=1 against 533.112-533.150 s, mean 533.138)."""
+    runs (the panel's LP at 10 s, 8 runs each alternated with the product: bound
+    533.169-533.196 s, mean 533.180, against 533.134-533.169 s, mean 533.155)."""
     N = sets.shape[1]
     out = np.zeros(N)
     for q in range(which.size):
