@@ -197,3 +197,27 @@ def test_batched_stretches_and_grid_are_the_scalar_ones():
         for m in range(Mg):
             path_eval(P, m / (Mg - 1.0), q, False, True)
             assert np.array_equal(D[:, m], q[1:])
+
+
+def test_grid_ratios_in_the_cruise_are_the_axes_loop_to_the_last_bit():
+    """`_grid_ratios` takes the cruise's ratios (u_ddot = u_dddot = 0) from the model's
+    per-point factors; they equal eq. 4.13's sum over the moving axes, as the loop computes
+    it elsewhere, to the last bit; off the cruise the loop itself runs."""
+    rng = np.random.default_rng(8)
+    ilim = 1.0 / M.limits
+    cruises = 0
+    for p0, p1 in random_moves(12, 31):
+        W = kernels._model(_grid(make_path(M, p0, p1)), ilim)
+        for p in range(W.shape[0]):
+            for ud, udd, uddd in ((rng.uniform(0.5, 2.0), 0.0, 0.0),
+                                  (rng.uniform(0.5, 2.0), -0.0, 0.0),
+                                  (rng.uniform(0.5, 2.0), rng.normal(), rng.normal())):  # fmt: skip
+                ud2, udu, ud3 = ud * ud, ud * udd, ud * ud * ud
+                ra = rj = 0.0
+                for c in range(kernels.W_AXES, W.shape[1], 5):
+                    ra = max(ra, abs(W[p, c] * udd + W[p, c + 1] * ud2))
+                    rj = max(rj, abs(W[p, c + 2] * uddd + W[p, c + 3] * udu + W[p, c + 4] * ud3))
+                got = kernels._grid_ratios(W, p, ud, udd, uddd)
+                assert got == (W[p, 0] * ud, ra, rj)
+                cruises += udd == 0.0 and rj > 0.0
+    assert cruises > 100  # the jerk's factor |q'''| is not zero on these paths

@@ -188,11 +188,20 @@ def _state_at(u, tj, ta, J, bd):
     return ud, udd, uddd
 
 
+# `_model`'s columns: the velocity factor, the cruise's acceleration and jerk factors, then
+# five for each moving axis
+W_CRUISE_A = 1
+W_CRUISE_J = 2
+W_AXES = 3
+
+
 @njit(cache=True)
 def _model(D, ilim):
-    """The grid model's coefficients ``W`` (M, 1 + 5 n) for the n axes that move: per grid
-    point the largest ``|q_i'| / V_i``, then per axis ``q_i' / A_i, q_i'' / A_i,
-    q_i' / J_i, 3 q_i'' / J_i, q_i''' / J_i`` (eq. 4.13 with the limits folded in)."""
+    """The grid model's coefficients ``W`` (M, 3 + 5 n) for the n axes that move: per grid
+    point the largest ``|q_i'| / V_i``, ``|q_i''| / A_i`` and ``|q_i'''| / J_i`` (the last two
+    the only factors left where u_ddot = u_dddot = 0, the cruise), then per axis
+    ``q_i' / A_i, q_i'' / A_i, q_i' / J_i, 3 q_i'' / J_i, q_i''' / J_i`` (eq. 4.13 with the
+    limits folded in)."""
     M = D.shape[1]
     moving = np.zeros(5, dtype=np.bool_)
     for k in range(3):
@@ -200,9 +209,9 @@ def _model(D, ilim):
             for i in range(5):
                 if D[k, m, i] != 0.0:
                     moving[i] = True
-    W = np.zeros((M, 1 + 5 * int(moving.sum())))
+    W = np.zeros((M, W_AXES + 5 * int(moving.sum())))
     for m in range(M):
-        c = 1
+        c = W_AXES
         for i in range(5):
             W[m, 0] = max(W[m, 0], abs(D[0, m, i]) * ilim[0, i])
             if moving[i]:
@@ -211,6 +220,8 @@ def _model(D, ilim):
                 W[m, c + 2] = D[0, m, i] * ilim[2, i]
                 W[m, c + 3] = 3.0 * D[1, m, i] * ilim[2, i]
                 W[m, c + 4] = D[2, m, i] * ilim[2, i]
+                W[m, W_CRUISE_A] = max(W[m, W_CRUISE_A], abs(W[m, c + 1]))
+                W[m, W_CRUISE_J] = max(W[m, W_CRUISE_J], abs(W[m, c + 4]))
                 c += 5
     return W
 
@@ -221,8 +232,13 @@ def _grid_ratios(W, p, ud, udd, uddd):
     ud2 = ud * ud
     udu = ud * udd
     ud3 = ud2 * ud
+    if udd == 0.0 and uddd == 0.0:
+        # the cruise: an axis' terms reduce to |q''| ud^2 / A and |q'''| ud^3 / J (the other
+        # products are signed zeros), and the axes' largest factor times the positive power is
+        # their largest product: the loop's values to the last bit
+        return W[p, 0] * ud, W[p, W_CRUISE_A] * ud2, W[p, W_CRUISE_J] * ud3
     ra, rj = 0.0, 0.0
-    for c in range(1, W.shape[1], 5):
+    for c in range(W_AXES, W.shape[1], 5):
         a = abs(W[p, c] * udd + W[p, c + 1] * ud2)
         j = abs(W[p, c + 2] * uddd + W[p, c + 3] * udu + W[p, c + 4] * ud3)
         ra = max(ra, a)
