@@ -60,9 +60,9 @@ def test_exact_check_stretches_when_grid_is_coarse():
     f, g, lam_model = kernels.s3_plan(path.params, M.limits, 5, *knobs, 0)  # 5 grid points
     f2, g2, lam, rho = _single_pass(path.params, 5, knobs, 256)  # 256 exact checks
     assert (f, g) == (f2, g2) and rho > kernels.RETRY_STRETCH
-    # (a limit reached to 1.5e-5: the peaks are refined by four rounds of `_zoom_peaks`, to
-    # 1/16 of the 256 instants' spacing; 1.02e-5 here, 7.3e-6 with the golden-section search)
-    assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1.5e-5
+    # (a limit reached to 1e-6: the peaks are refined by `_zoom_peaks`' parabolic steps;
+    # 6.8e-10 here, 1.02e-5 with the halving before them, 7.3e-6 with a golden-section search)
+    assert kernels.exact_ratio(path.params, M.limits, f, g, lam, 2048) <= 1 + 1e-6
     assert lam >= lam_model
 
 
@@ -152,6 +152,26 @@ def test_s3_search_again_never_lengthens():
             assert (f, g, lam) == (f1, g1, one)
         retried += rho > kernels.RETRY_STRETCH
     assert retried >= 3
+
+
+def test_check_comes_close_to_a_dense_check():
+    """The default check (32 instants, its highest local maxima refined by Brent's method in
+    `_zoom_peaks`) against one of 2048 instants on 400 moves: the moves it leaves short are
+    few and by little. (With the halving zoom before it: 34 moves over 1e-5 short, the worst
+    2.4e-4, a mean of 4.8e-6; now 4, 3.1e-5 and 2.8e-7.)"""
+    from holeseq.motion.plan import canonical
+
+    k = Knobs()
+    short = []
+    for p0, p1 in random_moves(400, seed=31, spread=20.0):
+        P = canonical(M, make_path(M, p0, p1)).params
+        f, g, lam = kernels.s3_plan(P, M.limits, k.grid_points, k.fp_iters, k.step0,
+                                    k.shape_tol, k.g_min, k.verify_samples)  # fmt: skip
+        if lam > 0:
+            short.append(kernels.exact_ratio(P, M.limits, f, g, lam, 2048) - 1)
+    short = np.maximum(np.array(short), 0.0)
+    assert len(short) > 390
+    assert np.sum(short > 1e-5) <= 8 and short.max() < 1e-4 and short.mean() < 1e-6
 
 
 def test_s3_check_finds_narrow_peaks():

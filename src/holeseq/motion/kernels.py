@@ -601,38 +601,73 @@ def _ratio_rows(ilim, w, n, out):
         out[k] = _scale6(rv, ra, rj)
 
 
-# rounds of `_zoom_peaks`: against the check of 2048 samples (see PEAK_COUNT), 3 rounds left
-# 0.17 % of the moves over 0.1 % short, 4 rounds 0.025 %, 5 rounds 0.019 % (one batch more)
-ZOOM_ROUNDS = 4
+# rounds of `_zoom_peaks`, each one instant a bracket. Against a check of 2048 instants (its
+# brackets refined alike), on two sets of panel moves (20 000 with half the pairs among the 8
+# nearest, 24 000 with half among the 16 nearest): 5 rounds left 0.010 % and 0.013 % of the
+# moves over 0.1 % short, the worst 0.34 % and 0.14 %, a mean shortfall of 1.5 ppm; 4 rounds
+# 0.035 % and 0.046 %, the worst 0.46 % and 0.83 %. The halving this replaced (4 rounds of two
+# instants a bracket, 80 instants against 50) left 0.035 % and 0.021 %, the worst 0.34 % and
+# 0.22 %, 11 ppm, at the same cost (the check 10.3-10.6 against 10.0-10.2 us a move).
+ZOOM_ROUNDS = 5
+# Brent's golden-section step: the share of a bracket's larger side taken where the parabola
+# is refused
+GOLDEN = 0.3819660112501051
+# the least step [of the T = 1 profile's time]: no instant closer than this to one known
+ZOOM_TOL = 1e-9
 
 
 @njit(cache=True)
-def _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, hl, hr, S, rounds, w, xs, fs):
-    """Largest stretch (to the sixth power) found by refining the S brackets around their
-    best instants ``c`` (stretch ``v``, spacing to the left and right neighbour ``hl``, ``hr``):
-    each round evaluates ``c - hl / 2`` and ``c + hr / 2`` of every bracket in one
-    `_stretches` batch (2 S instants), moves ``c`` to the best of the three and halves the
-    spacings. One peak a bracket assumed, as by the golden-section search this replaces:
-    that took one instant a bracket a batch, 5 batches for 4 steps (the last 4 of 10
-    instants, which the vectorised loops run at 3 times the cost of a full step's); this
-    takes 4 batches of 20 for a final spacing of 1/16 of the neighbours'."""
+def _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, zs, S, rounds, w, xs, fs):
+    """Largest stretch (to the sixth power) found by refining S brackets around their best
+    instants ``c`` (stretch ``v``) by Brent's method for a maximum, in lockstep: each round
+    takes one instant a bracket, all in one `_stretches` batch (S instants) — the vertex of
+    the parabola through the bracket's ends and its best where that falls inside and moves
+    less than half the step before last, else the golden section of the larger side; the
+    better of the new instant and the best becomes the best, the other an end.
+
+    ``zs`` (6, S+): per bracket its ends, their stretches (below -1: not known, the golden
+    section first), its step before last and last step (0 to start). Parabolic steps
+    converge on a smooth peak far faster than halving does, and the golden section keeps
+    the bracket shrinking at a kink or where the samples disagree with a parabola."""
+    lo, hi, flo, fhi, e, d = zs[0], zs[1], zs[2], zs[3], zs[4], zs[5]
     for _ in range(rounds):
         for j in range(S):
-            xs[j] = c[j] - 0.5 * hl[j]
-            xs[S + j] = c[j] + 0.5 * hr[j]
-        _stretches(P, ilim, tj, ta, J, bd, xs, 2 * S, w, fs)
-        for j in range(S):
-            if fs[j] > v[j] and fs[j] >= fs[S + j]:
-                c[j], v[j] = xs[j], fs[j]
-                hr[j] = 0.5 * hl[j]
-                hl[j] = hr[j]
-            elif fs[S + j] > v[j]:
-                c[j], v[j] = xs[S + j], fs[S + j]
-                hl[j] = 0.5 * hr[j]
-                hr[j] = hl[j]
+            a, b, x0 = lo[j], hi[j], c[j]
+            golden = True
+            step = 0.0
+            if abs(e[j]) > ZOOM_TOL and flo[j] > -1.0 and fhi[j] > -1.0:
+                r = (x0 - a) * (v[j] - fhi[j])
+                q = (x0 - b) * (v[j] - flo[j])
+                p = (x0 - b) * q - (x0 - a) * r
+                q = 2.0 * (q - r)
+                if q > 0.0:
+                    p = -p
+                q = abs(q)
+                if abs(p) < abs(0.5 * q * e[j]) and q * (a - x0) < p < q * (b - x0):
+                    step = p / q
+                    if x0 + step - a < 2.0 * ZOOM_TOL or b - x0 - step < 2.0 * ZOOM_TOL:
+                        step = ZOOM_TOL if x0 < 0.5 * (a + b) else -ZOOM_TOL
+                    golden = False
+            if golden:
+                e[j] = (a - x0) if x0 >= 0.5 * (a + b) else (b - x0)
+                step = GOLDEN * e[j]
             else:
-                hl[j] *= 0.5
-                hr[j] *= 0.5
+                e[j] = d[j]
+            d[j] = step
+            xs[j] = x0 + step
+        _stretches(P, ilim, tj, ta, J, bd, xs, S, w, fs)
+        for j in range(S):
+            x, fx = xs[j], fs[j]
+            if fx > v[j]:  # the new best; the old one an end
+                if x < c[j]:
+                    hi[j], fhi[j] = c[j], v[j]
+                else:
+                    lo[j], flo[j] = c[j], v[j]
+                c[j], v[j] = x, fx
+            elif x < c[j]:
+                lo[j], flo[j] = x, fx
+            else:
+                hi[j], fhi[j] = x, fx
     best = 0.0
     for j in range(S):
         best = max(best, v[j])
@@ -645,10 +680,11 @@ def _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, hl, hr, S, rounds, w, xs, fs):
 # (a narrow peak below four higher ones). On two more sets (24 000 moves, random and among the
 # 16 nearest) 6 left 0.054 %, the worst 1.55 %. Nearly every sampled local maximum is within
 # 5 % of the move's binding stretch (the profile rides its limits), so refining only the high
-# ones would save nothing. (Those figures are for the golden-section refinement; with
-# `_zoom_peaks` on two sets of 16 000 and 24 000 moves, half random, half among the 8
-# nearest: 0.025 % and 0.029 % over 0.1 % short against 0.019 % and 0.021 %, the worst 0.98 %
-# and 0.51 % as before, the mean shortfall 11.2 and 10.8 ppm against 11.6 and 11.4 ppm.)
+# ones would save nothing. (Those figures are for the golden-section refinement; with the
+# halving zoom that followed it, on two sets of 16 000 and 24 000 moves, half random, half
+# among the 8 nearest: 0.025 % and 0.029 % over 0.1 % short against 0.019 % and 0.021 %, the
+# worst 0.98 % and 0.51 % as before, the mean shortfall 11.2 and 10.8 ppm against 11.6 and
+# 11.4 ppm; for today's `_zoom_peaks` see ZOOM_ROUNDS.)
 PEAK_COUNT = 6
 
 
@@ -669,11 +705,13 @@ def exact_ratio(P, lim, f, g, lam, K, w=None):
     bnds = (0.0, tj, tj + ta, 2 * tj + ta, 1 - 2 * tj - ta, 1 - tj - ta, 1 - tj, 1.0)
     n = K + 8
     S = PEAK_COUNT + 4
-    buf = np.empty(2 * n + 8 + 8 * S)
+    buf = np.empty(2 * n + 8 + 10 * S)
     ts, vals = buf[: n + 4], buf[n + 4 : 2 * n + 8]
-    c, v = buf[2 * n + 8 : 2 * n + 8 + S], buf[2 * n + 8 + S : 2 * n + 8 + 2 * S]
-    hl, hr = buf[2 * n + 8 + 2 * S : 2 * n + 8 + 3 * S], buf[2 * n + 8 + 3 * S : 2 * n + 8 + 4 * S]
-    xs, fs = buf[2 * n + 8 + 4 * S : 2 * n + 8 + 6 * S], buf[2 * n + 8 + 6 * S :]
+    o = 2 * n + 8
+    c, v = buf[o : o + S], buf[o + S : o + 2 * S]
+    xs, fs = buf[o + 2 * S : o + 3 * S], buf[o + 3 * S : o + 4 * S]
+    zs = buf[o + 4 * S :].reshape((6, S))  # the brackets' ends, their stretches, steps
+    zs[4:] = 0.0
     # instants (on the T = 1 profile) in time order: uniform samples merged with the
     # boundaries (both sorted: tv = 1 - f >= 0); then the middles of the brackets on both
     # sides of the ends of the acceleration phases, where |q'| may still grow while u_dot
@@ -711,15 +749,17 @@ def exact_ratio(P, lim, f, g, lam, K, w=None):
         if kb < 0:
             break
         c[m], v[m] = ts[kb], vb
-        hl[m] = ts[kb] - ts[kb - 1] if kb > 0 else 0.0
-        hr[m] = ts[kb + 1] - ts[kb] if kb + 1 < n else 0.0
+        # the neighbours as the ends (a peak done before counts as not known: it is higher)
+        zs[0, m], zs[2, m] = (ts[kb - 1], vals[kb - 1]) if kb > 0 else (ts[kb], -2.0)
+        zs[1, m], zs[3, m] = (ts[kb + 1], vals[kb + 1]) if kb + 1 < n else (ts[kb], -2.0)
         m += 1
         vals[kb] = -2.0  # done; the next highest local maximum next
     for e in range(4):  # the middle of each side, a half-width from its end
         c[m], v[m] = ts[n + e], vals[n + e]
-        hl[m] = hr[m] = abs(ts[n + e] - bnds[3 + e // 2])
+        hw = abs(ts[n + e] - bnds[3 + e // 2])
+        zs[0, m], zs[1, m], zs[2, m], zs[3, m] = c[m] - hw, c[m] + hw, -2.0, -2.0
         m += 1
-    worst = max(worst, _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, hl, hr, m, ZOOM_ROUNDS, w, xs, fs))
+    worst = max(worst, _zoom_peaks(P, ilim, tj, ta, J, bd, c, v, zs, m, ZOOM_ROUNDS, w, xs, fs))
     return worst ** (1.0 / 6.0) / lam
 
 
