@@ -70,6 +70,7 @@ from holeseq.machine.kinematics import (
     vec3,
 )
 from holeseq.machine.model import Machine
+from holeseq.motion.trig import sincos
 
 __all__ = ["PATH_KINDS", "Path", "make_path"]
 
@@ -311,7 +312,7 @@ def _great_angles(P, u, positions, higher=True):
     theta = P[18]
     if theta == 0.0:
         return _linear_angles(P[20], 0.0, P[22], 0.0)  # r1, r2 constant
-    ct, st = math.cos(theta * u), math.sin(theta * u)
+    st, ct = sincos(theta * u)
     v = (P[12] * ct + P[15] * st, P[13] * ct + P[16] * st, P[14] * ct + P[17] * st)
     d1 = (theta * (-P[12] * st + P[15] * ct), theta * (-P[13] * st + P[16] * ct),
           theta * (-P[14] * st + P[17] * ct))  # fmt: skip
@@ -342,7 +343,8 @@ def _angles(P, u, positions=True, higher=True):
 @njit(cache=True)
 def _linear_angles(a, da, b, db):
     """`_angles` of angles ``a``, ``b`` [rad] moving at the constant rates ``da``, ``db``."""
-    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    sa, ca = sincos(a)
+    sb, cb = sincos(b)
     return a, da, 0.0, 0.0, b, db, 0.0, 0.0, ca, sa, cb, sb
 
 
@@ -726,14 +728,14 @@ def path_derivatives(P, w, n, higher=True):
             u = w[W_U * B + k]
             ra = a0 + da * u if lin else a0
             rb = b0 + db * u if lin else b0
-            w[a + k], w[a + B + k] = math.cos(ra), math.sin(ra)
-            w[a + 5 * B + k], w[a + 6 * B + k] = math.cos(rb), math.sin(rb)
+            w[a + B + k], w[a + k] = sincos(ra)
+            w[a + 6 * B + k], w[a + 5 * B + k] = sincos(rb)
             w[a + 2 * B + k], w[a + 3 * B + k], w[a + 4 * B + k] = da, 0.0, 0.0
             w[a + 7 * B + k], w[a + 8 * B + k], w[a + 9 * B + k] = db, 0.0, 0.0
     else:
         for k in range(n):
             tu = theta * w[W_U * B + k]
-            w[W_TRIG * B + k], w[(W_TRIG + 1) * B + k] = math.cos(tu), math.sin(tu)
+            w[(W_TRIG + 1) * B + k], w[W_TRIG * B + k] = sincos(tu)
         _great_batch(P, K, n, w, higher)
         if K[K_SWAP] > 0.5:  # the inner rotation is axis 1
             for r in range(5):
