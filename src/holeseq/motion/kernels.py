@@ -607,7 +607,7 @@ def _ratio_rows(ilim, w, n, out):
 # moves over 0.1 % short, the worst 0.34 % and 0.14 %, a mean shortfall of 1.5 ppm; 4 rounds
 # 0.035 % and 0.046 %, the worst 0.46 % and 0.83 %. The halving this replaced (4 rounds of two
 # instants a bracket, 80 instants against 50) left 0.035 % and 0.021 %, the worst 0.34 % and
-# 0.22 %, 11 ppm, at the same cost (the check 10.3-10.6 against 10.0-10.2 us a move).
+# 0.22 %, 11 ppm, and its check took 10.38 us a move against 9.97 us (1 thread, interleaved).
 ZOOM_ROUNDS = 5
 # Brent's golden-section step: the share of a bracket's larger side taken where the parabola
 # is refused

@@ -1,13 +1,15 @@
 """Sine and cosine in arithmetic that LLVM vectorises, for the paths' batched loops.
 
-A call to the C library's ``sin`` or ``cos`` keeps a loop scalar: on the sample panel's moves
-the path derivatives spent about a third of their time in them (15-16 ns a pair of calls
-against 4.6-4.8 ns for `sincos` in a loop of 64 points, 1 thread). `sincos` is fdlibm's
-method: the argument reduced by the nearest multiple of pi/2 (Cody and Waite, pi/2 in two
-parts, the first of 33 bits, so ``k * PIO2_1`` is exact for ``|k| < 2**20``), fdlibm's
-polynomials for sin and cos on [-pi/4, pi/4], the quadrant applied by selects. Within 1 ulp
-of the C library's values (measured on 10^6 points in [-20, 20] rad); the rotary angles it
-serves are a few turns at most. Beyond about 1.6e6 rad the reduction loses accuracy.
+A call to the C library's ``sin`` or ``cos`` keeps a loop scalar: 15-16 ns a pair of calls
+against 4.6-4.8 ns for `sincos` in a loop of 64 points (1 thread); with it the path
+derivatives of the sample panel's moves take 38-45 ns a point instead of 52-62.
+
+`sincos` is fdlibm's method: the argument reduced by the nearest multiple of pi/2 (Cody and
+Waite, pi/2 in two parts, the first of 33 bits, so ``k * PIO2_1`` is exact for
+``|k| < 2**20``), fdlibm's polynomials for sin and cos on [-pi/4, pi/4], the quadrant applied
+by selects. Within 1 ulp of the C library's values (measured on 10^6 points in [-20, 20]
+rad); the rotary angles it serves are a few turns at most. Beyond about 1.6e6 rad the
+reduction loses accuracy.
 """
 
 from __future__ import annotations
